@@ -179,6 +179,20 @@ impl<D: Scalar> HermiteCurve<D> {
         self.slope.push(slope);
     }
 
+    /// Append a second knot at the last knot's abscissa: a jump from the last knot's value
+    /// and slope (the left limit) to `(y, slope)` (the right limit). [`HermiteCurve::eval`]
+    /// takes the right limit at the break itself.
+    pub fn push_break(&mut self, y: D, slope: D) {
+        match self.x.last() {
+            Some(&x) => {
+                self.x.push(x);
+                self.y.push(y);
+                self.slope.push(slope);
+            }
+            None => self.push(D::zero(), y, slope),
+        }
+    }
+
     /// Number of knots.
     pub fn len(&self) -> usize {
         self.x.len()
@@ -202,6 +216,17 @@ impl<D: Scalar> HermiteCurve<D> {
         (0..self.x.len()).map(|i| (self.x[i], self.y[i], self.slope[i]))
     }
 
+    /// Value at `x` of the piece whose right knot is the first at or after `end` (the left
+    /// limit at a break at `end`; `x` may lie a rounding error beyond it).
+    pub fn eval_before(&self, x: D, end: f64) -> D {
+        let n = self.x.len();
+        let j = self.x.partition_point(|k| k.val() < end);
+        if n < 2 || j == 0 || j >= n {
+            return self.eval(x);
+        }
+        self.cubic(j - 1, x)
+    }
+
     /// Value at `x`; beyond the ends the end values are held (zero when empty).
     pub fn eval(&self, x: D) -> D {
         let n = self.x.len();
@@ -216,6 +241,11 @@ impl<D: Scalar> HermiteCurve<D> {
             return self.y[n - 1];
         }
         let i = self.x.partition_point(|k| k.val() <= xv).clamp(1, n - 1) - 1;
+        self.cubic(i, x)
+    }
+
+    /// The Hermite cubic of interval `i` at `x`.
+    fn cubic(&self, i: usize, x: D) -> D {
         let h = self.x[i + 1] - self.x[i];
         let t = (x - self.x[i]) / h;
         let t2 = t * t;

@@ -108,19 +108,17 @@ fn one_evaluation_gives_every_named_response() {
 }
 
 #[test]
-#[ignore = "KNOWN, open: since the engine speed changes (9c5d0d7) static_margin_min wrt burn_time differs from central differences by 2.4 % (dual -0.04142, fd -0.04242); run with --ignored"]
 fn response_derivatives_match_central_differences() {
     let m = model();
     let x = m.study.design("table4_10kg").unwrap().to_vec();
     let f = FrozenSteps::record(m, &x).unwrap();
     let c = check_derivatives(&f, &x, 1e-6, 1e-300).unwrap();
     // relative error, floored at 1e-3 of the typical derivative magnitude (response scale over
-    // variable scale): below it central differences are round-off
-    // KNOWN since merging main (engine f630ace, flight per-phase static-margin trackers): the
-    // static-margin extrema's derivatives differ from central differences by up to ~1 %
-    // (checked at 2e-2), and flight responses' derivatives with respect to burn_time by up to
-    // 8e-4 (all checked at 1e-3); before that merge every response agreed to 1.4e-6. Entries
-    // above 1e-5 are printed.
+    // variable scale): below it central differences are round-off. Entries above 1e-5 are
+    // printed: all are with respect to burn_time and tank_pressure (up to 8e-4), where the
+    // replayed sizing + transient map is strongly curved on the difference step (the engine
+    // test shows those derivatives exact against Richardson-extrapolated differences). The
+    // static-margin extrema are checked at 2e-2: they are located by golden section.
     let loose = [R::StaticMarginMin as usize, R::StaticMarginMax as usize];
     let (mut worst, mut at) = (0.0f64, (0, 0));
     for i in loose {

@@ -317,6 +317,14 @@ impl<D: Scalar> Propulsion<D> for EngineHistory<D> {
     fn nozzle_exit_position(&self) -> D {
         self.mount_position + self.exit_position
     }
+    /// Liquid depletion, where the feed turns to vapour and the thrust drops.
+    fn discontinuities(&self) -> Vec<D> {
+        self.liquid_depletion_time.into_iter().filter(|t| t.val() < self.burn_time.val()).collect()
+    }
+    fn thrust_before(&self, t: D, pa: D, end: f64) -> D {
+        let f = self.curves[F_VAC].eval_before(t, end) - pa * self.exit_area * self.thrust_efficiency;
+        if f.val() > 0.0 { f } else { D::zero() }
+    }
 }
 
 /// The engine ODE of one phase (Eqs. 1-9).
@@ -344,7 +352,10 @@ impl<D: Scalar> EngineOde<'_, D> {
         TankState { n2o_mass: y[0], n2_mass: y[1], temperature: y[2], wall_temperature: y[3] }
     }
 
-    fn point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
+    /// The operating point at state `y`. `feed` forces the injector's upstream phase (knots
+    /// and their slopes stay on one side of liquid depletion); `None` takes vapour once the
+    /// liquid is gone, so trial steps past the event stay defined.
+    fn point(&self, y: &[D], feed: Option<TankPhase>) -> Result<Point<D>, EvalError> {
         let d = self.design;
         let p = &self.params;
         let ts = Self::tank_state(y);
@@ -359,7 +370,10 @@ impl<D: Scalar> EngineOde<'_, D> {
         };
         // A trial step may pass liquid depletion before the event is located: the feed is
         // then vapour, so the right-hand side stays defined past the event.
-        let liquid = self.phase == TankPhase::Liquid && tp.liquid_mass.val() > 0.0;
+        let liquid = match feed {
+            Some(f) => f == TankPhase::Liquid,
+            None => self.phase == TankPhase::Liquid && tp.liquid_mass.val() > 0.0,
+        };
         let injector = Injector { model: p.injector_model, discharge_coefficient: 1.0, orifice_count: 1, orifice_diameter: (4.0 / PI).sqrt() };
         let vapour = if liquid { None } else { Some(self.vapour_orifice.vapour_upstream(ts.temperature, ts.n2o_mass)?) };
         let feed = |pc: D| -> Result<(D, D), EvalError> {
@@ -402,14 +416,10 @@ impl<D: Scalar> EngineOde<'_, D> {
         out[TT] = ts.temperature;
         Ok(Point { out, regression_rate: rate, liquid_mass: tp.liquid_mass })
     }
-}
 
-impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
-    fn dimension(&self) -> usize {
-        6
-    }
-    fn rhs(&self, _t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
-        let pt = self.point(y)?;
+    /// The state rate (Eqs. 1-9) with the injector fed as in [`EngineOde::point`].
+    fn rate(&self, y: &[D], feed: Option<TankPhase>, dy: &mut [D]) -> Result<(), EvalError> {
+        let pt = self.point(y, feed)?;
         let ts = Self::tank_state(y);
         // Eq. 2: unit-volume tank, masses per m^3 of tank
         let r = self.tank.derivatives(self.phase, &ts, pt.out[MOX] / self.design.tank_volume)?;
@@ -421,12 +431,21 @@ impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
         dy[5] = pt.out[F_VAC] * IMPULSE_SCALE;
         Ok(())
     }
+}
+
+impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
+    fn dimension(&self) -> usize {
+        6
+    }
+    fn rhs(&self, _t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
+        self.rate(y, None, dy)
+    }
     fn event_count(&self) -> usize {
         4
     }
     fn events(&self, _t: D, y: &[D], g: &mut [D]) {
         let scale = self.params.shutoff_chamber_pressure.max(1e5);
-        match self.point(y) {
+        match self.point(y, None) {
             Ok(p) => {
                 g[0] = if self.phase == TankPhase::Liquid { p.liquid_mass } else { D::one() };
                 g[1] = y[4] - self.burnout_web;
@@ -452,9 +471,10 @@ fn is_mixture_range_exit(e: &EvalError) -> bool {
     e.discipline == "thermo-table" && matches!(&e.kind, crate::error::EvalErrorKind::OutOfValidity { what, .. } if what == "O/F")
 }
 
-/// Outputs and their time slopes at a state with rate `dy` (Eq. 10).
-fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
-    let p0 = ode.point(y)?;
+/// Outputs and their time slopes at a state with rate `dy` (Eq. 10), with the injector fed
+/// from `feed` on both sides of the state (the slopes never straddle liquid depletion).
+fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D], feed: TankPhase) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
+    let p0 = ode.point(y, Some(feed))?;
     let mut yp = [D::zero(); 6];
     let mut ym = [D::zero(); 6];
     for i in 0..6 {
@@ -463,7 +483,7 @@ fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOU
     }
     // Centred difference; one-sided where a side leaves the model's domain (at ignition the
     // web burned is zero and cannot step back).
-    let (a, b, width) = match (ode.point(&yp), ode.point(&ym)) {
+    let (a, b, width) = match (ode.point(&yp, Some(feed)), ode.point(&ym, Some(feed))) {
         (Ok(a), Ok(b)) => (a.out, b.out, 2.0 * SLOPE_DT),
         (Ok(a), Err(_)) => (a.out, p0.out, SLOPE_DT),
         (Err(_), Ok(b)) => (p0.out, b.out, SLOPE_DT),
@@ -512,7 +532,7 @@ pub fn simulate<D: Scalar>(
             curves[k].push(t, v[k], s[k]);
         }
     };
-    let (v0, s0) = knot(&ode, &y, &dy)?;
+    let (v0, s0) = knot(&ode, &y, &dy, TankPhase::Liquid)?;
     push(&mut curves, D::zero(), &v0, &s0);
     let initial_fuel_mass = v0[FUM];
     let mut integ = Dopri5::new(params.integrator);
@@ -536,7 +556,7 @@ pub fn simulate<D: Scalar>(
                 }
                 step.state_at(1.0, &mut tmp_y);
                 step.rate_at(1.0, &mut tmp_dy);
-                match knot(o, &tmp_y, &tmp_dy) {
+                match knot(o, &tmp_y, &tmp_dy, o.phase) {
                     Ok((v, s)) => {
                         push(curves_ref, step.t1(), &v, &s);
                         last_accepted = Some((step.t1(), tmp_y));
@@ -571,19 +591,29 @@ pub fn simulate<D: Scalar>(
         first_step = res.last_step;
         if res.end != PhaseEnd::EndTime {
             // the event knot, with the event's dual time and state
-            ode.rhs(t, &y, &mut dy).or_else(|_| {
+            ode.rate(&y, Some(ode.phase), &mut dy).or_else(|_| {
                 dy.iter_mut().for_each(|v| *v = D::zero());
                 Ok::<(), EvalError>(())
             })?;
-            if let Ok((v, s)) = knot(&ode, &y, &dy) {
-                push(&mut curves, t, &v, &s);
+            let depleted = res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid;
+            match knot(&ode, &y, &dy, ode.phase) {
+                Ok((v, s)) => push(&mut curves, t, &v, &s),
+                Err(e) if depleted => return Err(e),
+                Err(_) => {}
+            }
+        }
+        if res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid {
+            // Liquid depletion: the feed switches to vapour and the flows, pressures and thrust
+            // jump; the curves carry the jump (left limit above, right limit here, Eq. 10).
+            ode.phase = TankPhase::Vapour;
+            ode.rate(&y, Some(TankPhase::Vapour), &mut dy)?;
+            let (v, s) = knot(&ode, &y, &dy, TankPhase::Vapour)?;
+            for k in 0..NOUT {
+                curves[k].push_break(v[k], s[k]);
             }
         }
         match res.end {
-            PhaseEnd::Event(0) if ode.phase == TankPhase::Liquid => {
-                depletion = Some(t);
-                ode.phase = TankPhase::Vapour;
-            }
+            PhaseEnd::Event(0) if depletion.is_none() => depletion = Some(t),
             PhaseEnd::Event(0) => {}
             PhaseEnd::Event(1) => {
                 end = BurnEnd::FuelBurnout;

@@ -149,6 +149,9 @@ pub struct FreeFlight<'a, D, A> {
     pub env: &'a Environment<'a, A>,
     /// Engine burning (selects thrust and power-on drag; a phase flag, not a time test).
     pub powered: bool,
+    /// End of the powered segment being integrated, s: a thrust discontinuity whose left limit
+    /// applies at it (infinite when the segment ends at burnout).
+    pub segment_end: f64,
 }
 
 impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
@@ -158,7 +161,13 @@ impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
         let air = self.env.atmosphere.air(alt)?;
         let gravity = self.env.atmosphere.gravity(alt)?;
         let mass = self.vehicle.mass.mass_state(t)?;
-        let thrust = if self.powered { self.vehicle.propulsion.thrust(t, air.pressure) } else { D::zero() };
+        let thrust = if !self.powered {
+            D::zero()
+        } else if t.val() >= self.segment_end * (1.0 - 1e-12) {
+            self.vehicle.propulsion.thrust_before(t, air.pressure, self.segment_end)
+        } else {
+            self.vehicle.propulsion.thrust(t, air.pressure)
+        };
         let k = rotation(&y[6..10]);
         let (we, wn) = self.env.wind.at(y[2]);
         let vr = [y[3] - we, y[4] - wn, y[5]];

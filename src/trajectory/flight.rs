@@ -487,11 +487,12 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
         trajectory: Vec::new(),
     };
     let tb = vehicle.propulsion.burnout_time();
+    let jumps = vehicle.propulsion.discontinuities();
     let mut samples = Vec::new();
 
     // Rail.
     let rail = Rail {
-        flight: FreeFlight { vehicle, env, powered: true },
+        flight: FreeFlight { vehicle, env, powered: true, segment_end: f64::INFINITY },
         direction: dir,
         effective_length: launch.rail_length - launch.upper_button_offset,
     };
@@ -521,14 +522,20 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
 
     // Powered and coasting ascent.
     let mut phase = if t.val() < tb.val() { Phase::Powered } else { Phase::Coast };
-    let ff0 = FreeFlight { vehicle, env, powered: phase == Phase::Powered };
+    let ff0 = FreeFlight { vehicle, env, powered: phase == Phase::Powered, segment_end: f64::INFINITY };
     let q = quantities(&ff0, t, &y)?;
     trackers[slot(phase)].offer_all(&q, t, phase);
     loop {
-        let ff = FreeFlight { vehicle, env, powered: phase == Phase::Powered };
-        let mut obs_err = None;
         let powered = phase == Phase::Powered;
-        let t_end = if powered && tb.val() < options.max_time { tb } else { D::from(options.max_time) };
+        // a powered segment ends at the next thrust discontinuity, else at burnout
+        let jump = if powered { jumps.iter().find(|j| j.val() > t.val() * (1.0 + 1e-12) && j.val() < tb.val()).copied() } else { None };
+        let ff = FreeFlight { vehicle, env, powered, segment_end: jump.map_or(f64::INFINITY, |j| j.val()) };
+        let mut obs_err = None;
+        let t_end = match jump {
+            Some(j) if j.val() < options.max_time => j,
+            _ if powered && tb.val() < options.max_time => tb,
+            _ => D::from(options.max_time),
+        };
         let r = ig.integrate(&ff, t, &y, t_end, h_next, |s| {
             observe_ascent(&ff, s, phase, &mut trackers[slot(phase)], &mut obs_err);
             if options.record {
@@ -547,6 +554,11 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
         t = r.t;
         y = r.y;
         match r.end {
+            PhaseEnd::EndTime if jump.is_some_and(|j| j.val() == t_end.val()) => {
+                // a thrust discontinuity: the powered ascent goes on from its right limit
+                let q = quantities(&ff, t, &y)?;
+                trackers[0].offer_all(&q, t, phase);
+            }
             PhaseEnd::EndTime if powered && t_end.val() < options.max_time => {
                 // Burnout: the last powered step landed on the (dual) burnout time; the end
                 // state of the powered phase is a candidate for every extremum
@@ -554,7 +566,7 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                 trackers[0].offer_all(&q, t, phase);
                 result.burnout = Some(event_point(t, &y));
                 phase = Phase::Coast;
-                let ffc = FreeFlight { vehicle, env, powered: false };
+                let ffc = FreeFlight { vehicle, env, powered: false, segment_end: f64::INFINITY };
                 let q = quantities(&ffc, t, &y)?;
                 trackers[1].offer_all(&q, t, phase);
             }

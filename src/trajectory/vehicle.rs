@@ -125,6 +125,17 @@ pub trait Propulsion<D: Scalar> {
     fn nozzle_exit_radius(&self) -> D;
     /// Nozzle exit plane from the nose tip, m (jet damping arm).
     fn nozzle_exit_position(&self) -> D;
+    /// Times inside the burn where the thrust jumps (s after ignition, ascending); the flight
+    /// ends its steps there so that no step straddles a jump (flight.md Eq. 9).
+    fn discontinuities(&self) -> Vec<D> {
+        Vec::new()
+    }
+    /// Thrust on the piece of the curve that ends at the discontinuity `end` (its left limit
+    /// at `end`).
+    fn thrust_before(&self, t: D, ambient_pressure: D, end: f64) -> D {
+        let _ = end;
+        self.thrust(t, ambient_pressure)
+    }
 }
 
 /// A measured or computed thrust curve with its propellant mass (RASP `.eng` or CSV).

@@ -289,6 +289,12 @@ impl<D: Scalar> Propulsion<D> for AssembledVehicle<D> {
     fn nozzle_exit_position(&self) -> D {
         Propulsion::<D>::nozzle_exit_position(&self.engine)
     }
+    fn discontinuities(&self) -> Vec<D> {
+        self.engine.discontinuities()
+    }
+    fn thrust_before(&self, t: D, ambient_pressure: D, end: f64) -> D {
+        self.engine.thrust_before(t, ambient_pressure, end)
+    }
 }
 
 /// Fly an assembled vehicle in the US Standard Atmosphere 1976 with WGS-84 gravity at the
