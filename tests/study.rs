@@ -114,27 +114,19 @@ fn response_derivatives_match_central_differences() {
     let f = FrozenSteps::record(m, &x).unwrap();
     let c = check_derivatives(&f, &x, 1e-6, 1e-300).unwrap();
     // relative error, floored at 1e-3 of the typical derivative magnitude (response scale over
-    // variable scale): below it central differences are round-off. Entries above 1e-5 are
-    // printed: all are with respect to burn_time and tank_pressure (up to 8e-4), where the
-    // replayed sizing + transient map is strongly curved on the difference step (the engine
-    // test shows those derivatives exact against Richardson-extrapolated differences). The
-    // static-margin extrema are checked at 2e-2: they are located by golden section.
-    let loose = [R::StaticMarginMin as usize, R::StaticMarginMax as usize];
+    // variable scale): below it central differences are round-off. The static-margin extrema
+    // are interior extrema located on the dense output (golden section + Newton): their
+    // located time carries a small error, checked at 1e-3 (measured 7e-5); all else at 1e-5.
+    let located = [R::StaticMarginMin as usize, R::StaticMarginMax as usize];
     let (mut worst, mut at) = (0.0f64, (0, 0));
-    for i in loose {
-        for j in 0..x.len() {
-            let (d, fd) = (c.dual[(i, j)], c.finite_difference[(i, j)]);
-            let floor = 1e-3 * RESPONSES[i].scale / m.study.variables[j].scale;
-            assert!((d - fd).abs() / d.abs().max(fd.abs()).max(floor) < 2e-2, "{} wrt {}: dual {d} fd {fd}", RESPONSES[i].name, m.study.variables[j].name);
-        }
-    }
-    for i in (0..RESPONSES.len()).filter(|i| !loose.contains(i)) {
+    for i in 0..RESPONSES.len() {
         for j in 0..x.len() {
             let (d, fd) = (c.dual[(i, j)], c.finite_difference[(i, j)]);
             let floor = 1e-3 * RESPONSES[i].scale / m.study.variables[j].scale;
             let e = (d - fd).abs() / d.abs().max(fd.abs()).max(floor);
-            if e > 1e-5 {
-                eprintln!("  above 1e-5: {} wrt {}: dual {d:.6e} fd {fd:.6e} ({e:.1e})", RESPONSES[i].name, m.study.variables[j].name);
+            if located.contains(&i) {
+                assert!(e < 1e-3, "{} wrt {}: dual {d} fd {fd}", RESPONSES[i].name, m.study.variables[j].name);
+                continue;
             }
             if e > worst {
                 worst = e;
@@ -144,7 +136,7 @@ fn response_derivatives_match_central_differences() {
     }
     let (i, j) = at;
     eprintln!("study responses: max relative error {worst:.2e} ({} wrt {})", RESPONSES[i].name, m.study.variables[j].name);
-    assert!(worst < 1e-3, "{} wrt {}: dual {} fd {}", RESPONSES[i].name, m.study.variables[j].name, c.dual[(i, j)], c.finite_difference[(i, j)]);
+    assert!(worst < 1e-5, "{} wrt {}: dual {} fd {}", RESPONSES[i].name, m.study.variables[j].name, c.dual[(i, j)], c.finite_difference[(i, j)]);
 }
 
 fn tmp(name: &str) -> PathBuf {

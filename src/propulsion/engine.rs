@@ -352,10 +352,10 @@ impl<D: Scalar> EngineOde<'_, D> {
         TankState { n2o_mass: y[0], n2_mass: y[1], temperature: y[2], wall_temperature: y[3] }
     }
 
-    /// The operating point at state `y`. `feed` forces the injector's upstream phase (knots
-    /// and their slopes stay on one side of liquid depletion); `None` takes vapour once the
-    /// liquid is gone, so trial steps past the event stay defined.
-    fn point(&self, y: &[D], feed: Option<TankPhase>) -> Result<Point<D>, EvalError> {
+    /// The operating point at state `y`, the injector fed from the phase's side: in the liquid
+    /// phase the liquid feed extends smoothly past depletion (negative liquid mass), so a step
+    /// that crosses the event is integrated, and the event located, on one smooth model.
+    fn point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
         let d = self.design;
         let p = &self.params;
         let ts = Self::tank_state(y);
@@ -370,10 +370,7 @@ impl<D: Scalar> EngineOde<'_, D> {
         };
         // A trial step may pass liquid depletion before the event is located: the feed is
         // then vapour, so the right-hand side stays defined past the event.
-        let liquid = match feed {
-            Some(f) => f == TankPhase::Liquid,
-            None => self.phase == TankPhase::Liquid && tp.liquid_mass.val() > 0.0,
-        };
+        let liquid = self.phase == TankPhase::Liquid;
         let injector = Injector { model: p.injector_model, discharge_coefficient: 1.0, orifice_count: 1, orifice_diameter: (4.0 / PI).sqrt() };
         let vapour = if liquid { None } else { Some(self.vapour_orifice.vapour_upstream(ts.temperature, ts.n2o_mass)?) };
         let feed = |pc: D| -> Result<(D, D), EvalError> {
@@ -417,9 +414,9 @@ impl<D: Scalar> EngineOde<'_, D> {
         Ok(Point { out, regression_rate: rate, liquid_mass: tp.liquid_mass })
     }
 
-    /// The state rate (Eqs. 1-9) with the injector fed as in [`EngineOde::point`].
-    fn rate(&self, y: &[D], feed: Option<TankPhase>, dy: &mut [D]) -> Result<(), EvalError> {
-        let pt = self.point(y, feed)?;
+    /// The state rate (Eqs. 1-9).
+    fn rate(&self, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
+        let pt = self.point(y)?;
         let ts = Self::tank_state(y);
         // Eq. 2: unit-volume tank, masses per m^3 of tank
         let r = self.tank.derivatives(self.phase, &ts, pt.out[MOX] / self.design.tank_volume)?;
@@ -438,14 +435,14 @@ impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
         6
     }
     fn rhs(&self, _t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
-        self.rate(y, None, dy)
+        self.rate(y, dy)
     }
     fn event_count(&self) -> usize {
         4
     }
     fn events(&self, _t: D, y: &[D], g: &mut [D]) {
         let scale = self.params.shutoff_chamber_pressure.max(1e5);
-        match self.point(y, None) {
+        match self.point(y) {
             Ok(p) => {
                 g[0] = if self.phase == TankPhase::Liquid { p.liquid_mass } else { D::one() };
                 g[1] = y[4] - self.burnout_web;
@@ -471,10 +468,10 @@ fn is_mixture_range_exit(e: &EvalError) -> bool {
     e.discipline == "thermo-table" && matches!(&e.kind, crate::error::EvalErrorKind::OutOfValidity { what, .. } if what == "O/F")
 }
 
-/// Outputs and their time slopes at a state with rate `dy` (Eq. 10), with the injector fed
-/// from `feed` on both sides of the state (the slopes never straddle liquid depletion).
-fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D], feed: TankPhase) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
-    let p0 = ode.point(y, Some(feed))?;
+/// Outputs and their time slopes at a state with rate `dy` (Eq. 10), both sides in the
+/// current phase (the slopes never straddle liquid depletion).
+fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
+    let p0 = ode.point(y)?;
     let mut yp = [D::zero(); 6];
     let mut ym = [D::zero(); 6];
     for i in 0..6 {
@@ -483,7 +480,7 @@ fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D], feed: TankPhase) -
     }
     // Centred difference; one-sided where a side leaves the model's domain (at ignition the
     // web burned is zero and cannot step back).
-    let (a, b, width) = match (ode.point(&yp, Some(feed)), ode.point(&ym, Some(feed))) {
+    let (a, b, width) = match (ode.point(&yp), ode.point(&ym)) {
         (Ok(a), Ok(b)) => (a.out, b.out, 2.0 * SLOPE_DT),
         (Ok(a), Err(_)) => (a.out, p0.out, SLOPE_DT),
         (Err(_), Ok(b)) => (p0.out, b.out, SLOPE_DT),
@@ -532,7 +529,7 @@ pub fn simulate<D: Scalar>(
             curves[k].push(t, v[k], s[k]);
         }
     };
-    let (v0, s0) = knot(&ode, &y, &dy, TankPhase::Liquid)?;
+    let (v0, s0) = knot(&ode, &y, &dy)?;
     push(&mut curves, D::zero(), &v0, &s0);
     let initial_fuel_mass = v0[FUM];
     let mut integ = Dopri5::new(params.integrator);
@@ -556,7 +553,7 @@ pub fn simulate<D: Scalar>(
                 }
                 step.state_at(1.0, &mut tmp_y);
                 step.rate_at(1.0, &mut tmp_dy);
-                match knot(o, &tmp_y, &tmp_dy, o.phase) {
+                match knot(o, &tmp_y, &tmp_dy) {
                     Ok((v, s)) => {
                         push(curves_ref, step.t1(), &v, &s);
                         last_accepted = Some((step.t1(), tmp_y));
@@ -591,12 +588,12 @@ pub fn simulate<D: Scalar>(
         first_step = res.last_step;
         if res.end != PhaseEnd::EndTime {
             // the event knot, with the event's dual time and state
-            ode.rate(&y, Some(ode.phase), &mut dy).or_else(|_| {
+            ode.rate(&y, &mut dy).or_else(|_| {
                 dy.iter_mut().for_each(|v| *v = D::zero());
                 Ok::<(), EvalError>(())
             })?;
             let depleted = res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid;
-            match knot(&ode, &y, &dy, ode.phase) {
+            match knot(&ode, &y, &dy) {
                 Ok((v, s)) => push(&mut curves, t, &v, &s),
                 Err(e) if depleted => return Err(e),
                 Err(_) => {}
@@ -606,8 +603,8 @@ pub fn simulate<D: Scalar>(
             // Liquid depletion: the feed switches to vapour and the flows, pressures and thrust
             // jump; the curves carry the jump (left limit above, right limit here, Eq. 10).
             ode.phase = TankPhase::Vapour;
-            ode.rate(&y, Some(TankPhase::Vapour), &mut dy)?;
-            let (v, s) = knot(&ode, &y, &dy, TankPhase::Vapour)?;
+            ode.rate(&y, &mut dy)?;
+            let (v, s) = knot(&ode, &y, &dy)?;
             for k in 0..NOUT {
                 curves[k].push_break(v[k], s[k]);
             }
