@@ -127,10 +127,11 @@ impl Tank {
         let n2_mass = match pressure {
             None => D::zero(),
             Some(p) => {
-                if p.val() < s.pressure.val() {
+                if p.val() < s.pressure.val() * (1.0 - 1e-9) {
                     return Err(EvalError::out_of_validity(DISCIPLINE, "supercharge pressure / vapour pressure", p.val() / s.pressure.val(), 1.0, f64::INFINITY));
                 }
-                (p - s.pressure) * v_ull / (temperature * N2_R)
+                // at the vapour pressure (to round-off): no N2, never a negative mass
+                if p.val() <= s.pressure.val() { D::zero() } else { (p - s.pressure) * v_ull / (temperature * N2_R) }
             }
         };
         Ok(TankState { n2o_mass, n2_mass, temperature, wall_temperature: temperature })

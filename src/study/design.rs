@@ -96,6 +96,7 @@ responses! {
     MaxMach = "max_mach", "-", 3.0, "largest Mach number";
     MaxDynamicPressure = "max_dynamic_pressure", "Pa", 1.0e5, "largest dynamic pressure";
     BurnoutAltitude = "burnout_altitude", "m", 3.0e4, "altitude at burnout above the site";
+    TankSupercharge = "tank_supercharge", "Pa", 1.0e6, "design tank pressure minus the N2O vapour pressure at the fill temperature (the N2 share; >= 0 or the tank cannot be filled)";
 }
 
 /// The design vector, typed (physics never indexes it).
@@ -249,6 +250,7 @@ impl StudyModel {
         if opts.tank_diameter <= 0.0 {
             return Err(EvalError::unphysical(DISCIPLINE, "body diameter not larger than the tank clearance"));
         }
+        let supercharge = design.sizing.tank_pressure - crate::propulsion::nitrous::saturation(design.sizing.tank_temperature)?.pressure;
         let (engine, history) = size_and_simulate(params, &self.thermo, &design.sizing, &opts, engine_steps)?;
         let input = engine_input(params, &engine.design, &history)?;
         let airframe = AirframeDesign { nose_shape: s.fixed.nose_shape, fin_count: s.fixed.fin_count, geometry: design.airframe, body_tube_length: None };
@@ -295,6 +297,7 @@ impl StudyModel {
         r[R::MaxMach as usize] = flight.max_mach.as_ref().ok_or_else(|| missing("Mach number"))?.value;
         r[R::MaxDynamicPressure as usize] = flight.max_dynamic_pressure.as_ref().ok_or_else(|| missing("dynamic pressure"))?.value;
         r[R::BurnoutAltitude as usize] = flight.burnout.as_ref().ok_or_else(|| missing("burnout"))?.altitude;
+        r[R::TankSupercharge as usize] = supercharge;
         for (i, v) in r.iter().enumerate() {
             if !v.is_finite_all() {
                 return Err(EvalError::non_finite(DISCIPLINE, RESPONSES[i].name));

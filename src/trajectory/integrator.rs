@@ -171,7 +171,10 @@ pub enum StepSchedule {
     Record(Vec<f64>),
     /// Step sizes replayed from a log (no error control): the same discrete map as the
     /// recorded run, so finite differences of it can be compared with dual derivatives to
-    /// round-off, independent of step-size jumps.
+    /// round-off, independent of step-size jumps. The log holds one run of entries per phase
+    /// ended by a 0 separator: a phase that ends earlier than recorded (an event one step
+    /// sooner) skips its remaining entries, one that lasts longer goes on with its last
+    /// recorded step, so later phases keep their own steps at designs near the recorded one.
     Replay {
         /// Step sizes, s.
         steps: Vec<f64>,
@@ -250,8 +253,10 @@ impl<D: Scalar> Dopri5<D> {
         sys.events(t, &y, &mut self.g_old);
         let span = t_end.val() - t.val();
         if span <= 0.0 {
+            self.end_phase();
             return Ok(PhaseResult { end: PhaseEnd::EndTime, t, y, accepted_steps: 0, rejected_steps: 0, last_step: first_step });
         }
+        let mut replayed = 0.0;
         let mut h = if first_step > 0.0 { first_step } else { self.initial_step(sys, t, &y)? };
         h = h.min(opts.max_step).min(span);
         let (mut accepted, mut rejected) = (0usize, 0usize);
@@ -264,10 +269,16 @@ impl<D: Scalar> Dopri5<D> {
             let remaining = t_end.val() - t.val();
             let mut last = h >= remaining * (1.0 - 1e-12);
             if let StepSchedule::Replay { steps, next } = &mut self.schedule {
-                // a negative entry marks the step that ended its phase at the end time
+                // a negative entry marks the step that ended its phase at the end time; at the
+                // phase separator the phase goes on with its last replayed step
                 let logged = *steps.get(*next).ok_or_else(|| EvalError::unphysical("integrator", "replayed step schedule exhausted"))?;
-                *next += 1;
-                h = logged.abs();
+                if logged != 0.0 {
+                    *next += 1;
+                    replayed = logged.abs();
+                } else if replayed == 0.0 {
+                    return Err(EvalError::unphysical("integrator", "replayed step schedule has no step for this phase"));
+                }
+                h = replayed;
                 last = logged < 0.0 || h >= remaining;
             }
             if last {
@@ -323,6 +334,7 @@ impl<D: Scalar> Dopri5<D> {
             observe(&Step { t0: t, h: hd, theta_end: first.map_or(1.0, |(_, th)| th), dense: &self.dense });
             if let Some((kk, theta)) = first {
                 let (te, ye) = self.lift_event(sys, kk, t, hd, theta)?;
+                self.end_phase();
                 return Ok(PhaseResult {
                     end: PhaseEnd::Event(kk),
                     t: te,
@@ -339,6 +351,7 @@ impl<D: Scalar> Dopri5<D> {
             std::mem::swap(&mut self.g_old, &mut self.g_new);
             t = t_new;
             if last {
+                self.end_phase();
                 return Ok(PhaseResult { end: PhaseEnd::EndTime, t, y, accepted_steps: accepted, rejected_steps: rejected, last_step: h });
             }
             // PI step-size control (Hairer II, Eq. IV.2.43 with beta = 0.04) on real parts.
@@ -346,6 +359,21 @@ impl<D: Scalar> Dopri5<D> {
             let fac = (0.9 * e.powf(-0.2 + 0.08) * err_prev.powf(0.04)).clamp(0.2, 10.0);
             err_prev = e;
             h = (h * fac).min(opts.max_step);
+        }
+    }
+
+    /// Close a phase in the schedule: a separator in a recorded log, a jump past the phase's
+    /// remaining entries and its separator in a replayed one.
+    fn end_phase(&mut self) {
+        match &mut self.schedule {
+            StepSchedule::Record(log) => log.push(0.0),
+            StepSchedule::Replay { steps, next } => {
+                while *next < steps.len() && steps[*next] != 0.0 {
+                    *next += 1;
+                }
+                *next = (*next + 1).min(steps.len());
+            }
+            StepSchedule::Adaptive => {}
         }
     }
 
