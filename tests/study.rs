@@ -167,8 +167,25 @@ fn small_ga_is_deterministic_and_resumes_identically() {
     }
 }
 
+/// The anchored refinement of a GA design: feasible to 1e-6, no worse than its seed, the apogee
+/// constraint active at 100 km, and far less propellant at the same payload.
 #[test]
-#[ignore = "the SQP does not converge on the study yet (line-search failures on the adaptive-step responses; docs/study.md, known problems)"]
+fn refining_a_ga_design_saves_propellant_at_the_apogee_bound() {
+    let m = model();
+    let x = m.study.design("ga_19kg").unwrap().to_vec();
+    let seed = problem().evaluate(&x, &[]).unwrap();
+    let set = refine(problem(), &[x], SqpOptions { max_iterations: 60, ..SqpOptions::default() });
+    let d = &set.designs[0];
+    eprintln!("refined: {:?} {} kkt {:?}, propellant {:.3} -> {:.3} kg", d.status, d.reason, d.kkt, seed[1], d.objectives[1]);
+    assert_ne!(d.status, RefineStatus::KeptSeed, "{}", d.reason);
+    assert!(d.kkt.is_some_and(|k| k[1] <= 1e-6), "{:?}", d.kkt);
+    assert!(d.objectives[0] >= seed[0] - 1e-6 && d.objectives[1] < 0.9 * seed[1], "{:?} vs {:?}", d.objectives, &seed[..2]);
+    let apogee = d.constraints.iter().find(|c| c.name == "apogee_lower").unwrap();
+    assert!(apogee.active && apogee.margin.abs() < 1.0, "{apogee:?}");
+}
+
+#[test]
+#[ignore = "KNOWN, open: on the anchored model the SQP reaches a feasible design with 23 % less propellant (apogee, static margin, flutter, chamber fit active) but its stationarity residual stalls near 1 (11 active constraints and 8 active bounds in 19 variables); docs/study.md"]
 fn refining_one_design_gives_a_kkt_certificate_no_worse_than_its_seed() {
     let m = model();
     let x = m.study.design("ga_19kg").unwrap().to_vec();

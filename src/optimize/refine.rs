@@ -75,6 +75,9 @@ impl<P: Problem + ?Sized> Problem for EpsilonProblem<'_, P> {
 pub enum RefineStatus {
     /// The SQP converged (or was acceptable) and the point is no worse than the seed.
     Refined,
+    /// The SQP stopped short of its KKT tolerance at a point that satisfies every constraint
+    /// to the acceptable tolerance and is no worse than the seed: improved, not certified.
+    Improved,
     /// The seed was kept: the SQP failed, or its point was worse in some objective.
     KeptSeed,
 }
@@ -157,7 +160,8 @@ impl Refiner {
             .collect();
         let eproblem = EpsilonProblem::new(problem, self.objective, &eps);
         let r = Sqp::new(self.sqp.clone()).solve(&eproblem, seed);
-        if !matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable) {
+        let converged = matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable);
+        if !converged && !(r.kkt.feasibility <= self.sqp.acceptable_tolerance) {
             let why = format!("SQP ended {:?}: {}", r.status, r.message);
             return kept(why, seed_obj, eps, Some(r));
         }
@@ -173,8 +177,12 @@ impl Refiner {
             return kept("refined point worse than the seed in some objective".into(), seed_obj, eps, Some(r));
         }
         Refined {
-            status: RefineStatus::Refined,
-            reason: String::new(),
+            status: if converged { RefineStatus::Refined } else { RefineStatus::Improved },
+            reason: if converged {
+                String::new()
+            } else {
+                format!("SQP ended {:?} with KKT residuals {:.1e}, {:.1e}, {:.1e}: feasible and no worse than the seed, not certified", r.status, r.kkt.stationarity, r.kkt.feasibility, r.kkt.complementarity)
+            },
             seed: seed.to_vec(),
             seed_objectives: seed_obj,
             x: r.x.clone(),

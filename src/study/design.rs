@@ -177,6 +177,9 @@ pub struct StudyModel {
     pub materials: MaterialDb,
     fin_shear_modulus: f64,
     spec: Spec,
+    /// Engine and flight step schedules recorded at an anchor design: while set, evaluations
+    /// replay them (one smooth discrete map around the anchor, for the refinement).
+    anchor: std::sync::RwLock<Option<(Vec<f64>, Vec<f64>)>>,
 }
 
 impl StudyModel {
@@ -207,12 +210,38 @@ impl StudyModel {
         }
         let spec = study.spec();
         let fin_shear_modulus = materials.material(&c.fin_material).map_err(|e| Error::config(&fname, "construction.fin_material", e.to_string()))?.shear_modulus;
-        Ok(StudyModel { study, thermo, materials, fin_shear_modulus, spec })
+        Ok(StudyModel { study, thermo, materials, fin_shear_modulus, spec, anchor: std::sync::RwLock::new(None) })
     }
 
-    /// Evaluate design `x` ([`VARIABLES`] order).
+    /// Evaluate design `x` ([`VARIABLES`] order): adaptive steps, or the anchor's schedules
+    /// while one is set ([`Self::anchor_at`]).
     pub fn evaluate<D: Scalar>(&self, x: &[D]) -> Result<Evaluation<D>, EvalError> {
-        self.evaluate_scheduled(x, &mut StepSchedule::Adaptive, &mut StepSchedule::Adaptive)
+        let anchor = self.anchor.read().map_err(|_| EvalError::unphysical(DISCIPLINE, "anchor lock poisoned"))?.clone();
+        match anchor {
+            Some((e, f)) => self.evaluate_scheduled(x, &mut StepSchedule::Replay { steps: e, next: 0 }, &mut StepSchedule::Replay { steps: f, next: 0 }),
+            None => self.evaluate_scheduled(x, &mut StepSchedule::Adaptive, &mut StepSchedule::Adaptive),
+        }
+    }
+
+    /// Record the engine and flight step schedules at `x` and replay them in every evaluation
+    /// until [`Self::clear_anchor`]: near `x` the responses are then one smooth function of the
+    /// design (no step-size jumps), equal to the adaptive ones at `x` itself.
+    pub fn anchor_at(&self, x: &[f64]) -> Result<(), EvalError> {
+        self.clear_anchor();
+        let (mut e, mut f) = (StepSchedule::Record(Vec::new()), StepSchedule::Record(Vec::new()));
+        self.evaluate_scheduled::<f64>(x, &mut e, &mut f)?;
+        let take = |s: StepSchedule| if let StepSchedule::Record(v) = s { v } else { Vec::new() };
+        if let Ok(mut a) = self.anchor.write() {
+            *a = Some((take(e), take(f)));
+        }
+        Ok(())
+    }
+
+    /// Back to adaptive steps.
+    pub fn clear_anchor(&self) {
+        if let Ok(mut a) = self.anchor.write() {
+            *a = None;
+        }
     }
 
     /// [`Self::evaluate`] with explicit engine and flight step schedules (record, then replay

@@ -112,9 +112,12 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         }
         let ok: Vec<_> = rs.designs.iter().filter(|d| d.status == RefineStatus::Refined).collect();
         series.push(Series { label: "refined (KKT)", points: ok.iter().map(|d| (d.objectives[ip], d.objectives[im])).collect(), markers: true });
+        let improved: Vec<_> = rs.designs.iter().filter(|d| d.status == RefineStatus::Improved).collect();
+        series.push(Series { label: "improved (not certified)", points: improved.iter().map(|d| (d.objectives[ip], d.objectives[im])).collect(), markers: true });
+        let ok: Vec<_> = ok.into_iter().chain(improved).collect();
         let xs: Vec<Vec<f64>> = ok.iter().map(|d| d.x.clone()).collect();
         design_table(&mut s, "### Refined designs at payload steps of 5 kg", &selected(model, &xs));
-        for (i, d) in rs.designs.iter().enumerate().filter(|(_, d)| d.status == RefineStatus::Refined) {
+        for (i, d) in rs.designs.iter().enumerate().filter(|(_, d)| d.status != RefineStatus::KeptSeed) {
             let _ = writeln!(s, "\n#### Constraint activity of refined design {i}\n");
             let _ = writeln!(s, "| constraint | relation | value | bound | margin | active | multiplier | df*/db |\n|---|---|---:|---:|---:|---|---:|---:|");
             for c in &d.constraints {
@@ -124,7 +127,7 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
     }
     // Table 6: the design nearest 10 kg (refined if any, else GA)
     let pool: Vec<Vec<f64>> = match &refined {
-        Some(rs) if rs.designs.iter().any(|d| d.status == RefineStatus::Refined) => rs.designs.iter().filter(|d| d.status == RefineStatus::Refined).map(|d| d.x.clone()).collect(),
+        Some(rs) if rs.designs.iter().any(|d| d.status != RefineStatus::KeptSeed) => rs.designs.iter().filter(|d| d.status != RefineStatus::KeptSeed).map(|d| d.x.clone()).collect(),
         _ => ga_x.clone(),
     };
     let sel = selected(model, &pool);

@@ -246,9 +246,9 @@ pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> Re
     let designs = seeds
         .iter()
         .map(|s| {
-            let r = refiner.refine_one(problem, s);
+            let r = refine_anchored(problem, &refiner, s);
             let (constraints, iterations) = match (&r.sqp, r.status) {
-                (Some(sol), RefineStatus::Refined) => {
+                (Some(sol), RefineStatus::Refined | RefineStatus::Improved) => {
                     let eps = crate::optimize::EpsilonProblem::new(problem, k, &r.epsilon);
                     (activity_report(&eps, sol), sol.iterations)
                 }
@@ -271,6 +271,46 @@ pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> Re
         })
         .collect();
     RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs }
+}
+
+/// Largest number of anchored SQP passes per seed.
+const ANCHOR_PASSES: usize = 6;
+
+/// Refine one seed on the anchored model (`docs/study.md`, refinement): SQP on the responses
+/// with the step schedules frozen at the pass's start, then again from its result with the
+/// schedules re-recorded there, until a pass starts at a KKT point (at most one SQP
+/// iteration). The certificate is then that of the model at the refined design itself.
+fn refine_anchored(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> crate::optimize::Refined {
+    let model = problem.model();
+    let mut x = seed.to_vec();
+    let mut best: Option<crate::optimize::Refined> = None;
+    for _ in 0..ANCHOR_PASSES {
+        if let Err(e) = model.anchor_at(&x) {
+            model.clear_anchor();
+            let mut r = refiner.refine_one(problem, &x);
+            r.reason = format!("cannot anchor the step schedules: {e}; {}", r.reason);
+            return r;
+        }
+        let r = refiner.refine_one(problem, &x);
+        let done = r.status == RefineStatus::Improved || r.sqp.as_ref().is_some_and(|s| s.iterations <= 1);
+        if r.status == RefineStatus::KeptSeed {
+            if best.is_none() {
+                best = Some(r);
+            }
+            break;
+        }
+        x = r.x.clone();
+        best = Some(match best.take() {
+            // the first pass's seed stays the seed of the record
+            Some(b) if b.status != RefineStatus::KeptSeed => crate::optimize::Refined { seed: b.seed, seed_objectives: b.seed_objectives, ..r },
+            _ => r,
+        });
+        if done {
+            break;
+        }
+    }
+    model.clear_anchor();
+    best.unwrap_or_else(|| refiner.refine_one(problem, seed))
 }
 
 /// Refine designs of a run's front (`indices` into `front.json`, or `count` spread ones) and

@@ -257,6 +257,8 @@ impl<D: Scalar> Dopri5<D> {
             return Ok(PhaseResult { end: PhaseEnd::EndTime, t, y, accepted_steps: 0, rejected_steps: 0, last_step: first_step });
         }
         let mut replayed = 0.0;
+        // a replayed step that left the model's domain is retried shorter, not re-read
+        let mut retry = false;
         let mut h = if first_step > 0.0 { first_step } else { self.initial_step(sys, t, &y)? };
         h = h.min(opts.max_step).min(span);
         let (mut accepted, mut rejected) = (0usize, 0usize);
@@ -268,7 +270,9 @@ impl<D: Scalar> Dopri5<D> {
             }
             let remaining = t_end.val() - t.val();
             let mut last = h >= remaining * (1.0 - 1e-12);
-            if let StepSchedule::Replay { steps, next } = &mut self.schedule {
+            if let StepSchedule::Replay { steps, next } = &mut self.schedule
+                && !retry
+            {
                 // a negative entry marks the step that ended its phase at the end time; at the
                 // phase separator the phase goes on with its last replayed step
                 let logged = *steps.get(*next).ok_or_else(|| EvalError::unphysical("integrator", "replayed step schedule exhausted"))?;
@@ -291,7 +295,7 @@ impl<D: Scalar> Dopri5<D> {
             let replaying = matches!(self.schedule, StepSchedule::Replay { .. });
             let mut err = match self.step(sys, t, &y, hd) {
                 Ok(e) => e,
-                Err(e) if !replaying && h > 1e-14 * t.val().abs().max(1.0) * 5.0 => {
+                Err(e) if h > 1e-14 * t.val().abs().max(1.0) * 5.0 => {
                     last_error = Some(e);
                     f64::INFINITY
                 }
@@ -302,6 +306,7 @@ impl<D: Scalar> Dopri5<D> {
                 StepSchedule::Record(log) if err <= 1.0 => log.push(if last { -h } else { h }),
                 _ => {}
             }
+            retry = replaying && !err.is_finite();
             if !(err <= 1.0) {
                 rejected += 1;
                 let fac = if err.is_finite() { (0.9 * err.powf(-0.2)).max(0.2) } else { 0.2 };
