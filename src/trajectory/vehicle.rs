@@ -126,7 +126,7 @@ pub trait Propulsion<D: Scalar> {
     /// Nozzle exit plane from the nose tip, m (jet damping arm).
     fn nozzle_exit_position(&self) -> D;
     /// Times inside the burn where the thrust jumps (s after ignition, ascending); the flight
-    /// ends its steps there so that no step straddles a jump (flight.md Eq. 9).
+    /// ends its steps there so that no step straddles a jump (flight.md Eq. 7a).
     fn discontinuities(&self) -> Vec<D> {
         Vec::new()
     }
