@@ -1,5 +1,6 @@
 //! Pitch and roll damping (docs/models/aerodynamics.md, section 4, Eqs. 34-35).
 
+use super::normal_force::{SLOPE_PARTS, SlopeParts};
 use super::{AeroModel, FlowCondition};
 use crate::scalar::Scalar;
 
@@ -23,28 +24,25 @@ impl<D: Scalar> AeroModel<D> {
     /// `C_lp = -(2 N' CN_alpha,f / (A_f d^2)) * int c(y) (r + y)^2 dy`, with the fin panel's
     /// lift slope per planform area from the normal-force model.
     pub fn damping(&self, flow: &FlowCondition<D>, x_cg: D) -> Damping<D> {
-        let mach = flow.mach;
+        let p = self.slope_parts(flow.mach, flow.reynolds_per_metre());
+        let (cmq, terms, clp) = self.damping_of(&p, x_cg);
+        Damping { cmq, cmq_parts: SLOPE_PARTS.into_iter().zip(terms).collect(), clp }
+    }
+
+    /// [`AeroModel::damping`] from the slope contributions at the flow condition:
+    /// `(C_mq, its contributions, C_lp)`.
+    pub(crate) fn damping_of(&self, p: &SlopeParts<D>, x_cg: D) -> (D, [D; 4], D) {
         let d = self.diameter;
-        let arm2 = |x: D| {
-            let a = (x - x_cg) / d;
-            a * a
-        };
-        let nf = self.normal_force(mach, flow.reynolds_per_metre(), D::zero());
-        let mut parts = Vec::with_capacity(4);
+        let mut terms = [D::zero(); 4];
         let mut cmq = D::zero();
-        for ((name, cna), (_, x)) in nf.cn_alpha_parts.iter().zip(&nf.x_cp_parts) {
-            let term = *cna * arm2(*x) * -2.0;
-            cmq += term;
-            parts.push((*name, term));
+        for ((term, cna), x) in terms.iter_mut().zip(p.cna).zip(p.x) {
+            let a = (x - x_cg) / d;
+            *term = cna * (a * a) * -2.0;
+            cmq += *term;
         }
         // roll: slope per planform area of one isolated panel
-        let cla = self.fin_cna_single(mach) * self.ref_area / self.fin_area * self.fin_boundary_layer_factor(flow.reynolds_per_metre());
-        let (cr, ct, s, r) = (self.fin_root_chord, self.fin_tip_chord, self.fin_span, self.radius);
-        // int_0^s (cr - (cr-ct) y/s) (r+y)^2 dy
-        let dc = (cr - ct) / s;
-        let i2 = |y: D| (r * r * y + r * y * y + y * y * y / 3.0) * cr - (r * r * y * y / 2.0 + r * y * y * y * (2.0 / 3.0) + y * y * y * y / 4.0) * dc;
-        let integral = i2(s);
-        let clp = cla * integral * (self.fin_count as f64) * -2.0 / (self.ref_area * d * d);
-        Damping { cmq, cmq_parts: parts, clp }
+        let cla = p.fin_single * self.ref_area / self.fin_area * p.fin_bl;
+        let clp = cla * self.fin_roll_integral * (self.fin_count as f64) * -2.0 / self.roll_reference;
+        (cmq, terms, clp)
     }
 }

@@ -9,19 +9,38 @@ use crate::scalar::{Scalar, smooth_max, smoothstep};
 /// `1 - 0.1 M^2`; supersonic `(1 + 0.15 M^2)^-0.58` / `1/(1 + 0.18 M^2)`, blended over
 /// M 0.9-1.1), combined by a smooth maximum.
 pub fn skin_friction<D: Scalar>(re: D, len: D, mach: D, roughness: f64) -> D {
+    let cf_rough = (roughness > 0.0).then(|| (len.recip() * roughness).powf(0.2) * 0.032);
+    skin_friction_with(re, mach, cf_rough)
+}
+
+/// [`skin_friction`] with the roughness limit `0.032 (k/L)^0.2` given (`None`: smooth).
+fn skin_friction_with<D: Scalar>(re: D, mach: D, cf_rough: Option<D>) -> D {
     let re = smooth_max(re, D::cst(1e4), 1e3);
     let cf_turb = ((re.ln() * 1.5) - 5.6).powi(-2);
     let m2 = mach * mach;
-    let w = smoothstep(mach, 0.9, 1.1);
     let sub = -m2 * 0.1 + 1.0;
-    let turb = cf_turb * (sub * (-w + 1.0) + (m2 * 0.15 + 1.0).powf(-0.58) * w);
-    if roughness > 0.0 {
-        let cf_rough = (len.recip() * roughness).powf(0.2) * 0.032;
-        let rough = cf_rough * (sub * (-w + 1.0) + (m2 * 0.18 + 1.0).recip() * w);
-        smooth_max(turb, rough, 1e-5)
-    } else {
-        turb
+    let turb = cf_turb * blend(mach, 0.9, 1.1, || sub, || (m2 * 0.15 + 1.0).powf(-0.58));
+    match cf_rough {
+        Some(cf_rough) => {
+            let rough = cf_rough * blend(mach, 0.9, 1.1, || sub, || (m2 * 0.18 + 1.0).recip());
+            smooth_max(turb, rough, 1e-5)
+        }
+        None => turb,
     }
+}
+
+/// `a (1 - w) + b w` with `w = smoothstep(x, lo, hi)`; outside `[lo, hi]`, where `w` is
+/// exactly 0 or 1, only the side that counts is evaluated.
+fn blend<D: Scalar>(x: D, lo: f64, hi: f64, a: impl FnOnce() -> D, b: impl FnOnce() -> D) -> D {
+    let t = (x.val() - lo) / (hi - lo);
+    if t <= 0.0 {
+        return a();
+    }
+    if t >= 1.0 {
+        return b();
+    }
+    let w = smoothstep(x, lo, hi);
+    a() * (-w + 1.0) + b() * w
 }
 
 /// Base-drag coefficient on the base area, power off (Eqs. 29-30). Subsonic: Hoerner's
@@ -29,9 +48,8 @@ pub fn skin_friction<D: Scalar>(re: D, len: D, mach: D, roughness: f64) -> D {
 /// `C_D,fore` on the reference area) growing with Mach as `1 + (0.13/0.12) M^2` (the shape of
 /// the Fleeman/OpenRocket correlation); supersonic `0.25/M`; smoothstep-blended over M 0.9-1.1.
 pub fn base_drag<D: Scalar>(mach: D, forebody_drag: D, base_diameter_ratio: D) -> D {
-    let w = smoothstep(mach, 0.9, 1.1);
-    let hoerner = base_diameter_ratio.powi(3) * 0.029 / forebody_drag.sqrt();
-    hoerner * (mach * mach * (0.13 / 0.12) + 1.0) * (-w + 1.0) + mach.recip() * 0.25 * w
+    let hoerner = || base_diameter_ratio.powi(3) * 0.029 / forebody_drag.sqrt() * (mach * mach * (0.13 / 0.12) + 1.0);
+    blend(mach, 0.9, 1.1, hoerner, || mach.recip() * 0.25)
 }
 
 /// Stagnation-pressure coefficient (Eq. 32, OpenRocket): `0.85 (1 + M^2/4 + M^4/40)` for
@@ -39,11 +57,12 @@ pub fn base_drag<D: Scalar>(mach: D, forebody_drag: D, base_diameter_ratio: D) -
 /// M 0.95-1.05 (the two agree to 0.5 % at M = 1).
 pub fn stagnation_pressure<D: Scalar>(mach: D) -> D {
     let m2 = mach * mach;
-    let w = smoothstep(mach, 0.95, 1.05);
-    let sub = (m2 * 0.25 + m2 * m2 / 40.0 + 1.0) * 0.85;
-    let inv = m2.recip();
-    let sup = (inv * (inv * (inv * 0.035 + 0.166) - 0.76) + 1.84) * 0.85;
-    sub * (-w + 1.0) + sup * w
+    let sub = || (m2 * 0.25 + m2 * m2 / 40.0 + 1.0) * 0.85;
+    let sup = || {
+        let inv = m2.recip();
+        (inv * (inv * (inv * 0.035 + 0.166) - 0.76) + 1.84) * 0.85
+    };
+    blend(mach, 0.95, 1.05, sub, sup)
 }
 
 /// Wave drag of one swept wedge edge per unit frontal area (Eq. 33), simple sweep theory
@@ -66,28 +85,39 @@ fn edge_wave_drag<D: Scalar>(mach: D, cos_sweep: D, thickness: D, wedge: D) -> D
 impl<D: Scalar> AeroModel<D> {
     /// Zero-lift drag coefficient and its named contributions.
     pub fn zero_lift_drag(&self, flow: &FlowCondition<D>, power: PowerState) -> (D, Vec<(&'static str, D)>) {
+        let parts = self.drag_parts(flow, flow.reynolds_per_metre(), power);
+        let total = parts.iter().fold(D::zero(), |acc, p| acc + p.1);
+        (total, parts.to_vec())
+    }
+
+    /// The named contributions to the zero-lift drag at `flow` with Reynolds number per metre
+    /// `re_m` (1/m), without allocation.
+    pub(crate) fn drag_parts(&self, flow: &FlowCondition<D>, re_m: D, power: PowerState) -> [(&'static str, D); 7] {
         let mach = flow.mach;
-        let re_m = flow.reynolds_per_metre();
-        let k = self.options.surface_roughness;
-        let cf_body = skin_friction(re_m * self.length, self.length, mach, k);
-        let cf_fin = skin_friction(re_m * self.fin_mac, self.fin_mac, mach, k);
+        let (rough_body, rough_fin) = match self.cf_rough {
+            Some((b, f)) => (Some(b), Some(f)),
+            None => (None, None),
+        };
+        let cf_body = skin_friction_with(re_m * self.length, mach, rough_body);
+        let cf_fin = skin_friction_with(re_m * self.fin_mac, mach, rough_fin);
         let friction_body = cf_body * self.body_wet_factor;
         let friction_fins = cf_fin * self.fin_wet_factor;
         // nose pressure drag: subsonic shoulder term, supersonic tangent-cone wave drag
-        let ws = smoothstep(mach, 0.8, 1.1);
-        let me = smooth_max(mach, D::one(), 0.2);
-        let nose_sup = (me.powi(-2) * 1.834 + 1.586) * self.nose_wave_integral;
-        let nose = self.nose_joint_sin2 * 0.8 * (-ws + 1.0) + nose_sup * ws;
-        let cdb = base_drag(mach, friction_body + nose, self.base_area_ratio.sqrt());
+        let nose_sup = || {
+            let me = smooth_max(mach, D::one(), 0.2);
+            (me.powi(-2) * 1.834 + 1.586) * self.nose_wave_integral
+        };
+        let nose = blend(mach, 0.8, 1.1, || self.nose_joint_sin2 * 0.8, nose_sup);
+        let cdb = base_drag(mach, friction_body + nose, self.base_diameter_ratio);
         let base_area = match power {
             PowerState::Off => self.base_area_ratio,
-            PowerState::On => smooth_max(self.base_area_ratio - self.exit_area_ratio, D::zero(), 1e-3),
+            PowerState::On => self.powered_base_area_ratio,
         };
         let base = cdb * base_area;
         let boat_tail = cdb * self.boat_tail_factor;
         let le = edge_wave_drag(mach, self.fin_le_cos, self.fin_thickness, self.fin_le_wedge) * self.fin_edge_frontal;
         let te = edge_wave_drag(mach, self.fin_te_cos, self.fin_thickness, self.fin_te_wedge) * self.fin_edge_frontal;
-        let parts = vec![
+        [
             ("friction_body", friction_body),
             ("friction_fins", friction_fins),
             ("nose_pressure", nose),
@@ -95,8 +125,6 @@ impl<D: Scalar> AeroModel<D> {
             ("boat_tail", boat_tail),
             ("fin_leading_edge", le),
             ("fin_trailing_edge", te),
-        ];
-        let total = parts.iter().fold(D::zero(), |acc, p| acc + p.1);
-        (total, parts)
+        ]
     }
 }

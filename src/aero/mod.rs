@@ -14,7 +14,7 @@ pub mod normal_force;
 pub mod stability;
 
 use crate::error::EvalError;
-use crate::scalar::{Scalar, smoothstep};
+use crate::scalar::{Scalar, smooth_max, smoothstep};
 use geometry::{Geometry, nose_profile};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -101,7 +101,6 @@ impl Default for AeroOptions {
 pub struct AeroModel<D> {
     pub(crate) options: AeroOptions,
     pub(crate) diameter: D,
-    pub(crate) radius: D,
     pub(crate) ref_area: D,
     pub(crate) length: D,
     // normal force
@@ -133,7 +132,6 @@ pub struct AeroModel<D> {
     pub(crate) nose_wave_integral: D,
     pub(crate) nose_joint_sin2: D,
     pub(crate) base_area_ratio: D,
-    pub(crate) exit_area_ratio: D,
     pub(crate) boat_tail_factor: D,
     pub(crate) fin_edge_frontal: D,
     pub(crate) fin_thickness: D,
@@ -141,6 +139,35 @@ pub struct AeroModel<D> {
     pub(crate) fin_te_cos: D,
     pub(crate) fin_le_wedge: D,
     pub(crate) fin_te_wedge: D,
+    /// Base diameter over the reference diameter.
+    pub(crate) base_diameter_ratio: D,
+    /// Base area minus the nozzle exit over the reference area (power-on base drag, smoothly
+    /// limited to >= 0).
+    pub(crate) powered_base_area_ratio: D,
+    /// Roughness-limited skin friction of the body and of the fins (Eq. 23), `None` for
+    /// smooth surfaces.
+    pub(crate) cf_rough: Option<(D, D)>,
+    // damping
+    pub(crate) fin_roll_integral: D,
+    pub(crate) roll_reference: D,
+    /// Single-fin slope and its Mach slope at the ends of the transonic bridge.
+    pub(crate) fin_bridge: [D; 4],
+}
+
+/// The coefficients the flight uses at one flow condition, zero incidence (reference area
+/// `pi d^2/4`, reference length `d`): the build-up evaluated once for force, moment and damping.
+#[derive(Debug, Clone, Copy)]
+pub struct FlightCoefficients<D> {
+    /// Zero-lift drag (= axial force) coefficient, -.
+    pub cd0: D,
+    /// Normal-force slope, 1/rad.
+    pub cn_alpha: D,
+    /// Centre of pressure, m from the nose tip.
+    pub x_cp: D,
+    /// Pitch-damping derivative `C_mq` about the CG, -.
+    pub cmq: D,
+    /// Roll-damping derivative `C_lp`, -.
+    pub clp: D,
 }
 
 /// Coefficients at one flow condition and angle of attack (reference area `pi d^2/4`,
@@ -222,10 +249,16 @@ impl<D: Scalar> AeroModel<D> {
             D::zero()
         };
         let (le, te) = g.fin_edge_sweeps();
-        Ok(AeroModel {
+        let k = options.surface_roughness;
+        let rough = |len: D| (len.recip() * k).powf(0.2) * 0.032;
+        let cf_rough = if k > 0.0 { Some((rough(length), rough(mac))) } else { None };
+        // Eq. 35: int_0^s (cr - (cr-ct) y/s) (r+y)^2 dy
+        let (cr, ct) = (f.root_chord, f.tip_chord);
+        let dc = (cr - ct) / s;
+        let fin_roll_integral = (r * r * s + r * s * s + s * s * s / 3.0) * cr - (r * r * s * s / 2.0 + r * s * s * s * (2.0 / 3.0) + s * s * s * s / 4.0) * dc;
+        let mut model = AeroModel {
             options,
             diameter: g.diameter,
-            radius: r,
             ref_area: a_ref,
             length,
             nose_cna: D::cst(2.0),
@@ -255,7 +288,6 @@ impl<D: Scalar> AeroModel<D> {
             nose_wave_integral,
             nose_joint_sin2,
             base_area_ratio: a2 / a_ref,
-            exit_area_ratio: exit_area / a_ref,
             boat_tail_factor,
             fin_edge_frontal: s * f.thickness * (f.count as f64) / a_ref,
             fin_thickness: f.thickness,
@@ -263,7 +295,15 @@ impl<D: Scalar> AeroModel<D> {
             fin_te_cos: te.cos(),
             fin_le_wedge: f.le_wedge_length,
             fin_te_wedge: f.te_wedge_length,
-        })
+            base_diameter_ratio: (a2 / a_ref).sqrt(),
+            powered_base_area_ratio: smooth_max(a2 / a_ref - exit_area / a_ref, D::zero(), 1e-3),
+            cf_rough,
+            fin_roll_integral,
+            roll_reference: a_ref * g.diameter * g.diameter,
+            fin_bridge: [D::zero(); 4],
+        };
+        model.fin_bridge = model.fin_bridge_ends();
+        Ok(model)
     }
 
     /// Reference diameter, m.
@@ -273,6 +313,18 @@ impl<D: Scalar> AeroModel<D> {
     /// Reference area, m^2.
     pub fn reference_area(&self) -> D {
         self.ref_area
+    }
+
+    /// Zero-incidence drag, normal-force slope, CP and damping about `x_cg` (m from the nose
+    /// tip) at `flow`: what the flight's force model needs (linear in incidence, flight.md
+    /// Eq. 4), with the shared parts of the build-up evaluated once and no allocation. No
+    /// validity check of `flow` (the flight checks its own state).
+    pub fn flight_coefficients(&self, flow: &FlowCondition<D>, x_cg: D, power: PowerState) -> FlightCoefficients<D> {
+        let re = flow.reynolds_per_metre();
+        let p = self.slope_parts(flow.mach, re);
+        let cd0 = self.drag_parts(flow, re, power).iter().fold(D::zero(), |acc, p| acc + p.1);
+        let (cmq, _, clp) = self.damping_of(&p, x_cg);
+        FlightCoefficients { cd0, cn_alpha: p.cn_alpha, x_cp: p.moment / p.cn_alpha, cmq, clp }
     }
 
     /// All coefficients at one flow condition and angle of attack `alpha` (rad, 0..10 deg).

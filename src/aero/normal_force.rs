@@ -46,6 +46,26 @@ pub struct NormalForce<D> {
     pub x_cp_alpha: D,
 }
 
+/// Names of the zero-incidence slope contributions, in the order of [`SlopeParts`].
+pub(crate) const SLOPE_PARTS: [&str; 4] = ["nose", "afterbody", "boat_tail", "fins"];
+
+/// The zero-incidence normal-force build-up at one flow condition, without allocation.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SlopeParts<D> {
+    /// Contributions to CN_alpha ([`SLOPE_PARTS`]), 1/rad.
+    pub cna: [D; 4],
+    /// Their CPs, m from the nose tip.
+    pub x: [D; 4],
+    /// CN_alpha, 1/rad.
+    pub cn_alpha: D,
+    /// Its moment about the nose tip, m/rad (CP = moment / CN_alpha).
+    pub moment: D,
+    /// Slope of one isolated fin panel (reference area), 1/rad.
+    pub fin_single: D,
+    /// Boundary-layer immersion factor of the fins (Eq. 19).
+    pub fin_bl: D,
+}
+
 /// Complete elliptic integral of the second kind `E(k)` as a function of the complementary
 /// parameter `m1 = 1 - k^2` (Abramowitz & Stegun 17.3.34, |error| <= 4e-5).
 fn elliptic_e_complementary<D: Scalar>(m1: D) -> D {
@@ -97,6 +117,15 @@ impl<D: Scalar> AeroModel<D> {
         (f, df)
     }
 
+    /// Values and Mach slopes of the single-fin slope at the ends of the transonic bridge,
+    /// `[f(0.9), f'(0.9), f(1.5), f'(1.5)]` (geometry only: computed once by [`AeroModel::new`]).
+    pub(crate) fn fin_bridge_ends(&self) -> [D; 4] {
+        let (a, b) = TRANSONIC_BRIDGE;
+        let (fa, da) = self.fin_cna_subsonic(a);
+        let (fb, db) = self.fin_cna_supersonic(D::cst(b), true);
+        [fa, da, fb, db]
+    }
+
     /// Single-fin slope over the whole Mach range: subsonic below 0.9, supersonic above 1.5,
     /// a cubic Hermite bridge matching value and slope in between (Eq. 15).
     pub(crate) fn fin_cna_single(&self, mach: D) -> D {
@@ -109,8 +138,7 @@ impl<D: Scalar> AeroModel<D> {
         if mach.val() >= b {
             return self.fin_cna_supersonic(mach, false).0;
         }
-        let (fa, da) = self.fin_cna_subsonic(a);
-        let (fb, db) = self.fin_cna_supersonic(D::cst(b), true);
+        let [fa, da, fb, db] = self.fin_bridge;
         let w = b - a;
         let t = (mach - a) / w;
         let t2 = t * t;
@@ -137,16 +165,34 @@ impl<D: Scalar> AeroModel<D> {
         -loss + 1.0
     }
 
-    /// Normal force and CP at Mach `mach`, Reynolds number per metre `reynolds_per_metre`
-    /// (1/m) and incidence `alpha` (rad).
-    pub fn normal_force(&self, mach: D, reynolds_per_metre: D, alpha: D) -> NormalForce<D> {
+    /// The zero-incidence slope contributions and their CPs at Mach `mach` and Reynolds
+    /// number per metre `reynolds_per_metre` (1/m): the part of the build-up shared by
+    /// [`AeroModel::normal_force`], [`AeroModel::damping`] and the flight's coefficients.
+    pub(crate) fn slope_parts(&self, mach: D, reynolds_per_metre: D) -> SlopeParts<D> {
         // fins: count factor, body interference (Eq. 17), boundary-layer immersion (Eq. 19)
-        let fins = self.fin_cna_single(mach) * self.fin_interference * self.fin_count_factor * self.fin_boundary_layer_factor(reynolds_per_metre);
+        let fin_single = self.fin_cna_single(mach);
+        let fin_bl = self.fin_boundary_layer_factor(reynolds_per_metre);
+        let fins = fin_single * self.fin_interference * self.fin_count_factor * fin_bl;
         let wcp = smoothstep(mach, 0.5, 2.0);
         let x_fin = self.fin_xcp_sub * (-wcp + 1.0) + self.fin_xcp_sup * wcp;
         let (ab_cna, ab_x) = self.afterbody_lift(mach);
         let cn_alpha = self.nose_cna + ab_cna + self.bt_cna + fins;
         let moment = self.nose_cna * self.nose_xcp + ab_cna * ab_x + self.bt_moment + fins * x_fin;
+        SlopeParts {
+            cna: [self.nose_cna, ab_cna, self.bt_cna, fins],
+            x: [self.nose_xcp, ab_x, self.boat_tail_xcp(), x_fin],
+            cn_alpha,
+            moment,
+            fin_single,
+            fin_bl,
+        }
+    }
+
+    /// Normal force and CP at Mach `mach`, Reynolds number per metre `reynolds_per_metre`
+    /// (1/m) and incidence `alpha` (rad).
+    pub fn normal_force(&self, mach: D, reynolds_per_metre: D, alpha: D) -> NormalForce<D> {
+        let p = self.slope_parts(mach, reynolds_per_metre);
+        let (cn_alpha, moment) = (p.cn_alpha, p.moment);
         let x_cp = moment / cn_alpha;
         // body lift by viscous cross-flow, Eq. 16: CN_b = K (A_p/A_r) sin^2(alpha)
         let k = self.plan_area / self.ref_area * self.options.body_lift_coefficient;
@@ -163,9 +209,9 @@ impl<D: Scalar> AeroModel<D> {
         let x_cp_alpha = (moment + body_per_alpha * self.plan_centroid) / (cn_alpha + body_per_alpha);
         NormalForce {
             cn_alpha,
-            cn_alpha_parts: vec![("nose", self.nose_cna), ("afterbody", ab_cna), ("boat_tail", self.bt_cna), ("fins", fins)],
+            cn_alpha_parts: SLOPE_PARTS.into_iter().zip(p.cna).collect(),
             x_cp,
-            x_cp_parts: vec![("nose", self.nose_xcp), ("afterbody", ab_x), ("boat_tail", self.boat_tail_xcp()), ("fins", x_fin)],
+            x_cp_parts: SLOPE_PARTS.into_iter().zip(p.x).collect(),
             cn: cn_lin + cn_body,
             cn_parts: vec![("linear", cn_lin), ("body_lift", cn_body)],
             x_cp_alpha,

@@ -155,7 +155,7 @@ impl<D: Scalar> AssembledVehicle<D> {
     }
     /// Lift-off mass, kg.
     pub fn liftoff_mass(&self) -> Result<D, EvalError> {
-        Ok(self.mass_properties(D::zero())?.0)
+        Ok(self.mass_properties(D::zero())?.mass)
     }
 
     /// The flight's view of this vehicle.
@@ -163,22 +163,26 @@ impl<D: Scalar> AssembledVehicle<D> {
         Vehicle { aero: self, mass: self, propulsion: self }
     }
 
-    /// Mass, CG, axial and transverse inertia at `t` (propellant held after burnout).
-    fn mass_properties(&self, t: D) -> Result<(D, D, D, D), EvalError> {
+    /// Mass, CG, axial and transverse inertia at `t` (propellant held after burnout) and,
+    /// within the burn, their time derivatives: the mass rate from the engine's flows, the
+    /// inertia rates by differentiating the expressions below in time (the oxidiser's CG rate
+    /// by a central difference of the engine history, one-sided at the ends of the burn).
+    fn mass_properties(&self, t: D) -> Result<MassState<D>, EvalError> {
         let tb = self.engine.burn_time;
-        let t = if t.val() >= tb.val() { tb } else if t.val() < 0.0 { D::zero() } else { t };
+        let burning = t.val() >= 0.0 && t.val() < tb.val();
+        let tc = if t.val() >= tb.val() { tb } else if t.val() < 0.0 { D::zero() } else { t };
         let l = &self.layout;
         // oxidiser: distance of its CG from the tank's aft end, scaled to the airframe's tank
-        let m_ox = self.engine.oxidiser_mass(t);
+        let m_ox = self.engine.oxidiser_mass(tc);
         let scale = l.tank_equivalent_length / self.engine_tank_length;
-        let d_aft = (self.engine_tank_length - self.engine.oxidiser_cg(t)) * scale;
+        let d_aft = (self.engine_tank_length - self.engine.oxidiser_cg(tc)) * scale;
         let x_ox = l.tank_aft_x - d_aft;
         let r2 = l.tank_inner_radius * l.tank_inner_radius;
         let len_ox = d_aft * 2.0;
         let ia_ox = m_ox * r2 * 0.5;
         let it_ox = m_ox * (r2 * 3.0 + len_ox * len_ox) / 12.0;
         // fuel: same burnt fraction of the airframe's grain
-        let phi = self.engine.fuel_mass(t) / self.initial_fuel_mass;
+        let phi = self.engine.fuel_mass(tc) / self.initial_fuel_mass;
         let big_r2 = l.grain_outer_radius * l.grain_outer_radius;
         let r02 = self.initial_port_radius * self.initial_port_radius;
         let rp2 = big_r2 - (big_r2 - r02) * phi;
@@ -186,7 +190,8 @@ impl<D: Scalar> AssembledVehicle<D> {
         let x_f = l.grain_x0 + l.grain_length * 0.5;
         let rr = big_r2 + rp2;
         let ia_f = m_f * rr * 0.5;
-        let it_f = m_f * (rr * 3.0 + l.grain_length * l.grain_length) / 12.0;
+        let l2 = l.grain_length * l.grain_length;
+        let it_f = m_f * (rr * 3.0 + l2) / 12.0;
         let (md, xd, iad, itd) = self.dry;
         let m = md + m_ox + m_f;
         let x = (md * xd + m_ox * x_ox + m_f * x_f) / m;
@@ -196,26 +201,31 @@ impl<D: Scalar> AssembledVehicle<D> {
         if !(m.is_finite_all() && x.is_finite_all() && it.is_finite_all() && ia.is_finite_all()) || m.val() <= 0.0 {
             return Err(EvalError::non_finite(DISCIPLINE, "mass properties"));
         }
-        Ok((m, x, ia, it))
+        let (mdot, iadot, itdot) = if burning {
+            let (mox, mf) = (self.engine.oxidiser_flow(t), self.engine.fuel_flow(t));
+            let lo = if t.val() - RATE_DT > 0.0 { t - RATE_DT } else { D::zero() };
+            let hi = if t.val() + RATE_DT < tb.val() { t + RATE_DT } else { tb };
+            let dcg_ox = (self.engine.oxidiser_cg(hi) - self.engine.oxidiser_cg(lo)) / (hi - lo);
+            let dd_aft = -dcg_ox * scale;
+            let dm_ox = -mox;
+            let drp2 = (big_r2 - r02) * mf / self.initial_fuel_mass;
+            let dm_f = -drp2 * l.grain_length * PI * l.fuel_density;
+            let iadot = dm_ox * r2 * 0.5 + (dm_f * rr + m_f * drp2) * 0.5;
+            let dit_ox = (dm_ox * (r2 * 3.0 + len_ox * len_ox) + m_ox * len_ox * dd_aft * 4.0) / 12.0;
+            let dit_f = (dm_f * (rr * 3.0 + l2) + m_f * drp2 * 3.0) / 12.0;
+            // parallel-axis terms: those in the CG's own rate cancel (sum m_i (x_i - x) = 0)
+            let itdot = dit_ox + dm_ox * sq(x_ox - x) - m_ox * (x_ox - x) * dd_aft * 2.0 + dit_f + dm_f * sq(x_f - x);
+            (-(mox + mf), iadot, itdot)
+        } else {
+            (D::zero(), D::zero(), D::zero())
+        };
+        Ok(MassState { mass: m, mass_rate: mdot, cg: x, inertia_axial: ia, inertia_transverse: it, inertia_axial_rate: iadot, inertia_transverse_rate: itdot })
     }
 }
 
 impl<D: Scalar> FlightMassModel<D> for AssembledVehicle<D> {
     fn mass_state(&self, t: D) -> Result<MassState<D>, EvalError> {
-        let (m, x, ia, it) = self.mass_properties(t)?;
-        let tb = self.engine.burn_time.val();
-        let (mdot, iadot, itdot) = if t.val() >= 0.0 && t.val() < tb {
-            let mdot = -(self.engine.oxidiser_flow(t) + self.engine.fuel_flow(t));
-            // inertia rates by central differences inside the burn (one-sided at its ends)
-            let lo = if t.val() - RATE_DT > 0.0 { t - RATE_DT } else { D::zero() };
-            let hi = if t.val() + RATE_DT < tb { t + RATE_DT } else { self.engine.burn_time };
-            let (a, b) = (self.mass_properties(lo)?, self.mass_properties(hi)?);
-            let dt = hi - lo;
-            (mdot, (b.2 - a.2) / dt, (b.3 - a.3) / dt)
-        } else {
-            (D::zero(), D::zero(), D::zero())
-        };
-        Ok(MassState { mass: m, mass_rate: mdot, cg: x, inertia_axial: ia, inertia_transverse: it, inertia_axial_rate: iadot, inertia_transverse_rate: itdot })
+        self.mass_properties(t)
     }
 }
 
@@ -249,11 +259,8 @@ impl<D: Scalar> Aerodynamics<D> for AirframeAero<D> {
     /// force model is linear in incidence (flight.md Eq. 4).
     fn coefficients(&self, flow: &Flow<D>, powered: bool) -> Result<AeroCoefficients<D>, EvalError> {
         let fc = FlowCondition { mach: flow.mach, speed_of_sound: flow.air.speed_of_sound, density: flow.air.density, dynamic_viscosity: flow.air.viscosity };
-        let re = fc.reynolds_per_metre();
-        let nf = self.model.normal_force(flow.mach, re, D::zero());
-        let (cd0, _) = self.model.zero_lift_drag(&fc, if powered { PowerState::On } else { PowerState::Off });
-        let damping = self.model.damping(&fc, flow.x_cg);
-        Ok(AeroCoefficients { axial: cd0, normal_slope: nf.cn_alpha, cp: nf.x_cp, pitch_damping: damping.cmq, roll_damping: damping.clp })
+        let c = self.model.flight_coefficients(&fc, flow.x_cg, if powered { PowerState::On } else { PowerState::Off });
+        Ok(AeroCoefficients { axial: c.cd0, normal_slope: c.cn_alpha, cp: c.x_cp, pitch_damping: c.cmq, roll_damping: c.clp })
     }
     fn flutter_speed(&self, air: &Air<D>) -> Option<D> {
         let f = self.flutter?;
