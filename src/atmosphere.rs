@@ -184,7 +184,7 @@ impl StandardAtmosphere {
         };
         let density = pressure * molar_mass / (temperature * GAS_CONSTANT);
         let speed_of_sound = (temperature * (GAMMA * GAS_CONSTANT) / molar_mass).sqrt();
-        let dynamic_viscosity = temperature.powf(1.5) * 1.458e-6 / (temperature + 110.4);
+        let dynamic_viscosity = temperature * temperature.sqrt() * 1.458e-6 / (temperature + 110.4);
         Ok(AtmosphereState { temperature, pressure, density, speed_of_sound, dynamic_viscosity, molar_mass })
     }
 
@@ -193,7 +193,7 @@ impl StandardAtmosphere {
         let h = z * EARTH_RADIUS / (z + EARTH_RADIUS);
         let hr = h.val();
         let i = (0..7).rev().find(|&i| hr >= LAYER_BASE[i]).unwrap_or(0);
-        let tb = base_temperature(i);
+        let tb = BASE_TEMPERATURE[i];
         let lapse = LAYER_LAPSE[i];
         let dh = h - LAYER_BASE[i];
         let tm = dh * lapse + tb;
@@ -225,7 +225,7 @@ impl StandardAtmosphere {
 
 /// Pressure at geopotential altitude `h` [m'] in layer `i` from its base pressure (Eq. 3).
 fn layer_pressure(pb: f64, i: usize, h: f64) -> (f64, f64) {
-    let tb = base_temperature(i);
+    let tb = BASE_TEMPERATURE[i];
     let lapse = LAYER_LAPSE[i];
     let expo = STANDARD_GRAVITY * SEA_LEVEL_MOLAR_MASS / GAS_CONSTANT;
     let tm = tb + lapse * (h - LAYER_BASE[i]);
@@ -237,10 +237,15 @@ fn layer_pressure(pb: f64, i: usize, h: f64) -> (f64, f64) {
     (p, tm)
 }
 
-fn base_temperature(i: usize) -> f64 {
-    let mut t = SEA_LEVEL_TEMPERATURE;
-    for j in 0..i {
-        t += LAYER_LAPSE[j] * (LAYER_BASE[j + 1] - LAYER_BASE[j]);
+/// Molecular-scale temperature at each geopotential layer base [K] (Eq. 2).
+const BASE_TEMPERATURE: [f64; 7] = base_temperatures();
+
+const fn base_temperatures() -> [f64; 7] {
+    let mut t = [SEA_LEVEL_TEMPERATURE; 7];
+    let mut j = 1;
+    while j < 7 {
+        t[j] = t[j - 1] + LAYER_LAPSE[j - 1] * (LAYER_BASE[j] - LAYER_BASE[j - 1]);
+        j += 1;
     }
     t
 }

@@ -154,12 +154,14 @@ pub struct HermiteCurve<D> {
     x: Vec<D>,
     y: Vec<D>,
     slope: Vec<D>,
+    /// Real parts of `x` (the interval search reads these, contiguous).
+    xr: Vec<f64>,
 }
 
 impl<D: Scalar> HermiteCurve<D> {
     /// An empty curve; knots are added in increasing `x` with [`HermiteCurve::push`].
     pub fn new() -> Self {
-        HermiteCurve { x: Vec::new(), y: Vec::new(), slope: Vec::new() }
+        HermiteCurve { x: Vec::new(), y: Vec::new(), slope: Vec::new(), xr: Vec::new() }
     }
 
     /// Append a knot `(x, y, dy/dx)`; `x` must exceed the last knot's (real parts). A knot at
@@ -171,9 +173,11 @@ impl<D: Scalar> HermiteCurve<D> {
                 self.x[n] = x;
                 self.y[n] = y;
                 self.slope[n] = slope;
+                self.xr[n] = x.val();
                 return;
             }
         }
+        self.xr.push(x.val());
         self.x.push(x);
         self.y.push(y);
         self.slope.push(slope);
@@ -209,13 +213,13 @@ impl<D: Scalar> HermiteCurve<D> {
             return D::zero();
         }
         let xv = x.val();
-        if n == 1 || xv <= self.x[0].val() {
+        if n == 1 || xv <= self.xr[0] {
             return self.y[0];
         }
-        if xv >= self.x[n - 1].val() {
+        if xv >= self.xr[n - 1] {
             return self.y[n - 1];
         }
-        let i = self.x.partition_point(|k| k.val() <= xv).clamp(1, n - 1) - 1;
+        let i = self.xr.partition_point(|&k| k <= xv).clamp(1, n - 1) - 1;
         let h = self.x[i + 1] - self.x[i];
         let t = (x - self.x[i]) / h;
         let t2 = t * t;

@@ -76,10 +76,10 @@ fn edge_wave_drag<D: Scalar>(mach: D, cos_sweep: D, thickness: D, wedge: D) -> D
         return D::zero();
     }
     let x = mn * mn - 1.0;
-    let beta_n = (x * x + 0.04).powf(0.25);
+    let beta_n = (x * x + 0.04).sqrt().sqrt();
     let linear = thickness * cos_sweep / (wedge * beta_n);
     let blunt = stagnation_pressure(mn) * cos_sweep * cos_sweep;
-    (linear.powi(-4) + blunt.powi(-4)).powf(-0.25) * w
+    (linear.powi(-4) + blunt.powi(-4)).sqrt().sqrt().recip() * w
 }
 
 impl<D: Scalar> AeroModel<D> {

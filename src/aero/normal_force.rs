@@ -188,6 +188,13 @@ impl<D: Scalar> AeroModel<D> {
         }
     }
 
+    /// Zero-incidence CP at Mach `mach` and Reynolds number per metre `reynolds_per_metre`
+    /// (1/m), m from the nose tip (that of [`AeroModel::normal_force`]).
+    pub fn center_of_pressure(&self, mach: D, reynolds_per_metre: D) -> D {
+        let p = self.slope_parts(mach, reynolds_per_metre);
+        p.moment / p.cn_alpha
+    }
+
     /// Normal force and CP at Mach `mach`, Reynolds number per metre `reynolds_per_metre`
     /// (1/m) and incidence `alpha` (rad).
     pub fn normal_force(&self, mach: D, reynolds_per_metre: D, alpha: D) -> NormalForce<D> {

@@ -9,6 +9,7 @@ use super::vehicle::{AeroCoefficients, Aerodynamics, Air, AtmosphereModel, Flow,
 use crate::error::EvalError;
 use crate::interp::{Curve, Extrapolation};
 use crate::scalar::Scalar;
+use std::cell::RefCell;
 
 /// Earth's rotation rate, rad/s.
 pub const EARTH_RATE: f64 = 7.292_115e-5;
@@ -116,6 +117,7 @@ pub fn attitude_along(dir: [f64; 3]) -> [f64; 4] {
 
 /// Everything the forces depend on at one state: shared by the right-hand side and the
 /// flight's path diagnostics.
+#[derive(Debug, Clone, Copy)]
 pub struct ForceState<D> {
     /// Air at the vehicle.
     pub air: Air<D>,
@@ -141,6 +143,22 @@ pub struct ForceState<D> {
     pub rotation: [[D; 3]; 3],
 }
 
+/// Air, attitude and airspeed at one state (no mass or aerodynamics).
+pub struct FlowState<D> {
+    /// Air at the vehicle.
+    pub air: Air<D>,
+    /// Body-to-inertial rotation.
+    pub rotation: [[D; 3]; 3],
+    /// Body-frame airspeed components, m/s.
+    pub body_airspeed: [D; 3],
+    /// Airspeed, m/s.
+    pub speed: D,
+    /// Total angle of attack, rad.
+    pub alpha: D,
+    /// Mach number.
+    pub mach: D,
+}
+
 /// 6-DOF free flight (powered or coasting), Eqs. (1)-(6).
 pub struct FreeFlight<'a, D, A> {
     /// Vehicle.
@@ -149,16 +167,32 @@ pub struct FreeFlight<'a, D, A> {
     pub env: &'a Environment<'a, A>,
     /// Engine burning (selects thrust and power-on drag; a phase flag, not a time test).
     pub powered: bool,
+    /// The force state at the end of the last trial step and where (time, state): the
+    /// observers of an accepted step evaluate the path quantities there again.
+    step_end: RefCell<Option<(D, [D; STATE_6DOF], ForceState<D>)>>,
 }
 
-impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
-    /// Evaluate the force-relevant state at `(t, y)`.
-    pub fn force_state(&self, t: D, y: &[D]) -> Result<ForceState<D>, EvalError> {
-        let alt = y[2] + self.env.site_altitude;
-        let air = self.env.atmosphere.air(alt)?;
-        let gravity = self.env.atmosphere.gravity(alt)?;
-        let mass = self.vehicle.mass.mass_state(t)?;
-        let thrust = if self.powered { self.vehicle.propulsion.thrust(t, air.pressure) } else { D::zero() };
+impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
+    /// Free flight of `vehicle` in `env`, powered or coasting.
+    pub fn new(vehicle: &'a Vehicle<'a, D>, env: &'a Environment<'a, A>, powered: bool) -> Self {
+        FreeFlight { vehicle, env, powered, step_end: RefCell::new(None) }
+    }
+
+    /// [`FreeFlight::force_state`], from the kept step-end state when `(t, y)` is that state
+    /// (the same inputs give the same outputs: no approximation).
+    pub fn force_state_cached(&self, t: D, y: &[D]) -> Result<ForceState<D>, EvalError> {
+        if let Some((te, ye, fs)) = &*self.step_end.borrow() {
+            if *te == t && ye[..] == *y {
+                return Ok(*fs);
+            }
+        }
+        self.force_state(t, y)
+    }
+
+    /// Air, attitude and airspeed at the state `y`: the part of [`FreeFlight::force_state`]
+    /// that needs neither the vehicle's mass nor its aerodynamics.
+    pub fn flow_state(&self, y: &[D]) -> Result<FlowState<D>, EvalError> {
+        let air = self.env.atmosphere.air(y[2] + self.env.site_altitude)?;
         let k = rotation(&y[6..10]);
         let (we, wn) = self.env.wind.at(y[2]);
         let vr = [y[3] - we, y[4] - wn, y[5]];
@@ -168,10 +202,28 @@ impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
         let lateral = (u[0] * u[0] + u[1] * u[1] + 1e-18).sqrt();
         let alpha = lateral.atan2(u[2]);
         let mach = speed / air.speed_of_sound;
+        Ok(FlowState { air, rotation: k, body_airspeed: u, speed, alpha, mach })
+    }
+
+    /// Evaluate the force-relevant state at `(t, y)`.
+    pub fn force_state(&self, t: D, y: &[D]) -> Result<ForceState<D>, EvalError> {
+        let FlowState { air, rotation: k, body_airspeed: u, speed, alpha, mach } = self.flow_state(y)?;
+        let gravity = self.env.atmosphere.gravity(y[2] + self.env.site_altitude)?;
+        let mass = self.vehicle.mass.mass_state(t)?;
+        let thrust = if self.powered { self.vehicle.propulsion.thrust(t, air.pressure) } else { D::zero() };
         let flow = Flow { mach, alpha, speed, air, x_cg: mass.cg };
         let coefficients = self.vehicle.aero.coefficients(&flow, self.powered)?;
         let dynamic_pressure = air.density * speed * speed * 0.5;
         Ok(ForceState { air, gravity, mass, thrust, speed, mach, alpha, dynamic_pressure, coefficients, body_airspeed: u, rotation: k })
+    }
+
+    /// Static margin at `(t, y)`, calibres: the CP alone from the aerodynamics.
+    pub fn static_margin(&self, t: D, y: &[D]) -> Result<D, EvalError> {
+        let fl = self.flow_state(y)?;
+        let x_cg = self.vehicle.mass.mass_state(t)?.cg;
+        let flow = Flow { mach: fl.mach, alpha: fl.alpha, speed: fl.speed, air: fl.air, x_cg };
+        let cp = self.vehicle.aero.center_of_pressure(&flow, self.powered)?;
+        Ok((cp - x_cg) / self.vehicle.aero.reference_length())
     }
 
     /// Translational acceleration, inertial, m/s^2, and body angular acceleration, rad/s^2.
@@ -182,7 +234,8 @@ impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
         let u = fs.body_airspeed;
         // Eq. (4): forces along -u scaled so that |F| = q S C at the given incidence.
         let kf = fs.air.density * fs.speed * s_ref * 0.5;
-        let f = [-kf * c.normal_slope * u[0], -kf * c.normal_slope * u[1], -kf * c.axial * u[2] + fs.thrust];
+        let kn = -kf * c.normal_slope;
+        let f = [kn * u[0], kn * u[1], -kf * c.axial * u[2] + fs.thrust];
         let arm = fs.mass.cg - c.cp; // CP relative to CG along body axis 3
         let w = [y[10], y[11], y[12]];
         let kd = fs.air.density * fs.speed * s_ref * d_ref * d_ref * 0.25;
@@ -193,8 +246,9 @@ impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
         // Eq. (5): aerodynamic, damping, jet-damping and inertia-rate moments, Euler's equations.
         let jet_t = mdot * l_ne * l_ne;
         let jet_a = mdot * r_e * r_e * 0.5;
-        let m0 = -arm * f[1] + kd * c.pitch_damping * w[0] + jet_t * w[0] - fs.mass.inertia_transverse_rate * w[0];
-        let m1 = arm * f[0] + kd * c.pitch_damping * w[1] + jet_t * w[1] - fs.mass.inertia_transverse_rate * w[1];
+        let kq = kd * c.pitch_damping;
+        let m0 = -arm * f[1] + kq * w[0] + jet_t * w[0] - fs.mass.inertia_transverse_rate * w[0];
+        let m1 = arm * f[0] + kq * w[1] + jet_t * w[1] - fs.mass.inertia_transverse_rate * w[1];
         let m2 = kd * c.roll_damping * w[2] + jet_a * w[2] - fs.mass.inertia_axial_rate * w[2];
         let wdot = [(m0 - w[1] * w[2] * (ia - it)) / it, (m1 - w[2] * w[0] * (it - ia)) / it, m2 / ia];
         let k = &fs.rotation;
@@ -203,6 +257,17 @@ impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
         let m = fs.mass.mass;
         let a = [fi[0] / m + cor[0], fi[1] / m + cor[1], fi[2] / m - fs.gravity + cor[2]];
         (a, wdot)
+    }
+}
+
+impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
+    /// The state's rate from its force state, Eqs. (1)-(6).
+    fn write_rates(&self, y: &[D], fs: &ForceState<D>, dy: &mut [D]) {
+        let (a, wdot) = self.accelerations(y, fs);
+        dy[..3].copy_from_slice(&y[3..6]);
+        dy[3..6].copy_from_slice(&a);
+        quaternion_rate(&y[6..10], &y[10..13], &mut dy[6..10]);
+        dy[10..13].copy_from_slice(&wdot);
     }
 }
 
@@ -222,11 +287,15 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for FreeF
     }
     fn rhs(&self, t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
         let fs = self.force_state(t, y)?;
-        let (a, wdot) = self.accelerations(y, &fs);
-        dy[..3].copy_from_slice(&y[3..6]);
-        dy[3..6].copy_from_slice(&a);
-        quaternion_rate(&y[6..10], &y[10..13], &mut dy[6..10]);
-        dy[10..13].copy_from_slice(&wdot);
+        self.write_rates(y, &fs, dy);
+        Ok(())
+    }
+    fn rhs_step_end(&self, t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
+        let fs = self.force_state(t, y)?;
+        self.write_rates(y, &fs, dy);
+        let mut ye = [D::zero(); STATE_6DOF];
+        ye.copy_from_slice(y);
+        *self.step_end.borrow_mut() = Some((t, ye, fs));
         Ok(())
     }
     fn event_count(&self) -> usize {

@@ -259,7 +259,7 @@ impl<D: Scalar> Tracker<D> {
 
 /// Quantities tracked on the ascent at one state.
 fn quantities<D: Scalar, A: AtmosphereModel<D>>(ff: &FreeFlight<'_, D, A>, t: D, y: &[D]) -> Result<[D; NQ], EvalError> {
-    let fs = ff.force_state(t, y)?;
+    let fs = ff.force_state_cached(t, y)?;
     let (a, _) = ff.accelerations(y, &fs);
     let d = ff.vehicle.aero.reference_length();
     let sm = (fs.coefficients.cp - fs.mass.cg) / d;
@@ -279,6 +279,27 @@ fn quantities<D: Scalar, A: AtmosphereModel<D>>(ff: &FreeFlight<'_, D, A>, t: D,
     ])
 }
 
+/// Real part of quantity `i` of [`quantities`] at one state, evaluating only what it needs
+/// (the golden-section searches call this some thirty times per peak).
+fn quantity_value<D: Scalar, A: AtmosphereModel<D>>(ff: &FreeFlight<'_, D, A>, t: D, y: &[D], i: usize) -> Result<f64, EvalError> {
+    let v = match i {
+        Q_SPEED => (y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + 1e-12).sqrt(),
+        Q_MACH => ff.flow_state(y)?.mach,
+        Q_DYN => {
+            let fl = ff.flow_state(y)?;
+            fl.air.density * fl.speed * fl.speed * 0.5
+        }
+        Q_SM_MIN => -ff.static_margin(t, y)?,
+        Q_SM_MAX => ff.static_margin(t, y)?,
+        Q_FLUTTER => {
+            let fl = ff.flow_state(y)?;
+            ff.vehicle.aero.flutter_speed(&fl.air).map_or(D::zero(), |vf| fl.speed / vf)
+        }
+        _ => quantities(ff, t, y)?[i],
+    };
+    Ok(v.val())
+}
+
 /// Observe one ascent step: sample at the middle and end, refine interior peaks by golden
 /// section on the dense output.
 fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
@@ -291,9 +312,8 @@ fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
     if err.is_some() {
         return;
     }
-    let n = STATE_6DOF;
-    let mut y = vec![D::zero(); n];
-    let at = |theta: f64, y: &mut Vec<D>| -> Result<(D, [D; NQ]), EvalError> {
+    let mut y = [D::zero(); STATE_6DOF];
+    let at = |theta: f64, y: &mut [D; STATE_6DOF]| -> Result<(D, [D; NQ]), EvalError> {
         step.state_at(theta, y);
         let t = step.t0 + step.h * theta;
         Ok((t, quantities(ff, t, y)?))
@@ -301,7 +321,7 @@ fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
     let te = step.theta_end;
     let res = (|| -> Result<(), EvalError> {
         let (_, qm) = at(0.5 * te, &mut y)?;
-        let (t1, q1) = at(te, &mut y)?;
+        let (t1, q1) = if te == 1.0 { (step.t1(), quantities(ff, step.t1(), step.end_state())?) } else { at(te, &mut y)? };
         for i in 0..NQ {
             if !tr.active[i] {
                 continue;
@@ -317,7 +337,7 @@ fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
                 let (lo, hi) = if interior { (0.0, te) } else { (0.0, 0.5 * te) };
                 let theta = golden_max(lo, hi, |th| {
                     step.state_at(th, &mut y);
-                    quantities(ff, step.t0 + step.h * th, &y).map(|q| q[i].val()).unwrap_or(f64::NEG_INFINITY)
+                    quantity_value(ff, step.t0 + step.h * th, &y, i).unwrap_or(f64::NEG_INFINITY)
                 });
                 let (tp, qp) = at(theta, &mut y)?;
                 tr.offer(i, qp[i], tp, phase);
@@ -491,7 +511,7 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
 
     // Rail.
     let rail = Rail {
-        flight: FreeFlight { vehicle, env, powered: true },
+        flight: FreeFlight::new(vehicle, env, true),
         direction: dir,
         effective_length: launch.rail_length - launch.upper_button_offset,
     };
@@ -521,11 +541,11 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
 
     // Powered and coasting ascent.
     let mut phase = if t.val() < tb.val() { Phase::Powered } else { Phase::Coast };
-    let ff0 = FreeFlight { vehicle, env, powered: phase == Phase::Powered };
+    let ff0 = FreeFlight::new(vehicle, env, phase == Phase::Powered);
     let q = quantities(&ff0, t, &y)?;
     trackers[slot(phase)].offer_all(&q, t, phase);
     loop {
-        let ff = FreeFlight { vehicle, env, powered: phase == Phase::Powered };
+        let ff = FreeFlight::new(vehicle, env, phase == Phase::Powered);
         let mut obs_err = None;
         let powered = phase == Phase::Powered;
         let t_end = if powered && tb.val() < options.max_time { tb } else { D::from(options.max_time) };
@@ -554,7 +574,7 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                 trackers[0].offer_all(&q, t, phase);
                 result.burnout = Some(event_point(t, &y));
                 phase = Phase::Coast;
-                let ffc = FreeFlight { vehicle, env, powered: false };
+                let ffc = FreeFlight::new(vehicle, env, false);
                 let q = quantities(&ffc, t, &y)?;
                 trackers[1].offer_all(&q, t, phase);
             }

@@ -17,6 +17,12 @@ pub trait OdeSystem<D: Scalar> {
     fn dimension(&self) -> usize;
     /// Right-hand side: writes `f(t, y)` into `dy`.
     fn rhs(&self, t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError>;
+    /// The right-hand side at the end of a trial step (its last, first-same-as-last stage):
+    /// [`OdeSystem::rhs`] by default; a system may keep what it computed there for the
+    /// observers of the step, which see that end state through [`Step::end_state`].
+    fn rhs_step_end(&self, t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
+        self.rhs(t, y, dy)
+    }
     /// Number of event functions (0 by default).
     fn event_count(&self) -> usize {
         0
@@ -89,6 +95,7 @@ pub struct Step<'a, D> {
     /// Fraction of the step inside the phase (1, or the event's position).
     pub theta_end: f64,
     dense: &'a [[D; 5]],
+    end: &'a [D],
 }
 
 impl<D: Scalar> Step<'_, D> {
@@ -110,6 +117,11 @@ impl<D: Scalar> Step<'_, D> {
             let dc = -b + db * s;
             *o = (c + dc * theta) / self.h;
         }
+    }
+    /// State at the end of the step (`theta = 1`), exactly as the integration continues from
+    /// it (the dense output there agrees to round-off).
+    pub fn end_state(&self) -> &[D] {
+        self.end
     }
     /// End time of the step.
     pub fn t1(&self) -> D {
@@ -191,6 +203,7 @@ pub struct Dopri5<D> {
     dense: Vec<[D; 5]>,
     g_old: Vec<D>,
     g_new: Vec<D>,
+    ends: Vec<(f64, f64)>,
     work: Vec<D>,
 }
 
@@ -206,6 +219,7 @@ impl<D: Scalar> Dopri5<D> {
             dense: Vec::new(),
             g_old: Vec::new(),
             g_new: Vec::new(),
+            ends: Vec::new(),
             work: Vec::new(),
         }
     }
@@ -309,7 +323,10 @@ impl<D: Scalar> Dopri5<D> {
             // Events on this step, earliest first.
             sys.events(t_new, &self.ynew, &mut self.g_new);
             let mut first: Option<(usize, f64)> = None;
-            let ends: Vec<(f64, f64)> = (0..ne).map(|kk| (self.g_old[kk].val(), self.g_new[kk].val())).collect();
+            // (locating an event overwrites g_new: the end values are read first)
+            let mut ends = std::mem::take(&mut self.ends);
+            ends.clear();
+            ends.extend((0..ne).map(|kk| (self.g_old[kk].val(), self.g_new[kk].val())));
             for (kk, &(a, b)) in ends.iter().enumerate() {
                 let dir = sys.event_direction(kk);
                 let crosses = (a < 0.0 && b >= 0.0 && dir >= 0) || (a > 0.0 && b <= 0.0 && dir <= 0);
@@ -320,7 +337,8 @@ impl<D: Scalar> Dopri5<D> {
                     }
                 }
             }
-            observe(&Step { t0: t, h: hd, theta_end: first.map_or(1.0, |(_, th)| th), dense: &self.dense });
+            self.ends = ends;
+            observe(&Step { t0: t, h: hd, theta_end: first.map_or(1.0, |(_, th)| th), dense: &self.dense, end: &self.ynew });
             if let Some((kk, theta)) = first {
                 let (te, ye) = self.lift_event(sys, kk, t, hd, theta)?;
                 return Ok(PhaseResult {
@@ -402,7 +420,7 @@ impl<D: Scalar> Dopri5<D> {
         }
         let (head, tail) = self.k.split_at_mut(6);
         let _ = head;
-        sys.rhs(t + h, &self.ynew, &mut tail[0])?;
+        sys.rhs_step_end(t + h, &self.ynew, &mut tail[0])?;
         let mut sum = 0.0;
         for i in 0..n {
             let k = &self.k;
@@ -486,7 +504,7 @@ impl<D: Scalar> Dopri5<D> {
     /// output's own rate, so both are exact derivatives of the discrete map.
     fn lift_event<S: OdeSystem<D>>(&mut self, sys: &S, kk: usize, t: D, h: D, theta: f64) -> Result<(D, Vec<D>), EvalError> {
         let n = self.dense.len();
-        let step = Step { t0: t, h, theta_end: theta, dense: &self.dense };
+        let step = Step { t0: t, h, theta_end: theta, dense: &self.dense, end: &self.ynew };
         let mut ye = vec![D::zero(); n];
         let mut rate = vec![D::zero(); n];
         step.state_at(theta, &mut ye);

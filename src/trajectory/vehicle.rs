@@ -83,6 +83,11 @@ pub trait Aerodynamics<D: Scalar> {
     fn reference_length(&self) -> D;
     /// Coefficients at `flow`; `powered` selects power-on base drag.
     fn coefficients(&self, flow: &Flow<D>, powered: bool) -> Result<AeroCoefficients<D>, EvalError>;
+    /// Centre of pressure at `flow`, m from the nose tip (that of
+    /// [`Aerodynamics::coefficients`]; a model may give it without the drag and damping).
+    fn center_of_pressure(&self, flow: &Flow<D>, powered: bool) -> Result<D, EvalError> {
+        Ok(self.coefficients(flow, powered)?.cp)
+    }
     /// Fin flutter speed at `air`, m/s (`None` when the model has no fins to check).
     fn flutter_speed(&self, _air: &Air<D>) -> Option<D> {
         None

@@ -248,6 +248,11 @@ impl<D: Scalar> AirframeAero<D> {
     }
 }
 
+/// The build-up's view of the flight's flow.
+fn flow_condition<D: Scalar>(flow: &Flow<D>) -> FlowCondition<D> {
+    FlowCondition { mach: flow.mach, speed_of_sound: flow.air.speed_of_sound, density: flow.air.density, dynamic_viscosity: flow.air.viscosity }
+}
+
 impl<D: Scalar> Aerodynamics<D> for AirframeAero<D> {
     fn reference_area(&self) -> D {
         self.model.reference_area()
@@ -258,9 +263,11 @@ impl<D: Scalar> Aerodynamics<D> for AirframeAero<D> {
     /// Zero-incidence build-up (CN_alpha, CP, CD0, damping about the flow's CG): the flight's
     /// force model is linear in incidence (flight.md Eq. 4).
     fn coefficients(&self, flow: &Flow<D>, powered: bool) -> Result<AeroCoefficients<D>, EvalError> {
-        let fc = FlowCondition { mach: flow.mach, speed_of_sound: flow.air.speed_of_sound, density: flow.air.density, dynamic_viscosity: flow.air.viscosity };
-        let c = self.model.flight_coefficients(&fc, flow.x_cg, if powered { PowerState::On } else { PowerState::Off });
+        let c = self.model.flight_coefficients(&flow_condition(flow), flow.x_cg, if powered { PowerState::On } else { PowerState::Off });
         Ok(AeroCoefficients { axial: c.cd0, normal_slope: c.cn_alpha, cp: c.x_cp, pitch_damping: c.cmq, roll_damping: c.clp })
+    }
+    fn center_of_pressure(&self, flow: &Flow<D>, _powered: bool) -> Result<D, EvalError> {
+        Ok(self.model.center_of_pressure(flow.mach, flow_condition(flow).reynolds_per_metre()))
     }
     fn flutter_speed(&self, air: &Air<D>) -> Option<D> {
         let f = self.flutter?;
@@ -277,6 +284,9 @@ impl<D: Scalar> Aerodynamics<D> for AssembledVehicle<D> {
     }
     fn coefficients(&self, flow: &Flow<D>, powered: bool) -> Result<AeroCoefficients<D>, EvalError> {
         self.aero.coefficients(flow, powered)
+    }
+    fn center_of_pressure(&self, flow: &Flow<D>, powered: bool) -> Result<D, EvalError> {
+        self.aero.center_of_pressure(flow, powered)
     }
     fn flutter_speed(&self, air: &Air<D>) -> Option<D> {
         self.aero.flutter_speed(air)
