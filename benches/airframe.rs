@@ -1,13 +1,17 @@
 //! Airframe speed targets: one complete aerodynamic evaluation at one flow condition
-//! (<= 2 us) and the mass build-up (<= 5 us).
+//! (<= 2 us) and the mass build-up (<= 5 us), in process CPU time (benches/cpu_time.rs).
 
+#[path = "cpu_time.rs"]
+mod cpu_time;
+
+use cpu_time::CpuTime;
 use criterion::{Criterion, criterion_group, criterion_main};
 use karman::aero::{AeroModel, FlowCondition, PowerState};
 use karman::structures::mass::{AirframeDesign, build_vehicle};
 use karman::structures::{AirframeFile, MaterialDb};
 use std::hint::black_box;
 
-fn bench(c: &mut Criterion) {
+fn bench(c: &mut Criterion<CpuTime>) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let file = AirframeFile::load(root.join("problems/validation/uxo.toml")).unwrap();
     let db = MaterialDb::load(root.join("data/materials.toml")).unwrap();
@@ -29,5 +33,9 @@ fn bench(c: &mut Criterion) {
     c.bench_function("mass_properties_at_state", |b| b.iter(|| mass.properties(black_box(&s)).unwrap().x_cg));
 }
 
-criterion_group!(benches, bench);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().with_measurement(CpuTime);
+    targets = bench
+}
 criterion_main!(benches);

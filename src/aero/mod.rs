@@ -150,6 +150,10 @@ pub struct AeroModel<D> {
     // damping
     pub(crate) fin_roll_integral: D,
     pub(crate) roll_reference: D,
+    /// Tip Mach-cone parameter `c_t^2 / (4 A_f)` and planform scale `4 A_f / A_ref` of the
+    /// supersonic fin slope (Eqs. 13-14).
+    pub(crate) fin_tip_k: D,
+    pub(crate) fin_sup_scale: D,
     /// Single-fin slope and its Mach slope at the ends of the transonic bridge.
     pub(crate) fin_bridge: [D; 4],
 }
@@ -300,6 +304,8 @@ impl<D: Scalar> AeroModel<D> {
             cf_rough,
             fin_roll_integral,
             roll_reference: a_ref * g.diameter * g.diameter,
+            fin_tip_k: f.tip_chord * f.tip_chord / (fin_area * 4.0),
+            fin_sup_scale: fin_area / a_ref * 4.0,
             fin_bridge: [D::zero(); 4],
         };
         model.fin_bridge = model.fin_bridge_ends();

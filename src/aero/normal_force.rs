@@ -98,9 +98,8 @@ impl<D: Scalar> AeroModel<D> {
         let m1 = m * m;
         let e = elliptic_e_complementary(m1);
         let g = m * (std::f64::consts::PI / 2.0) / e;
-        let k = self.fin_tip_chord * self.fin_tip_chord / (self.fin_area * 4.0);
+        let (k, scale) = (self.fin_tip_k, self.fin_sup_scale);
         let tip = (k / beta + 1.0).recip();
-        let scale = self.fin_area / self.ref_area * 4.0;
         let f = beta.recip() * g * tip * scale;
         if !slope {
             return (f, D::zero());

@@ -170,12 +170,26 @@ pub struct FreeFlight<'a, D, A> {
     /// The force state at the end of the last trial step and where (time, state): the
     /// observers of an accepted step evaluate the path quantities there again.
     step_end: RefCell<Option<(D, [D; STATE_6DOF], ForceState<D>)>>,
+    // the vehicle's constants, read once
+    reference_area: D,
+    reference_length: D,
+    nozzle_exit_position: D,
+    nozzle_exit_radius: D,
 }
 
 impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
     /// Free flight of `vehicle` in `env`, powered or coasting.
     pub fn new(vehicle: &'a Vehicle<'a, D>, env: &'a Environment<'a, A>, powered: bool) -> Self {
-        FreeFlight { vehicle, env, powered, step_end: RefCell::new(None) }
+        FreeFlight {
+            vehicle,
+            env,
+            powered,
+            step_end: RefCell::new(None),
+            reference_area: vehicle.aero.reference_area(),
+            reference_length: vehicle.aero.reference_length(),
+            nozzle_exit_position: vehicle.propulsion.nozzle_exit_position(),
+            nozzle_exit_radius: vehicle.propulsion.nozzle_exit_radius(),
+        }
     }
 
     /// [`FreeFlight::force_state`], from the kept step-end state when `(t, y)` is that state
@@ -198,8 +212,9 @@ impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
         let vr = [y[3] - we, y[4] - wn, y[5]];
         let u: [D; 3] = std::array::from_fn(|j| k[0][j] * vr[0] + k[1][j] * vr[1] + k[2][j] * vr[2]);
         // Offsets keep the square roots smooth at zero (vertical flight in calm air).
-        let speed = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + 1e-12).sqrt();
-        let lateral = (u[0] * u[0] + u[1] * u[1] + 1e-18).sqrt();
+        let u01 = u[0] * u[0] + u[1] * u[1];
+        let speed = (u01 + u[2] * u[2] + 1e-12).sqrt();
+        let lateral = (u01 + 1e-18).sqrt();
         let alpha = lateral.atan2(u[2]);
         let mach = speed / air.speed_of_sound;
         Ok(FlowState { air, rotation: k, body_airspeed: u, speed, alpha, mach })
@@ -229,19 +244,19 @@ impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
     /// Translational acceleration, inertial, m/s^2, and body angular acceleration, rad/s^2.
     pub fn accelerations(&self, y: &[D], fs: &ForceState<D>) -> ([D; 3], [D; 3]) {
         let c = &fs.coefficients;
-        let s_ref = self.vehicle.aero.reference_area();
-        let d_ref = self.vehicle.aero.reference_length();
+        let (s_ref, d_ref) = (self.reference_area, self.reference_length);
         let u = fs.body_airspeed;
         // Eq. (4): forces along -u scaled so that |F| = q S C at the given incidence.
-        let kf = fs.air.density * fs.speed * s_ref * 0.5;
+        let rvs = fs.air.density * fs.speed * s_ref;
+        let kf = rvs * 0.5;
         let kn = -kf * c.normal_slope;
         let f = [kn * u[0], kn * u[1], -kf * c.axial * u[2] + fs.thrust];
         let arm = fs.mass.cg - c.cp; // CP relative to CG along body axis 3
         let w = [y[10], y[11], y[12]];
-        let kd = fs.air.density * fs.speed * s_ref * d_ref * d_ref * 0.25;
+        let kd = rvs * d_ref * d_ref * 0.25;
         let mdot = if self.powered { fs.mass.mass_rate } else { D::zero() };
-        let l_ne = self.vehicle.propulsion.nozzle_exit_position() - fs.mass.cg;
-        let r_e = self.vehicle.propulsion.nozzle_exit_radius();
+        let l_ne = self.nozzle_exit_position - fs.mass.cg;
+        let r_e = self.nozzle_exit_radius;
         let (it, ia) = (fs.mass.inertia_transverse, fs.mass.inertia_axial);
         // Eq. (5): aerodynamic, damping, jet-damping and inertia-rate moments, Euler's equations.
         let jet_t = mdot * l_ne * l_ne;
