@@ -167,15 +167,15 @@ impl<D: Scalar> HermiteCurve<D> {
     /// Append a knot `(x, y, dy/dx)`; `x` must exceed the last knot's (real parts). A knot at
     /// the same abscissa replaces the last one (a phase boundary recorded twice).
     pub fn push(&mut self, x: D, y: D, slope: D) {
-        if let Some(last) = self.x.last() {
-            if x.val() <= last.val() {
-                let n = self.x.len() - 1;
-                self.x[n] = x;
-                self.y[n] = y;
-                self.slope[n] = slope;
-                self.xr[n] = x.val();
-                return;
-            }
+        if let Some(&last) = self.xr.last()
+            && x.val() <= last
+        {
+            let n = self.x.len() - 1;
+            self.x[n] = x;
+            self.y[n] = y;
+            self.slope[n] = slope;
+            self.xr[n] = x.val();
+            return;
         }
         self.xr.push(x.val());
         self.x.push(x);

@@ -159,6 +159,9 @@ pub struct FlowState<D> {
     pub mach: D,
 }
 
+/// Time, state and force state at the end of a trial step.
+type StepEnd<D> = (D, [D; STATE_6DOF], ForceState<D>);
+
 /// 6-DOF free flight (powered or coasting), Eqs. (1)-(6).
 pub struct FreeFlight<'a, D, A> {
     /// Vehicle.
@@ -169,7 +172,7 @@ pub struct FreeFlight<'a, D, A> {
     pub powered: bool,
     /// The force state at the end of the last trial step and where (time, state): the
     /// observers of an accepted step evaluate the path quantities there again.
-    step_end: RefCell<Option<(D, [D; STATE_6DOF], ForceState<D>)>>,
+    step_end: RefCell<Option<StepEnd<D>>>,
     // the vehicle's constants, read once
     reference_area: D,
     reference_length: D,
@@ -195,10 +198,11 @@ impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
     /// [`FreeFlight::force_state`], from the kept step-end state when `(t, y)` is that state
     /// (the same inputs give the same outputs: no approximation).
     pub fn force_state_cached(&self, t: D, y: &[D]) -> Result<ForceState<D>, EvalError> {
-        if let Some((te, ye, fs)) = &*self.step_end.borrow() {
-            if *te == t && ye[..] == *y {
-                return Ok(*fs);
-            }
+        if let Some((te, ye, fs)) = &*self.step_end.borrow()
+            && *te == t
+            && ye[..] == *y
+        {
+            return Ok(*fs);
         }
         self.force_state(t, y)
     }
