@@ -154,26 +154,30 @@ pub struct HermiteCurve<D> {
     x: Vec<D>,
     y: Vec<D>,
     slope: Vec<D>,
+    /// Real parts of `x` (the interval search reads these, contiguous).
+    xr: Vec<f64>,
 }
 
 impl<D: Scalar> HermiteCurve<D> {
     /// An empty curve; knots are added in increasing `x` with [`HermiteCurve::push`].
     pub fn new() -> Self {
-        HermiteCurve { x: Vec::new(), y: Vec::new(), slope: Vec::new() }
+        HermiteCurve { x: Vec::new(), y: Vec::new(), slope: Vec::new(), xr: Vec::new() }
     }
 
     /// Append a knot `(x, y, dy/dx)`; `x` must exceed the last knot's (real parts). A knot at
     /// the same abscissa replaces the last one (a phase boundary recorded twice).
     pub fn push(&mut self, x: D, y: D, slope: D) {
-        if let Some(last) = self.x.last() {
-            if x.val() <= last.val() {
-                let n = self.x.len() - 1;
-                self.x[n] = x;
-                self.y[n] = y;
-                self.slope[n] = slope;
-                return;
-            }
+        if let Some(&last) = self.xr.last()
+            && x.val() <= last
+        {
+            let n = self.x.len() - 1;
+            self.x[n] = x;
+            self.y[n] = y;
+            self.slope[n] = slope;
+            self.xr[n] = x.val();
+            return;
         }
+        self.xr.push(x.val());
         self.x.push(x);
         self.y.push(y);
         self.slope.push(slope);
@@ -186,6 +190,7 @@ impl<D: Scalar> HermiteCurve<D> {
         match self.x.last() {
             Some(&x) => {
                 self.x.push(x);
+                self.xr.push(x.val());
                 self.y.push(y);
                 self.slope.push(slope);
             }
@@ -220,7 +225,7 @@ impl<D: Scalar> HermiteCurve<D> {
     /// limit at a break at `end`; `x` may lie a rounding error beyond it).
     pub fn eval_before(&self, x: D, end: f64) -> D {
         let n = self.x.len();
-        let j = self.x.partition_point(|k| k.val() < end);
+        let j = self.xr.partition_point(|&k| k < end);
         if n < 2 || j == 0 || j >= n {
             return self.eval(x);
         }
@@ -234,13 +239,13 @@ impl<D: Scalar> HermiteCurve<D> {
             return D::zero();
         }
         let xv = x.val();
-        if n == 1 || xv <= self.x[0].val() {
+        if n == 1 || xv <= self.xr[0] {
             return self.y[0];
         }
-        if xv >= self.x[n - 1].val() {
+        if xv >= self.xr[n - 1] {
             return self.y[n - 1];
         }
-        let i = self.x.partition_point(|k| k.val() <= xv).clamp(1, n - 1) - 1;
+        let i = self.xr.partition_point(|&k| k <= xv).clamp(1, n - 1) - 1;
         self.cubic(i, x)
     }
 

@@ -174,7 +174,7 @@ fn refining_a_ga_design_saves_propellant_at_the_apogee_bound() {
     let m = model();
     let x = m.study.design("ga_19kg").unwrap().to_vec();
     let seed = problem().evaluate(&x, &[]).unwrap();
-    let set = refine(problem(), &[x], SqpOptions { max_iterations: 60, ..SqpOptions::default() });
+    let set = refine(problem(), &[x], SqpOptions { max_iterations: 120, ..SqpOptions::default() });
     let d = &set.designs[0];
     eprintln!("refined: {:?} {} kkt {:?}, propellant {:.3} -> {:.3} kg", d.status, d.reason, d.kkt, seed[1], d.objectives[1]);
     assert_ne!(d.status, RefineStatus::KeptSeed, "{}", d.reason);

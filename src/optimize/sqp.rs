@@ -314,6 +314,9 @@ impl Sqp {
         let mut message = String::new();
         let mut iterations = 0;
         let mut stall = 0;
+        // the best iterate feasible to the acceptable tolerance, returned when the run stops
+        // short of convergence at a worse or infeasible one
+        let mut best: Option<(Point, Mult, Kkt)> = None;
         for k in 0..=o.max_iterations {
             iterations = k;
             let (slo, shi) = ctx.step_limits(&pt.z);
@@ -339,6 +342,9 @@ impl Sqp {
             };
             mult = multipliers(&sol, &ctx.lo, &ctx.hi);
             kkt = self.residuals(ctx, &pt, &d, &mult);
+            if kkt.feasibility <= o.acceptable_tolerance && best.as_ref().is_none_or(|(b, _, _)| pt.f < b.f) {
+                best = Some((pt.clone(), mult.clone(), kkt));
+            }
             let mut row = Iteration {
                 iteration: k,
                 objective: pt.raw[0],
@@ -470,6 +476,13 @@ impl Sqp {
         }
         if status == SqpStatus::MaxIterations {
             message = format!("{} iterations", o.max_iterations);
+        }
+        if !matches!(status, SqpStatus::Converged | SqpStatus::Acceptable)
+            && let Some((bp, bm, bk)) = best
+            && (kkt.feasibility > o.acceptable_tolerance || bp.f < pt.f)
+        {
+            message = format!("{message}; the best feasible iterate is returned");
+            return self.finish(ctx, bp, bm, bk, status, message, iterations, log);
         }
         self.finish(ctx, pt, mult, kkt, status, message, iterations, log)
     }

@@ -9,6 +9,7 @@ use super::vehicle::{AeroCoefficients, Aerodynamics, Air, AtmosphereModel, Flow,
 use crate::error::EvalError;
 use crate::interp::{Curve, Extrapolation};
 use crate::scalar::Scalar;
+use std::cell::RefCell;
 
 /// Earth's rotation rate, rad/s.
 pub const EARTH_RATE: f64 = 7.292_115e-5;
@@ -116,6 +117,7 @@ pub fn attitude_along(dir: [f64; 3]) -> [f64; 4] {
 
 /// Everything the forces depend on at one state: shared by the right-hand side and the
 /// flight's path diagnostics.
+#[derive(Debug, Clone, Copy)]
 pub struct ForceState<D> {
     /// Air at the vehicle.
     pub air: Air<D>,
@@ -141,6 +143,25 @@ pub struct ForceState<D> {
     pub rotation: [[D; 3]; 3],
 }
 
+/// Air, attitude and airspeed at one state (no mass or aerodynamics).
+pub struct FlowState<D> {
+    /// Air at the vehicle.
+    pub air: Air<D>,
+    /// Body-to-inertial rotation.
+    pub rotation: [[D; 3]; 3],
+    /// Body-frame airspeed components, m/s.
+    pub body_airspeed: [D; 3],
+    /// Airspeed, m/s.
+    pub speed: D,
+    /// Total angle of attack, rad.
+    pub alpha: D,
+    /// Mach number.
+    pub mach: D,
+}
+
+/// Time, state and force state at the end of a trial step.
+type StepEnd<D> = (D, [D; STATE_6DOF], ForceState<D>);
+
 /// 6-DOF free flight (powered or coasting), Eqs. (1)-(6).
 pub struct FreeFlight<'a, D, A> {
     /// Vehicle.
@@ -152,14 +173,71 @@ pub struct FreeFlight<'a, D, A> {
     /// End of the powered segment being integrated, s: a thrust discontinuity whose left limit
     /// applies at it (infinite when the segment ends at burnout).
     pub segment_end: f64,
+    /// The force state at the end of the last trial step and where (time, state): the
+    /// observers of an accepted step evaluate the path quantities there again.
+    step_end: RefCell<Option<StepEnd<D>>>,
+    // the vehicle's constants, read once
+    reference_area: D,
+    reference_length: D,
+    nozzle_exit_position: D,
+    nozzle_exit_radius: D,
 }
 
-impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
+impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
+    /// Free flight of `vehicle` in `env`, powered or coasting.
+    pub fn new(vehicle: &'a Vehicle<'a, D>, env: &'a Environment<'a, A>, powered: bool) -> Self {
+        FreeFlight {
+            vehicle,
+            env,
+            powered,
+            segment_end: f64::INFINITY,
+            step_end: RefCell::new(None),
+            reference_area: vehicle.aero.reference_area(),
+            reference_length: vehicle.aero.reference_length(),
+            nozzle_exit_position: vehicle.propulsion.nozzle_exit_position(),
+            nozzle_exit_radius: vehicle.propulsion.nozzle_exit_radius(),
+        }
+    }
+
+    /// The same flight with its powered segment ending at the thrust discontinuity `end`.
+    pub fn ending_at(mut self, end: f64) -> Self {
+        self.segment_end = end;
+        self
+    }
+
+    /// [`FreeFlight::force_state`], from the kept step-end state when `(t, y)` is that state
+    /// (the same inputs give the same outputs: no approximation).
+    pub fn force_state_cached(&self, t: D, y: &[D]) -> Result<ForceState<D>, EvalError> {
+        if let Some((te, ye, fs)) = &*self.step_end.borrow()
+            && *te == t
+            && ye[..] == *y
+        {
+            return Ok(*fs);
+        }
+        self.force_state(t, y)
+    }
+
+    /// Air, attitude and airspeed at the state `y`: the part of [`FreeFlight::force_state`]
+    /// that needs neither the vehicle's mass nor its aerodynamics.
+    pub fn flow_state(&self, y: &[D]) -> Result<FlowState<D>, EvalError> {
+        let air = self.env.atmosphere.air(y[2] + self.env.site_altitude)?;
+        let k = rotation(&y[6..10]);
+        let (we, wn) = self.env.wind.at(y[2]);
+        let vr = [y[3] - we, y[4] - wn, y[5]];
+        let u: [D; 3] = std::array::from_fn(|j| k[0][j] * vr[0] + k[1][j] * vr[1] + k[2][j] * vr[2]);
+        // Offsets keep the square roots smooth at zero (vertical flight in calm air).
+        let u01 = u[0] * u[0] + u[1] * u[1];
+        let speed = (u01 + u[2] * u[2] + 1e-12).sqrt();
+        let lateral = (u01 + 1e-18).sqrt();
+        let alpha = lateral.atan2(u[2]);
+        let mach = speed / air.speed_of_sound;
+        Ok(FlowState { air, rotation: k, body_airspeed: u, speed, alpha, mach })
+    }
+
     /// Evaluate the force-relevant state at `(t, y)`.
     pub fn force_state(&self, t: D, y: &[D]) -> Result<ForceState<D>, EvalError> {
-        let alt = y[2] + self.env.site_altitude;
-        let air = self.env.atmosphere.air(alt)?;
-        let gravity = self.env.atmosphere.gravity(alt)?;
+        let FlowState { air, rotation: k, body_airspeed: u, speed, alpha, mach } = self.flow_state(y)?;
+        let gravity = self.env.atmosphere.gravity(y[2] + self.env.site_altitude)?;
         let mass = self.vehicle.mass.mass_state(t)?;
         let thrust = if !self.powered {
             D::zero()
@@ -168,42 +246,44 @@ impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
         } else {
             self.vehicle.propulsion.thrust(t, air.pressure)
         };
-        let k = rotation(&y[6..10]);
-        let (we, wn) = self.env.wind.at(y[2]);
-        let vr = [y[3] - we, y[4] - wn, y[5]];
-        let u: [D; 3] = std::array::from_fn(|j| k[0][j] * vr[0] + k[1][j] * vr[1] + k[2][j] * vr[2]);
-        // Offsets keep the square roots smooth at zero (vertical flight in calm air).
-        let speed = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + 1e-12).sqrt();
-        let lateral = (u[0] * u[0] + u[1] * u[1] + 1e-18).sqrt();
-        let alpha = lateral.atan2(u[2]);
-        let mach = speed / air.speed_of_sound;
         let flow = Flow { mach, alpha, speed, air, x_cg: mass.cg };
         let coefficients = self.vehicle.aero.coefficients(&flow, self.powered)?;
         let dynamic_pressure = air.density * speed * speed * 0.5;
         Ok(ForceState { air, gravity, mass, thrust, speed, mach, alpha, dynamic_pressure, coefficients, body_airspeed: u, rotation: k })
     }
 
+    /// Static margin at `(t, y)`, calibres: the CP alone from the aerodynamics.
+    pub fn static_margin(&self, t: D, y: &[D]) -> Result<D, EvalError> {
+        let fl = self.flow_state(y)?;
+        let x_cg = self.vehicle.mass.mass_state(t)?.cg;
+        let flow = Flow { mach: fl.mach, alpha: fl.alpha, speed: fl.speed, air: fl.air, x_cg };
+        let cp = self.vehicle.aero.center_of_pressure(&flow, self.powered)?;
+        Ok((cp - x_cg) / self.vehicle.aero.reference_length())
+    }
+
     /// Translational acceleration, inertial, m/s^2, and body angular acceleration, rad/s^2.
     pub fn accelerations(&self, y: &[D], fs: &ForceState<D>) -> ([D; 3], [D; 3]) {
         let c = &fs.coefficients;
-        let s_ref = self.vehicle.aero.reference_area();
-        let d_ref = self.vehicle.aero.reference_length();
+        let (s_ref, d_ref) = (self.reference_area, self.reference_length);
         let u = fs.body_airspeed;
         // Eq. (4): forces along -u scaled so that |F| = q S C at the given incidence.
-        let kf = fs.air.density * fs.speed * s_ref * 0.5;
-        let f = [-kf * c.normal_slope * u[0], -kf * c.normal_slope * u[1], -kf * c.axial * u[2] + fs.thrust];
+        let rvs = fs.air.density * fs.speed * s_ref;
+        let kf = rvs * 0.5;
+        let kn = -kf * c.normal_slope;
+        let f = [kn * u[0], kn * u[1], -kf * c.axial * u[2] + fs.thrust];
         let arm = fs.mass.cg - c.cp; // CP relative to CG along body axis 3
         let w = [y[10], y[11], y[12]];
-        let kd = fs.air.density * fs.speed * s_ref * d_ref * d_ref * 0.25;
+        let kd = rvs * d_ref * d_ref * 0.25;
         let mdot = if self.powered { fs.mass.mass_rate } else { D::zero() };
-        let l_ne = self.vehicle.propulsion.nozzle_exit_position() - fs.mass.cg;
-        let r_e = self.vehicle.propulsion.nozzle_exit_radius();
+        let l_ne = self.nozzle_exit_position - fs.mass.cg;
+        let r_e = self.nozzle_exit_radius;
         let (it, ia) = (fs.mass.inertia_transverse, fs.mass.inertia_axial);
         // Eq. (5): aerodynamic, damping, jet-damping and inertia-rate moments, Euler's equations.
         let jet_t = mdot * l_ne * l_ne;
         let jet_a = mdot * r_e * r_e * 0.5;
-        let m0 = -arm * f[1] + kd * c.pitch_damping * w[0] + jet_t * w[0] - fs.mass.inertia_transverse_rate * w[0];
-        let m1 = arm * f[0] + kd * c.pitch_damping * w[1] + jet_t * w[1] - fs.mass.inertia_transverse_rate * w[1];
+        let kq = kd * c.pitch_damping;
+        let m0 = -arm * f[1] + kq * w[0] + jet_t * w[0] - fs.mass.inertia_transverse_rate * w[0];
+        let m1 = arm * f[0] + kq * w[1] + jet_t * w[1] - fs.mass.inertia_transverse_rate * w[1];
         let m2 = kd * c.roll_damping * w[2] + jet_a * w[2] - fs.mass.inertia_axial_rate * w[2];
         let wdot = [(m0 - w[1] * w[2] * (ia - it)) / it, (m1 - w[2] * w[0] * (it - ia)) / it, m2 / ia];
         let k = &fs.rotation;
@@ -212,6 +292,17 @@ impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
         let m = fs.mass.mass;
         let a = [fi[0] / m + cor[0], fi[1] / m + cor[1], fi[2] / m - fs.gravity + cor[2]];
         (a, wdot)
+    }
+}
+
+impl<D: Scalar, A: AtmosphereModel<D>> FreeFlight<'_, D, A> {
+    /// The state's rate from its force state, Eqs. (1)-(6).
+    fn write_rates(&self, y: &[D], fs: &ForceState<D>, dy: &mut [D]) {
+        let (a, wdot) = self.accelerations(y, fs);
+        dy[..3].copy_from_slice(&y[3..6]);
+        dy[3..6].copy_from_slice(&a);
+        quaternion_rate(&y[6..10], &y[10..13], &mut dy[6..10]);
+        dy[10..13].copy_from_slice(&wdot);
     }
 }
 
@@ -231,11 +322,15 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for FreeF
     }
     fn rhs(&self, t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
         let fs = self.force_state(t, y)?;
-        let (a, wdot) = self.accelerations(y, &fs);
-        dy[..3].copy_from_slice(&y[3..6]);
-        dy[3..6].copy_from_slice(&a);
-        quaternion_rate(&y[6..10], &y[10..13], &mut dy[6..10]);
-        dy[10..13].copy_from_slice(&wdot);
+        self.write_rates(y, &fs, dy);
+        Ok(())
+    }
+    fn rhs_step_end(&self, t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
+        let fs = self.force_state(t, y)?;
+        self.write_rates(y, &fs, dy);
+        let mut ye = [D::zero(); STATE_6DOF];
+        ye.copy_from_slice(y);
+        *self.step_end.borrow_mut() = Some((t, ye, fs));
         Ok(())
     }
     fn event_count(&self) -> usize {
