@@ -368,8 +368,6 @@ impl<D: Scalar> EngineOde<'_, D> {
             let rate = p.regression.rate(mox / port.port_area, d.grain.length)?;
             Ok((rate * port.burning_area * p.fuel_density, rate))
         };
-        // A trial step may pass liquid depletion before the event is located: the feed is
-        // then vapour, so the right-hand side stays defined past the event.
         let liquid = self.phase == TankPhase::Liquid;
         let injector = Injector { model: p.injector_model, discharge_coefficient: 1.0, orifice_count: 1, orifice_diameter: (4.0 / PI).sqrt() };
         let vapour = if liquid { None } else { Some(self.vapour_orifice.vapour_upstream(ts.temperature, ts.n2o_mass)?) };
@@ -586,20 +584,20 @@ pub fn simulate<D: Scalar>(
         t = res.t;
         y = res.y;
         first_step = res.last_step;
+        let depleted = res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid;
         if res.end != PhaseEnd::EndTime {
             // the event knot, with the event's dual time and state
             ode.rate(&y, &mut dy).or_else(|_| {
                 dy.iter_mut().for_each(|v| *v = D::zero());
                 Ok::<(), EvalError>(())
             })?;
-            let depleted = res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid;
             match knot(&ode, &y, &dy) {
                 Ok((v, s)) => push(&mut curves, t, &v, &s),
                 Err(e) if depleted => return Err(e),
                 Err(_) => {}
             }
         }
-        if res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid {
+        if depleted {
             // Liquid depletion: the feed switches to vapour and the flows, pressures and thrust
             // jump; the curves carry the jump (left limit above, right limit here, Eq. 10).
             ode.phase = TankPhase::Vapour;
@@ -610,8 +608,11 @@ pub fn simulate<D: Scalar>(
             }
         }
         match res.end {
-            PhaseEnd::Event(0) if depletion.is_none() => depletion = Some(t),
-            PhaseEnd::Event(0) => {}
+            PhaseEnd::Event(0) => {
+                if depleted {
+                    depletion = Some(t);
+                }
+            }
             PhaseEnd::Event(1) => {
                 end = BurnEnd::FuelBurnout;
                 break;

@@ -282,35 +282,31 @@ const ANCHOR_PASSES: usize = 6;
 /// iteration). The certificate is then that of the model at the refined design itself.
 fn refine_anchored(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> crate::optimize::Refined {
     let model = problem.model();
-    let mut x = seed.to_vec();
-    let mut best: Option<crate::optimize::Refined> = None;
-    for _ in 0..ANCHOR_PASSES {
-        if let Err(e) = model.anchor_at(&x) {
+    // one pass: SQP on the model anchored at `x`
+    let pass = |x: &[f64]| model.anchor_at(x).map(|()| refiner.refine_one(problem, x));
+    // a pass starting at a KKT point (or stopping short of one) ends the passes
+    let done = |r: &crate::optimize::Refined| r.status == RefineStatus::Improved || r.sqp.as_ref().is_some_and(|s| s.iterations <= 1);
+    let mut best = match pass(seed) {
+        Ok(r) => r,
+        Err(e) => {
             model.clear_anchor();
-            let mut r = refiner.refine_one(problem, &x);
+            let mut r = refiner.refine_one(problem, seed);
             r.reason = format!("cannot anchor the step schedules: {e}; {}", r.reason);
             return r;
         }
-        let r = refiner.refine_one(problem, &x);
-        let done = r.status == RefineStatus::Improved || r.sqp.as_ref().is_some_and(|s| s.iterations <= 1);
-        if r.status == RefineStatus::KeptSeed {
-            if best.is_none() {
-                best = Some(r);
-            }
+    };
+    for _ in 1..ANCHOR_PASSES {
+        if best.status != RefineStatus::Refined || done(&best) {
             break;
         }
-        x = r.x.clone();
-        best = Some(match best.take() {
+        match pass(&best.x) {
             // the first pass's seed stays the seed of the record
-            Some(b) if b.status != RefineStatus::KeptSeed => crate::optimize::Refined { seed: b.seed, seed_objectives: b.seed_objectives, ..r },
-            _ => r,
-        });
-        if done {
-            break;
+            Ok(r) if r.status != RefineStatus::KeptSeed => best = crate::optimize::Refined { seed: best.seed, seed_objectives: best.seed_objectives, ..r },
+            _ => break,
         }
     }
     model.clear_anchor();
-    best.unwrap_or_else(|| refiner.refine_one(problem, seed))
+    best
 }
 
 /// Refine designs of a run's front (`indices` into `front.json`, or `count` spread ones) and
