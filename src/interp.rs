@@ -331,6 +331,22 @@ mod tests {
     }
 
     #[test]
+    fn hermite_break_holds_both_limits() {
+        // y = x on [0, 1], then a jump to y = 3 - x on [1, 2]
+        let mut c = HermiteCurve::<f64>::new();
+        c.push(0.0, 0.0, 1.0);
+        c.push(1.0, 1.0, 1.0);
+        c.push_break(2.0, -1.0);
+        c.push(2.0, 1.0, -1.0);
+        assert!((c.eval(0.5) - 0.5).abs() < 1e-14 && (c.eval(1.5) - 1.5).abs() < 1e-14);
+        // at the break: the right limit by eval, the left limit by eval_before (also a
+        // rounding error past it)
+        assert!((c.eval(1.0) - 2.0).abs() < 1e-14);
+        assert!((c.eval_before(1.0, 1.0) - 1.0).abs() < 1e-14);
+        assert!((c.eval_before(1.0 + 1e-13, 1.0) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn rejects_bad_tables() {
         assert!(Curve::new("drag", vec![0.0, 0.5, 0.4], vec![1.0, 1.0, 1.0]).is_err());
         assert!(Curve::new("drag", vec![0.0], vec![1.0]).is_err());
