@@ -182,7 +182,7 @@ impl FlightFn {
         let r = fly_scheduled(&v, &TestAtmosphere, &self.wind, &launch(self.elevation), None, &self.options, sched)?;
         assert_eq!(r.outcome, FlightOutcome::Completed);
         let ap = r.apogee.unwrap();
-        Ok(vec![
+        let mut out = vec![
             ap.altitude,
             ap.time,
             r.rail_exit.unwrap().speed,
@@ -191,7 +191,11 @@ impl FlightFn {
             r.max_static_margin.unwrap().value,
             r.max_dynamic_pressure.unwrap().value,
             r.burnout.unwrap().altitude,
-        ])
+        ];
+        if let Some(w) = r.stability_window_end {
+            out.extend([w.time, w.altitude, r.coast_static_margin.unwrap().max.value]);
+        }
+        Ok(out)
     }
 }
 
@@ -249,7 +253,19 @@ fn six_dof_at_zero_incidence_matches_point_mass() {
     assert!((y2[0] - y[0]).abs() / y[0] < 1e-4);
 }
 
-const NAMES: [&str; 8] = ["apogee", "t_apogee", "rail exit speed", "max Mach", "min SM", "max SM", "max q", "burnout altitude"];
+const NAMES: [&str; 11] = [
+    "apogee",
+    "t_apogee",
+    "rail exit speed",
+    "max Mach",
+    "min SM",
+    "max SM",
+    "max q",
+    "burnout altitude",
+    "stability window end time",
+    "stability window end altitude",
+    "coast max SM",
+];
 
 /// Entries that are negligible against their row's largest (or the output itself) are compared
 /// absolutely at that scale.
@@ -272,6 +288,46 @@ fn derivatives_through_events_match_finite_differences() {
     // Derivatives of the discrete map: finite differences of a replayed step schedule must match
     // the dual numbers to round-off, through rail exit, burnout, apogee and the path extrema.
     let mut f = FlightFn::adaptive(84.0, Wind::from_speed_bearing(4.0, 250.0), FlightOptions::default());
+    f.record(&X0);
+    let y0 = f.eval::<f64>(&X0).unwrap();
+    let c = check_derivatives(&f, &X0, 1e-6, 1e-6).unwrap();
+    let failures = mismatches(&c, &y0, 1e-6);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn stability_window_ends_where_the_dynamic_pressure_falls_through_the_gate() {
+    // A gate at half the peak dynamic pressure closes the window early in the coast, while
+    // the margin still rises as the Mach number falls: there q = rho V^2 / 2 (calm air, the
+    // test atmosphere) equals the gate, the coast's largest margin is the window end's, the
+    // window's extrema lie within the whole ascent's, and the window end's time, altitude and
+    // margin have exact derivatives (replayed map against central differences).
+    let mut whole = FlightOptions::default();
+    whole.stability_min_dynamic_pressure = 0.0;
+    let f0 = FlightFn::adaptive(84.0, Wind::Calm, whole);
+    let y_whole = f0.eval::<f64>(&X0).unwrap();
+    assert_eq!(y_whole.len(), 8, "no gate, no window end");
+    let mut gated = whole;
+    gated.stability_min_dynamic_pressure = 0.5 * y_whole[6];
+    let mut f = FlightFn::adaptive(84.0, Wind::Calm, gated);
+    let y = f.eval::<f64>(&X0).unwrap();
+    assert_eq!(y.len(), 11, "the window closes before apogee");
+    let (t_end, z_end) = (y[8], y[9]);
+    assert!(t_end < y[1] && z_end < y[0], "window end {t_end} s at {z_end} m, apogee {} s at {} m", y[1], y[0]);
+    // q at the window end from its state: re-fly to that time and read the speed
+    let motor = thrust_curve();
+    let masses = Masses { dry_mass: X0[0], dry_cg: X0[1], motor: motor.clone() };
+    let prop = ScaledMotor { motor, scale: X0[2] };
+    let aero = ScaledAero { table: drag_table(), drag_scale: X0[3], cp_shift: X0[4] };
+    let v = Vehicle { aero: &aero, mass: &masses, propulsion: &prop };
+    let r = fly(&v, &TestAtmosphere, &Wind::Calm, &launch(84.0), None, &gated).unwrap();
+    let w = r.stability_window_end.unwrap();
+    let air: Air<f64> = TestAtmosphere.air(w.altitude + 1400.0).unwrap();
+    let q = 0.5 * air.density * w.speed * w.speed;
+    assert!((q / gated.stability_min_dynamic_pressure - 1.0).abs() < 1e-9, "q at the window end {q} Pa, gate {}", gated.stability_min_dynamic_pressure);
+    assert!(w.time.val() > r.burnout.unwrap().time, "the window closes in the coast");
+    assert_eq!(r.coast_static_margin.unwrap().max.time, w.time, "the coast margin peaks at the window end");
+    assert!(y[4] >= y_whole[4] - 1e-12 && y[5] <= y_whole[5] + 1e-12, "window extrema within the whole ascent's");
     f.record(&X0);
     let y0 = f.eval::<f64>(&X0).unwrap();
     let c = check_derivatives(&f, &X0, 1e-6, 1e-6).unwrap();

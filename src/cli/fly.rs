@@ -77,6 +77,7 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
                 ex(&mut t, "  coast: min [cal]", Some(m.min));
                 ex(&mut t, "  coast: max [cal]", Some(m.max));
             }
+            ev(&mut t, "stability window end altitude [m]", r.stability_window_end, "altitude");
             ex(&mut t, "max flutter ratio V/V_f", r.max_flutter_ratio);
             if let Some((tl, e, n)) = r.landing {
                 t.row(["landing east/north [m]".to_string(), format!("{e:.1} / {n:.1}"), format!("{tl:.2}")]);

@@ -173,6 +173,9 @@ pub struct FreeFlight<'a, D, A> {
     /// End of the powered segment being integrated, s: a thrust discontinuity whose left limit
     /// applies at it (infinite when the segment ends at burnout).
     pub segment_end: f64,
+    /// Dynamic pressure, Pa, whose falling crossing is event 2 (the end of the stability
+    /// window, flight.md Eq. 7b); `None`: no such event.
+    pub stability_gate: Option<f64>,
     /// The force state at the end of the last trial step and where (time, state): the
     /// observers of an accepted step evaluate the path quantities there again.
     step_end: RefCell<Option<StepEnd<D>>>,
@@ -191,6 +194,7 @@ impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
             env,
             powered,
             segment_end: f64::INFINITY,
+            stability_gate: None,
             step_end: RefCell::new(None),
             reference_area: vehicle.aero.reference_area(),
             reference_length: vehicle.aero.reference_length(),
@@ -202,6 +206,12 @@ impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
     /// The same flight with its powered segment ending at the thrust discontinuity `end`.
     pub fn ending_at(mut self, end: f64) -> Self {
         self.segment_end = end;
+        self
+    }
+
+    /// The same flight with event 2 at the dynamic pressure `q` Pa, falling.
+    pub fn gated_at(mut self, q: Option<f64>) -> Self {
+        self.stability_gate = q;
         self
     }
 
@@ -334,13 +344,18 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for FreeF
         Ok(())
     }
     fn event_count(&self) -> usize {
-        2
+        3
     }
-    /// Events: 0 apogee (`v_up` falling), 1 ground. Burnout is not an event but the end time of
+    /// Events: 0 apogee (`v_up` falling), 1 ground, 2 the dynamic pressure falling through the
+    /// stability gate (constant 1 without a gate). Burnout is not an event but the end time of
     /// the powered phase, so no step straddles the kink in thrust.
     fn events(&self, _t: D, y: &[D], g: &mut [D]) {
         g[0] = y[5];
         g[1] = y[2];
+        g[2] = match self.stability_gate {
+            Some(q) => self.flow_state(y).map_or(D::one(), |f| f.air.density * f.speed * f.speed * 0.5 - q),
+            None => D::one(),
+        };
     }
     fn event_direction(&self, _k: usize) -> i8 {
         -1

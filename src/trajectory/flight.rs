@@ -76,6 +76,10 @@ pub struct FlightOptions {
     pub stop_at: StopAt,
     /// Record a trajectory sample at every step.
     pub record: bool,
+    /// The static-margin extrema cover the ascent until the dynamic pressure falls below this
+    /// in the coast, Pa (Eq. 7b; 0: the whole ascent). Above it the air exerts no moment worth
+    /// a margin, and the component build-up leaves its validity (rarefied flow near apogee).
+    pub stability_min_dynamic_pressure: f64,
 }
 
 impl Default for FlightOptions {
@@ -85,6 +89,7 @@ impl Default for FlightOptions {
             max_time: 3000.0,
             stop_at: StopAt::Apogee,
             record: false,
+            stability_min_dynamic_pressure: 100.0,
         }
     }
 }
@@ -197,14 +202,18 @@ pub struct FlightResult<D> {
     pub max_dynamic_pressure: Option<Extremum<D>>,
     /// Maximum acceleration magnitude over the ascent, m/s^2.
     pub max_acceleration: Option<Extremum<D>>,
-    /// Minimum static margin over the ascent after rail exit, calibres.
+    /// Minimum static margin over the stability window (rail exit until the dynamic pressure
+    /// falls below [`FlightOptions::stability_min_dynamic_pressure`] in the coast), calibres.
     pub min_static_margin: Option<Extremum<D>>,
-    /// Maximum static margin over the ascent after rail exit, calibres.
+    /// Maximum static margin over the stability window, calibres.
     pub max_static_margin: Option<Extremum<D>>,
     /// Static margin extrema over the powered ascent after rail exit (to burnout).
     pub powered_static_margin: Option<MarginRange<D>>,
-    /// Static margin extrema over the coast from burnout to apogee.
+    /// Static margin extrema over the coast part of the stability window (`None` when it
+    /// closes before burnout).
     pub coast_static_margin: Option<MarginRange<D>>,
+    /// When the stability window closed (`None`: it lasted to apogee).
+    pub stability_window_end: Option<EventPoint<D>>,
     /// Largest ratio of airspeed to fin flutter speed over the ascent (the worst point).
     pub max_flutter_ratio: Option<Extremum<D>>,
     /// Landing time and point (east, north), m.
@@ -250,6 +259,12 @@ impl<D: Scalar> Tracker<D> {
                 self.last[i] = q[i].val();
             }
         }
+    }
+
+    /// Stop tracking the static margin (the stability window has closed).
+    fn close_stability(&mut self) {
+        self.active[Q_SM_MIN] = false;
+        self.active[Q_SM_MAX] = false;
     }
 
     fn extremum(&self, i: usize, negate: bool) -> Option<Extremum<D>> {
@@ -342,7 +357,11 @@ fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
                 let (tp, qp) = at(theta, &mut y)?;
                 tr.offer(i, qp[i], tp, phase);
             }
-            tr.offer(i, q1[i], t1, phase);
+            if te == 1.0 {
+                // (a step cut short by an event: the caller offers the lifted event state,
+                // whose time carries the event's derivatives; the end at f64 theta does not)
+                tr.offer(i, q1[i], t1, phase);
+            }
             tr.rising[i] = s1 > 0.0;
             tr.last[i] = v1;
         }
@@ -501,6 +520,7 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
         max_static_margin: None,
         powered_static_margin: None,
         coast_static_margin: None,
+        stability_window_end: None,
         max_flutter_ratio: None,
         landing: None,
         steps: 0,
@@ -544,12 +564,23 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     let mut phase = if t.val() < tb.val() { Phase::Powered } else { Phase::Coast };
     let ff0 = FreeFlight::new(vehicle, env, phase == Phase::Powered);
     let q = quantities(&ff0, t, &y)?;
+    // the stability window (Eq. 7b) closes in the coast where the dynamic pressure falls
+    // below the gate; `gate` is `None` once it has closed
+    let mut gate = (options.stability_min_dynamic_pressure > 0.0).then_some(options.stability_min_dynamic_pressure);
+    let below = |q: &[D; NQ], gate: Option<f64>| gate.is_some_and(|g| q[Q_DYN].val() <= g);
+    if phase == Phase::Coast && below(&q, gate) {
+        trackers[1].close_stability();
+        gate = None;
+        result.stability_window_end = Some(event_point(t, &y));
+    }
     trackers[slot(phase)].offer_all(&q, t, phase);
     loop {
         let powered = phase == Phase::Powered;
         // a powered segment ends at the next thrust discontinuity, else at burnout
         let jump = if powered { jumps.iter().find(|j| j.val() > t.val() * (1.0 + 1e-12) && j.val() < tb.val()).copied() } else { None };
-        let ff = FreeFlight::new(vehicle, env, powered).ending_at(jump.map_or(f64::INFINITY, |j| j.val()));
+        let ff = FreeFlight::new(vehicle, env, powered)
+            .ending_at(jump.map_or(f64::INFINITY, |j| j.val()))
+            .gated_at(if powered { None } else { gate });
         let mut obs_err = None;
         let t_end = match jump {
             Some(j) if j.val() < options.max_time => j,
@@ -588,7 +619,20 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                 phase = Phase::Coast;
                 let ffc = FreeFlight::new(vehicle, env, false);
                 let q = quantities(&ffc, t, &y)?;
+                if below(&q, gate) {
+                    trackers[1].close_stability();
+                    gate = None;
+                    result.stability_window_end = Some(event_point(t, &y));
+                }
                 trackers[1].offer_all(&q, t, phase);
+            }
+            PhaseEnd::Event(2) => {
+                // the stability window closes: its end is a candidate for the margin extrema
+                let q = quantities(&ff, t, &y)?;
+                trackers[1].offer_all(&q, t, phase);
+                trackers[1].close_stability();
+                gate = None;
+                result.stability_window_end = Some(event_point(t, &y));
             }
             PhaseEnd::Event(0) => {
                 let q = quantities(&ff, t, &y)?;
@@ -720,6 +764,9 @@ fn validate(launch: &Launch, recovery: Option<&Recovery>, options: &FlightOption
     }
     if !(options.max_time > 0.0 && options.max_time.is_finite()) {
         return bad("maximum flight time, s", options.max_time, 0.0, f64::INFINITY);
+    }
+    if !(options.stability_min_dynamic_pressure >= 0.0 && options.stability_min_dynamic_pressure.is_finite()) {
+        return bad("stability_min_dynamic_pressure, Pa", options.stability_min_dynamic_pressure, 0.0, f64::INFINITY);
     }
     if let Some(r) = recovery {
         if !(r.drogue_drag_area > 0.0 && r.main_drag_area > 0.0 && r.drogue_delay >= 0.0 && r.main_altitude >= 0.0) {
