@@ -185,6 +185,27 @@ fn refining_a_ga_design_saves_propellant_at_the_apogee_bound() {
 }
 
 #[test]
+fn an_anchor_holds_only_for_the_thread_that_set_it() {
+    // the refinement anchors the shared model's step schedules; an NSGA-II run or another
+    // refinement on other threads must still see the adaptive model, bit for bit
+    let m = model();
+    let x = m.study.design("ga_19kg").unwrap().to_vec();
+    let mut xp = x.clone();
+    xp[2] *= 1.0 + 1e-3;
+    let adaptive = m.evaluate::<f64>(&xp).unwrap().responses;
+    m.anchor_at(&x).unwrap();
+    let anchored = m.evaluate::<f64>(&xp).unwrap().responses;
+    let other = std::thread::scope(|s| s.spawn(|| m.evaluate::<f64>(&xp).unwrap().responses).join().unwrap());
+    m.clear_anchor();
+    assert_eq!(other, adaptive, "another thread sees the adaptive model");
+    assert_ne!(anchored, adaptive, "this thread replays the anchor's schedules");
+    for (a, b) in anchored.iter().zip(&adaptive) {
+        assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "anchored {a} vs adaptive {b}");
+    }
+    assert_eq!(m.evaluate::<f64>(&xp).unwrap().responses, adaptive, "cleared");
+}
+
+#[test]
 #[ignore = "KNOWN, open: on the anchored model the SQP reaches a feasible design with 23 % less propellant (apogee, static margin, flutter, chamber fit active) but its stationarity residual stalls near 1 (11 active constraints and 8 active bounds in 19 variables); docs/study.md"]
 fn refining_one_design_gives_a_kkt_certificate_no_worse_than_its_seed() {
     let m = model();

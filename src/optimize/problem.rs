@@ -244,6 +244,13 @@ pub trait Problem: Sync {
         let m = self.spec().n_responses();
         central(|pp| self.evaluate(x, pp), p, m)
     }
+    /// Fix the model's internal discretisation (adaptive step schedules) at `x` for the
+    /// evaluations that follow: the SQP calls it at every new iterate, so that the responses
+    /// are one smooth function around the iterate and equal to the adaptive ones at it
+    /// (docs/optimisation.md section 3). Default: nothing to fix.
+    fn anchor(&self, _x: &[f64]) -> Result<(), EvalError> {
+        Ok(())
+    }
 }
 
 fn central(
@@ -274,6 +281,10 @@ pub trait Model: Sync {
     fn spec(&self) -> Spec;
     /// All responses (objectives, then constraints) at variables `x` and parameters `p`.
     fn responses<D: Scalar>(&self, x: &[D], p: &[D]) -> Result<Vec<D>, EvalError>;
+    /// [`Problem::anchor`]. Default: nothing to fix.
+    fn anchor(&self, _x: &[f64]) -> Result<(), EvalError> {
+        Ok(())
+    }
 }
 
 /// Adapter from a [`Model`] to a [`Problem`] with exact Jacobians by chunked forward mode
@@ -366,6 +377,9 @@ impl<M: Model> Problem for ModelProblem<M> {
         let (r, j) = ad::jacobian(&Wrt::Parameters { model: &self.model, x }, p)?;
         check_len(&r, m)?;
         Ok(j)
+    }
+    fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
+        self.model.anchor(x)
     }
 }
 
@@ -492,10 +506,12 @@ impl<'a, P: Problem + ?Sized> Scaled<'a, P> {
         }
         self.standardise(raw)
     }
-    /// Values and Jacobians at scaled point `z`.
+    /// Values and Jacobians at scaled point `z`, a new iterate: the problem is anchored there
+    /// first ([`Problem::anchor`]).
     pub fn jacobian(&self, z: &[f64]) -> Result<(StdValues, StdJacobian), EvalError> {
         self.jacobians.fetch_add(1, Ordering::Relaxed);
         let x = self.unscale(z);
+        self.problem.anchor(&x).map_err(|e| self.fail(e))?;
         let (raw, j) = self.problem.jacobian(&x, &self.p).map_err(|e| self.fail(e))?;
         if raw.len() != self.spec().n_responses() || j.nrows() != raw.len() || j.ncols() != x.len() {
             return Err(self.fail(EvalError::unphysical("optimize", "wrong Jacobian shape")));

@@ -68,6 +68,9 @@ impl<P: Problem + ?Sized> Problem for EpsilonProblem<'_, P> {
         let j = self.inner.parameter_jacobian(x, p)?;
         Ok(j.select_rows(self.order().iter()))
     }
+    fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
+        self.inner.anchor(x)
+    }
 }
 
 /// Outcome of refining one seed.

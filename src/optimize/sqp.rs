@@ -309,6 +309,8 @@ impl Sqp {
         let mut mu = 0.0_f64;
         let mut log = Vec::new();
         let mut mult = Mult { le: vec![0.0; me], li: vec![0.0; mi], nl: vec![0.0; n], nu: vec![0.0; n] };
+        // the multipliers of the certificate: the QP's, or least-squares ones where better
+        let mut cert = mult.clone();
         let mut kkt = Kkt { stationarity: f64::INFINITY, feasibility: ctx.infeasibility(&pt), complementarity: 0.0 };
         let mut status = SqpStatus::MaxIterations;
         let mut message = String::new();
@@ -341,9 +343,22 @@ impl Sqp {
                 break;
             };
             mult = multipliers(&sol, &ctx.lo, &ctx.hi);
+            cert = mult.clone();
             kkt = self.residuals(ctx, &pt, &d, &mult);
+            // the certificate asks only that some multipliers satisfy the KKT conditions: the
+            // QP's carry its quasi-Newton step (grad L = -B p); least-squares ones on the
+            // near-active set do not
+            if kkt.stationarity > o.tolerance
+                && let Some(m) = least_squares_multipliers(ctx, &pt, &d, LS_ACTIVE)
+            {
+                let k2 = self.residuals(ctx, &pt, &d, &m);
+                if k2.max() < kkt.max() {
+                    kkt = k2;
+                    cert = m;
+                }
+            }
             if kkt.feasibility <= o.acceptable_tolerance && best.as_ref().is_none_or(|(b, _, _)| pt.f < b.f) {
-                best = Some((pt.clone(), mult.clone(), kkt));
+                best = Some((pt.clone(), cert.clone(), kkt));
             }
             let mut row = Iteration {
                 iteration: k,
@@ -484,7 +499,7 @@ impl Sqp {
             message = format!("{message}; the best feasible iterate is returned");
             return self.finish(ctx, bp, bm, bk, status, message, iterations, log);
         }
-        self.finish(ctx, pt, mult, kkt, status, message, iterations, log)
+        self.finish(ctx, pt, cert, kkt, status, message, iterations, log)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -664,6 +679,90 @@ impl Sqp {
     }
 }
 
+/// Scaled distance within which a constraint or bound enters the least-squares multiplier
+/// estimate.
+const LS_ACTIVE: f64 = 1e-6;
+
+/// Multipliers minimising `||grad L||_2` over the constraints and bounds within `delta` of
+/// activity (scaled), with inequality and bound multipliers `>= 0` (Lawson-Hanson NNLS;
+/// an equality enters as two signed columns). `None` without any such constraint.
+fn least_squares_multipliers<P: Problem + ?Sized>(ctx: &Ctx<P>, pt: &Point, d: &Deriv, delta: f64) -> Option<Mult> {
+    let n = pt.z.len();
+    let (me, mi) = (pt.ce.len(), pt.ci.len());
+    // columns: (kind, index, sign); kind 0 equality, 1 inequality, 2 lower bound, 3 upper bound
+    let mut cols: Vec<(u8, usize, f64)> = Vec::new();
+    for r in 0..me {
+        cols.push((0, r, 1.0));
+        cols.push((0, r, -1.0));
+    }
+    cols.extend((0..mi).filter(|&r| pt.ci[r] >= -delta).map(|r| (1, r, 1.0)));
+    cols.extend((0..n).filter(|&k| pt.z[k] - ctx.lo[k] <= delta).map(|k| (2, k, -1.0)));
+    cols.extend((0..n).filter(|&k| ctx.hi[k] - pt.z[k] <= delta).map(|k| (3, k, 1.0)));
+    if cols.is_empty() {
+        return None;
+    }
+    let a = DMatrix::from_fn(n, cols.len(), |row, c| {
+        let (kind, i, sign) = cols[c];
+        sign * match kind {
+            0 => d.je[(i, row)],
+            1 => d.ji[(i, row)],
+            _ => f64::from(u8::from(row == i)),
+        }
+    });
+    let w = nnls(&a, &(-&d.g))?;
+    let mut m = Mult { le: vec![0.0; me], li: vec![0.0; mi], nl: vec![0.0; n], nu: vec![0.0; n] };
+    for (c, &(kind, i, sign)) in cols.iter().enumerate() {
+        match kind {
+            0 => m.le[i] += sign * w[c],
+            1 => m.li[i] = w[c],
+            2 => m.nl[i] = w[c],
+            _ => m.nu[i] = w[c],
+        }
+    }
+    Some(m)
+}
+
+/// `argmin ||A x - b||_2` subject to `x >= 0` (Lawson & Hanson, *Solving Least Squares
+/// Problems*, 1974, ch. 23). `None` if a subproblem is singular.
+fn nnls(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
+    let k = a.ncols();
+    let mut x = DVector::zeros(k);
+    let mut passive = vec![false; k];
+    let tol = 1e-12 * a.amax().max(1.0) * b.amax().max(1.0);
+    for _ in 0..3 * k + 10 {
+        let w = a.transpose() * (b - a * &x);
+        let next = (0..k).filter(|&j| !passive[j] && w[j] > tol).max_by(|&i, &j| w[i].total_cmp(&w[j]));
+        let Some(j) = next else { return Some(x) };
+        passive[j] = true;
+        loop {
+            let idx: Vec<usize> = (0..k).filter(|&j| passive[j]).collect();
+            let sub = a.select_columns(idx.iter());
+            let zs = sub.clone().svd(true, true).solve(b, 1e-14).ok()?;
+            if idx.iter().enumerate().all(|(p, _)| zs[p] > 0.0) {
+                for (p, &j) in idx.iter().enumerate() {
+                    x[j] = zs[p];
+                }
+                break;
+            }
+            // step back to the boundary and release the variables that reach zero
+            let mut alpha = 1.0_f64;
+            for (p, &j) in idx.iter().enumerate() {
+                if zs[p] <= 0.0 {
+                    alpha = alpha.min(x[j] / (x[j] - zs[p]));
+                }
+            }
+            for (p, &j) in idx.iter().enumerate() {
+                x[j] += alpha * (zs[p] - x[j]);
+                if x[j] <= 1e-15 {
+                    x[j] = 0.0;
+                    passive[j] = false;
+                }
+            }
+        }
+    }
+    Some(x)
+}
+
 fn multipliers(sol: &QpSolution, lo: &[f64], hi: &[f64]) -> Mult {
     let n = sol.p.len();
     // a trust-box side (no finite bound there) carries no bound multiplier
@@ -715,5 +814,24 @@ fn fail_result(status: SqpStatus, message: String, x0: &[f64], nc: usize) -> Sqp
         iterations: 0,
         log: Vec::new(),
         counters: Counters::default(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nnls_matches_the_closed_form() {
+        // unconstrained least squares gives x = (2, -1); with x >= 0 the second is held at 0
+        // and the first minimises (x - 2)^2 + 1 + (x - 1)^2, i.e. x = 1.5
+        let a = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+        let b = DVector::from_column_slice(&[2.0, -1.0, 1.0]);
+        let x = nnls(&a, &b).unwrap();
+        assert!((x[0] - 1.5).abs() < 1e-12 && x[1] == 0.0, "{x}");
+        // an interior solution is the plain least-squares one
+        let b = DVector::from_column_slice(&[2.0, 1.0, 3.0]);
+        let x = nnls(&a, &b).unwrap();
+        assert!((x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12, "{x}");
     }
 }

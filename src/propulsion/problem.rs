@@ -61,8 +61,12 @@ struct Models {
 fn one() -> f64 {
     1.0
 }
+/// The engine ODE's default tolerance. At 1e-6 its steps (about 1.5 s on the study's engines)
+/// cross the thermochemistry table's C1 knots with errors the estimator misses: the study's
+/// burnout altitude jumped 6-10 m and its static margin 0.4 % under design changes of 1e-5;
+/// at 1e-8 both are smooth (linear to 1e-6) for 30 % more engine time (engine.md, transient).
 fn rtol() -> f64 {
-    1e-6
+    1e-8
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -14,6 +14,9 @@ use crate::propulsion::engine::EngineParams;
 use crate::propulsion::sizing::{SizedEngine, SizingInputs, SizingOptions, size_and_simulate};
 use crate::scalar::Scalar;
 use crate::structures::{AirframeDesign, MaterialDb, build_vehicle};
+use std::collections::HashMap;
+use std::sync::Mutex;
+use std::thread::ThreadId;
 use crate::thermo::PerformanceTable;
 use crate::trajectory::vehicle::StandardEarth;
 use crate::trajectory::{FlightResult, StepSchedule, Wind, fly_scheduled};
@@ -177,10 +180,14 @@ pub struct StudyModel {
     pub materials: MaterialDb,
     fin_shear_modulus: f64,
     spec: Spec,
-    /// Engine and flight step schedules recorded at an anchor design: while set, evaluations
-    /// replay them (one smooth discrete map around the anchor, for the refinement).
-    anchor: std::sync::RwLock<Option<(Vec<f64>, Vec<f64>)>>,
+    /// Engine and flight step schedules recorded at an anchor design, per thread: while set,
+    /// that thread's evaluations replay them (one smooth discrete map around the anchor, for
+    /// the refinement); other threads (an NSGA-II run sharing the model) stay adaptive.
+    anchor: Mutex<HashMap<ThreadId, Schedules>>,
 }
+
+/// Recorded engine and flight step schedules.
+type Schedules = (Vec<f64>, Vec<f64>);
 
 impl StudyModel {
     /// Build the thermochemistry table (a few seconds) and check the materials.
@@ -210,37 +217,39 @@ impl StudyModel {
         }
         let spec = study.spec();
         let fin_shear_modulus = materials.material(&c.fin_material).map_err(|e| Error::config(&fname, "construction.fin_material", e.to_string()))?.shear_modulus;
-        Ok(StudyModel { study, thermo, materials, fin_shear_modulus, spec, anchor: std::sync::RwLock::new(None) })
+        Ok(StudyModel { study, thermo, materials, fin_shear_modulus, spec, anchor: Mutex::new(HashMap::new()) })
     }
 
-    /// Evaluate design `x` ([`VARIABLES`] order): adaptive steps, or the anchor's schedules
-    /// while one is set ([`Self::anchor_at`]).
+    /// Evaluate design `x` ([`VARIABLES`] order): adaptive steps, or the schedules of this
+    /// thread's anchor while one is set ([`Self::anchor_at`]).
     pub fn evaluate<D: Scalar>(&self, x: &[D]) -> Result<Evaluation<D>, EvalError> {
-        let anchor = self.anchor.read().map_err(|_| EvalError::unphysical(DISCIPLINE, "anchor lock poisoned"))?.clone();
+        let anchor = self.anchors()?.get(&std::thread::current().id()).cloned();
         match anchor {
             Some((e, f)) => self.evaluate_scheduled(x, &mut StepSchedule::Replay { steps: e, next: 0 }, &mut StepSchedule::Replay { steps: f, next: 0 }),
             None => self.evaluate_scheduled(x, &mut StepSchedule::Adaptive, &mut StepSchedule::Adaptive),
         }
     }
 
+    fn anchors(&self) -> Result<std::sync::MutexGuard<'_, HashMap<ThreadId, Schedules>>, EvalError> {
+        self.anchor.lock().map_err(|_| EvalError::unphysical(DISCIPLINE, "anchor lock poisoned"))
+    }
+
     /// Record the engine and flight step schedules at `x` and replay them in every evaluation
-    /// until [`Self::clear_anchor`]: near `x` the responses are then one smooth function of the
-    /// design (no step-size jumps), equal to the adaptive ones at `x` itself.
+    /// on this thread until [`Self::clear_anchor`]: near `x` the responses are then one smooth
+    /// function of the design (no step-size jumps), equal to the adaptive ones at `x` itself.
     pub fn anchor_at(&self, x: &[f64]) -> Result<(), EvalError> {
         self.clear_anchor();
         let (mut e, mut f) = (StepSchedule::Record(Vec::new()), StepSchedule::Record(Vec::new()));
         self.evaluate_scheduled::<f64>(x, &mut e, &mut f)?;
         let take = |s: StepSchedule| if let StepSchedule::Record(v) = s { v } else { Vec::new() };
-        if let Ok(mut a) = self.anchor.write() {
-            *a = Some((take(e), take(f)));
-        }
+        self.anchors()?.insert(std::thread::current().id(), (take(e), take(f)));
         Ok(())
     }
 
-    /// Back to adaptive steps.
+    /// Back to adaptive steps on this thread.
     pub fn clear_anchor(&self) {
-        if let Ok(mut a) = self.anchor.write() {
-            *a = None;
+        if let Ok(mut a) = self.anchors() {
+            a.remove(&std::thread::current().id());
         }
     }
 
@@ -350,6 +359,9 @@ impl Model for StudyModel {
     fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
         let e = self.evaluate(x)?;
         Ok(self.select(&e.responses))
+    }
+    fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
+        self.anchor_at(x)
     }
 }
 

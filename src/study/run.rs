@@ -273,40 +273,15 @@ pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> Re
     RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs }
 }
 
-/// Largest number of anchored SQP passes per seed.
-const ANCHOR_PASSES: usize = 6;
-
-/// Refine one seed on the anchored model (`docs/study.md`, refinement): SQP on the responses
-/// with the step schedules frozen at the pass's start, then again from its result with the
-/// schedules re-recorded there, until a pass starts at a KKT point (at most one SQP
-/// iteration). The certificate is then that of the model at the refined design itself.
+/// Refine one seed (`docs/study.md`, refinement): the SQP anchors the model's step schedules
+/// at every iterate ([`crate::optimize::Problem::anchor`]), so each line search sees one smooth
+/// function and every iterate's values are the adaptive ones; the anchor is cleared after.
 fn refine_anchored(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> crate::optimize::Refined {
     let model = problem.model();
-    // one pass: SQP on the model anchored at `x`
-    let pass = |x: &[f64]| model.anchor_at(x).map(|()| refiner.refine_one(problem, x));
-    // a pass starting at a KKT point (or stopping short of one) ends the passes
-    let done = |r: &crate::optimize::Refined| r.status == RefineStatus::Improved || r.sqp.as_ref().is_some_and(|s| s.iterations <= 1);
-    let mut best = match pass(seed) {
-        Ok(r) => r,
-        Err(e) => {
-            model.clear_anchor();
-            let mut r = refiner.refine_one(problem, seed);
-            r.reason = format!("cannot anchor the step schedules: {e}; {}", r.reason);
-            return r;
-        }
-    };
-    for _ in 1..ANCHOR_PASSES {
-        if best.status != RefineStatus::Refined || done(&best) {
-            break;
-        }
-        match pass(&best.x) {
-            // the first pass's seed stays the seed of the record
-            Ok(r) if r.status != RefineStatus::KeptSeed => best = crate::optimize::Refined { seed: best.seed, seed_objectives: best.seed_objectives, ..r },
-            _ => break,
-        }
-    }
     model.clear_anchor();
-    best
+    let r = refiner.refine_one(problem, seed);
+    model.clear_anchor();
+    r
 }
 
 /// Refine designs of a run's front (`indices` into `front.json`, or `count` spread ones) and
