@@ -82,6 +82,10 @@ fn study_file_errors_name_file_line_and_key() {
     assert!(e.contains("engine") && e.contains("nothing.toml"), "{e}");
     let e = error_of(&good.replace("schema = \"karman/study/v1\"", "schema = \"karman/study/v0\""));
     assert!(e.contains("schema"), "{e}");
+    let e = error_of(&good.replace("refine_payloads = [0.0,", "refine_payloads = [-5.0,"));
+    assert!(e.contains("optimiser.refine_payloads") && e.contains("-5 outside the payload bounds [0, 25]"), "{e}");
+    let e = error_of(&good.replace("stop_at = \"apogee\"", "stop_at = \"apogee\"\nstability_min_dynamic_pressure = \"high\""));
+    assert!(e.contains("flight.stability_min_dynamic_pressure"), "{e}");
 }
 
 fn problem() -> &'static StudyProblem {
@@ -185,6 +189,24 @@ fn refining_a_ga_design_saves_propellant_at_the_apogee_bound() {
 }
 
 #[test]
+fn payload_targets_seed_from_the_front_design_nearest_above() {
+    use karman::study::run::{DesignRecord, payload_seeds};
+    let x = model().study.design("ga_19kg").unwrap().to_vec();
+    let record = |payload: f64, thrust: f64, violation: f64| {
+        let mut xr = x.clone();
+        xr[0] = payload;
+        xr[1] = thrust;
+        DesignRecord { x: xr, responses: vec![payload, 200.0], violation, failure: None, rank: 0 }
+    };
+    // an infeasible 10 kg design is never a seed
+    let front = [record(24.0, 3.0e4, 0.0), record(12.0, 2.0e4, 0.0), record(10.0, 1.0e4, 0.5), record(18.0, 2.5e4, 0.0)];
+    let seeds = payload_seeds(problem(), &front, &[5.0, 15.0, 25.0]).unwrap();
+    let got: Vec<(f64, f64)> = seeds.iter().map(|s| (s[0], s[1])).collect();
+    assert_eq!(got, vec![(5.0, 2.0e4), (15.0, 2.5e4), (25.0, 3.0e4)]);
+    assert_eq!(&seeds[0][2..], &x[2..], "the other variables are the front design's");
+}
+
+#[test]
 fn an_anchor_holds_only_for_the_thread_that_set_it() {
     // the refinement anchors the shared model's step schedules; an NSGA-II run or another
     // refinement on other threads must still see the adaptive model, bit for bit
@@ -230,7 +252,8 @@ fn full_paraffin_study() {
     let t0 = std::time::Instant::now();
     let o = OptimiseOptions { population: 100, generations: 100, seed: 1, out: out.clone(), resume: false };
     optimise(problem(), &o, &mut |_| ControlFlow::Continue(())).unwrap();
-    let set = karman::study::run::refine_run(problem(), &out, None, 6, SqpOptions::default()).unwrap();
+    let targets = problem().model().study.optimiser.refine_payloads.clone();
+    let set = karman::study::run::refine_run(problem(), &out, &karman::study::run::Seeds::Payloads(targets), SqpOptions::default()).unwrap();
     let report = karman::study::report::write_report(problem(), &out).unwrap();
     eprintln!("full study in {:.1} s\n{report}", t0.elapsed().as_secs_f64());
     assert!(set.designs.iter().any(|d| d.status == RefineStatus::Refined));

@@ -3,7 +3,7 @@
 
 use crate::optimize::{ModelProblem, Progress, SqpOptions};
 use crate::report::TextTable;
-use crate::study::run::{OptimiseOptions, StudyProblem};
+use crate::study::run::{OptimiseOptions, Seeds, StudyProblem};
 use std::ops::ControlFlow;
 use crate::study::{RESPONSES, Study, StudyModel};
 use std::path::{Path, PathBuf};
@@ -105,6 +105,10 @@ pub struct RefineArgs {
     /// Refine every front design.
     #[arg(long)]
     pub all: bool,
+    /// Comma-separated payload targets [kg], one epsilon-constraint refinement each (default:
+    /// the file's `[optimiser] refine_payloads`, else --count spread designs).
+    #[arg(long)]
+    pub payloads: Option<String>,
     /// SQP settings.
     #[command(flatten)]
     pub sqp: SqpArgs,
@@ -135,7 +139,7 @@ pub struct StudyArgs {
     /// NSGA-II settings.
     #[command(flatten)]
     pub ga: GaArgs,
-    /// Pareto designs to refine (default: the file's).
+    /// Spread Pareto designs to refine (default: the file's payload targets, else its `refine`).
     #[arg(long)]
     pub refine: Option<usize>,
     /// SQP settings.
@@ -236,6 +240,16 @@ fn print_refined(set: &crate::study::run::RefinedSet) {
     }
 }
 
+/// The refinement seeds of a study file: `count` spread designs if given, else its payload
+/// targets, else its `refine` spread designs.
+fn file_seeds(o: &crate::study::OptimiserSettings, count: Option<usize>) -> Seeds {
+    match count {
+        Some(n) => Seeds::Spread(n),
+        None if !o.refine_payloads.is_empty() => Seeds::Payloads(o.refine_payloads.clone()),
+        None => Seeds::Spread(o.refine),
+    }
+}
+
 /// Run `karman refine`.
 pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
     let problem = problem_of(&a.file)?;
@@ -243,9 +257,16 @@ pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
         Some(s) => Some(s.split(',').map(|v| v.trim().parse::<usize>()).collect::<Result<_, _>>().map_err(|e| anyhow::anyhow!("--designs: {e}"))?),
         None => None,
     };
-    let count = if a.all { usize::MAX } else { a.count.unwrap_or(problem.model().study.optimiser.refine) };
+    let o = &problem.model().study.optimiser;
+    let which = match (indices, a.all, a.count, &a.payloads) {
+        (Some(ix), ..) => Seeds::Indices(ix),
+        (None, true, ..) => Seeds::Spread(usize::MAX),
+        (None, false, Some(n), _) => Seeds::Spread(n),
+        (None, false, None, Some(p)) => Seeds::Payloads(p.split(',').map(|v| v.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|e| anyhow::anyhow!("--payloads: {e}"))?),
+        (None, false, None, None) => file_seeds(o, None),
+    };
     let t0 = std::time::Instant::now();
-    let set = crate::study::run::refine_run(&problem, &a.from, indices.as_deref(), count, a.sqp.options())?;
+    let set = crate::study::run::refine_run(&problem, &a.from, &which, a.sqp.options())?;
     println!("refined {} designs in {:.1} s -> {}", set.designs.len(), t0.elapsed().as_secs_f64(), a.from.join("refined.json").display());
     print_refined(&set);
     crate::study::report::write_report(&problem, &a.from)?;
@@ -258,9 +279,9 @@ pub fn study(a: &StudyArgs) -> anyhow::Result<ExitCode> {
     let problem = problem_of(&a.file)?;
     let t_load = t0.elapsed().as_secs_f64();
     let out = ga(&problem, &a.ga)?;
-    let count = a.refine.unwrap_or(problem.model().study.optimiser.refine);
+    let which = file_seeds(&problem.model().study.optimiser, a.refine);
     let t1 = std::time::Instant::now();
-    let set = crate::study::run::refine_run(&problem, &out, None, count, a.sqp.options())?;
+    let set = crate::study::run::refine_run(&problem, &out, &which, a.sqp.options())?;
     println!("refined {} designs in {:.1} s", set.designs.len(), t1.elapsed().as_secs_f64());
     print_refined(&set);
     crate::study::report::write_report(&problem, &out)?;

@@ -4,7 +4,7 @@
 //! when it is at least as good as its seed in every objective; otherwise the seed is kept and
 //! the reason recorded.
 
-use super::problem::{Bound, Constraint, Objective, Problem, Sense, Spec};
+use super::problem::{Bound, Constraint, Problem, Sense, Spec};
 use super::sqp::{Kkt, Sqp, SqpOptions, SqpResult, SqpStatus};
 use crate::error::EvalError;
 use nalgebra::DMatrix;
@@ -139,7 +139,9 @@ impl Refiner {
             kkt: Kkt { stationarity: f64::INFINITY, feasibility: f64::INFINITY, complementarity: f64::INFINITY },
             sqp,
         };
-        let seed_obj: Vec<f64> = match problem.evaluate(seed, &p) {
+        // (the model anchored at the seed evaluates as it is there, whatever an earlier
+        // refinement left anchored)
+        let seed_obj: Vec<f64> = match problem.anchor(seed).and_then(|()| problem.evaluate(seed, &p)) {
             Ok(r) if r.len() == spec.n_responses() && r.iter().all(|v| v.is_finite()) => r[..no].to_vec(),
             _ => {
                 let eps = vec![0.0; no];
@@ -150,19 +152,29 @@ impl Refiner {
             return kept(format!("objective index {} out of range", self.objective), seed_obj.clone(), seed_obj, None);
         }
         // bound each other objective slightly inside its seed value so that a point within the
-        // SQP's feasibility tolerance is still no worse than the seed
-        let margin = |o: &Objective| 10.0 * self.sqp.tolerance * o.scale;
-        let eps: Vec<f64> = spec
-            .objectives
-            .iter()
-            .zip(&seed_obj)
-            .map(|(o, &v)| match o.sense {
-                Sense::Minimise => v - margin(o),
-                Sense::Maximise => v + margin(o),
-            })
-            .collect();
-        let eproblem = EpsilonProblem::new(problem, self.objective, &eps);
-        let r = Sqp::new(self.sqp.clone()).solve(&eproblem, seed);
+        // SQP's feasibility tolerance is still no worse than the seed; at the seed value itself
+        // when that is infeasible (a seed objective at the edge of what the bounds allow, e.g.
+        // the payload at its upper bound)
+        let bounds = |m: f64| -> Vec<f64> {
+            spec.objectives
+                .iter()
+                .zip(&seed_obj)
+                .map(|(o, &v)| match o.sense {
+                    Sense::Minimise => v - m * self.sqp.tolerance * o.scale,
+                    Sense::Maximise => v + m * self.sqp.tolerance * o.scale,
+                })
+                .collect()
+        };
+        let mut eps = bounds(10.0);
+        let mut r = Sqp::new(self.sqp.clone()).solve(&EpsilonProblem::new(problem, self.objective, &eps), seed);
+        if r.status == SqpStatus::Infeasible {
+            eps = bounds(0.0);
+            r = Sqp::new(self.sqp.clone()).solve(&EpsilonProblem::new(problem, self.objective, &eps), seed);
+        }
+        // (the model as it is at the result, not at the SQP's last iterate)
+        if let Err(e) = problem.anchor(&r.x) {
+            return kept(format!("refined point failed: {e}"), seed_obj, eps, Some(r));
+        }
         let converged = matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable);
         if !converged && !(r.kkt.feasibility <= self.sqp.acceptable_tolerance) {
             let why = format!("SQP ended {:?}: {}", r.status, r.message);

@@ -116,7 +116,7 @@ struct ConstraintSpec {
 }
 
 /// Default NSGA-II and refinement settings of a study (command-line flags override them).
-#[derive(Debug, Clone, Copy, Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OptimiserSettings {
     /// Population size.
@@ -125,13 +125,18 @@ pub struct OptimiserSettings {
     pub generations: usize,
     /// Random seed.
     pub seed: u64,
-    /// Pareto designs refined by the SQP.
+    /// Pareto designs refined by the SQP (spread over the front) when no payload targets are
+    /// given.
     pub refine: usize,
+    /// Payload targets of the refinement, kg (docs/study.md, refinement): each seeds an
+    /// epsilon-constraint SQP (propellant minimised at payload >= target) from the front
+    /// design nearest above it, its payload set to the target. Empty: `refine` spread designs.
+    pub refine_payloads: Vec<f64>,
 }
 
 impl Default for OptimiserSettings {
     fn default() -> Self {
-        OptimiserSettings { population: 100, generations: 100, seed: 1, refine: 6 }
+        OptimiserSettings { population: 100, generations: 100, seed: 1, refine: 6, refine_payloads: Vec::new() }
     }
 }
 
@@ -350,6 +355,17 @@ impl Study {
                 x.push(value);
             }
             designs.push((dname.clone(), x));
+        }
+        let q = f.flight.stability_min_dynamic_pressure;
+        if !(q >= 0.0 && q.is_finite()) {
+            return Err(Error::config(&fname, "flight.stability_min_dynamic_pressure", format!("{q} Pa outside [0, inf)")));
+        }
+        if let Some(pv) = variables.iter().find(|v| v.name == "payload_mass") {
+            for &t in &f.optimiser.refine_payloads {
+                if !(t >= pv.lower && t <= pv.upper) {
+                    return Err(Error::config(&fname, "optimiser.refine_payloads", format!("{t} outside the payload bounds [{}, {}]", pv.lower, pv.upper)));
+                }
+            }
         }
         let engine_path = crate::config::resolve(path, &f.engine);
         let engine = EngineProblem::load(&engine_path).map_err(|e| match e {

@@ -40,7 +40,7 @@ fn selected(model: &StudyModel, xs: &[Vec<f64>]) -> Vec<(f64, Vec<f64>, Vec<f64>
     let evaluated: Vec<(Vec<f64>, Vec<f64>)> = xs.iter().filter_map(|x| design_column(model, x).map(|r| (x.clone(), r))).collect();
     let payloads: Vec<f64> = evaluated.iter().map(|e| e.1[R::Payload as usize]).collect();
     let mut out = Vec::new();
-    for target in [5.0, 10.0, 15.0, 20.0, 25.0] {
+    for target in [0.0, 5.0, 10.0, 15.0, 20.0, 25.0] {
         if let Some(i) = nearest(&payloads, target) {
             out.push((target, evaluated[i].0.clone(), evaluated[i].1.clone()));
         }
@@ -126,8 +126,9 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         }
     }
     // Table 6: the design nearest 10 kg (refined if any, else GA)
+    let refined_pool = matches!(&refined, Some(rs) if rs.designs.iter().any(|d| d.status != RefineStatus::KeptSeed));
     let pool: Vec<Vec<f64>> = match &refined {
-        Some(rs) if rs.designs.iter().any(|d| d.status != RefineStatus::KeptSeed) => rs.designs.iter().filter(|d| d.status != RefineStatus::KeptSeed).map(|d| d.x.clone()).collect(),
+        Some(rs) if refined_pool => rs.designs.iter().filter(|d| d.status != RefineStatus::KeptSeed).map(|d| d.x.clone()).collect(),
         _ => ga_x.clone(),
     };
     let sel = selected(model, &pool);
@@ -138,6 +139,34 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             let _ = writeln!(s, "| {} [{}] | {k:.2} | {v:.2} | {:+.1} % |", RESPONSES[q as usize].name, RESPONSES[q as usize].unit, (k - v) / v * 100.0);
         }
         let _ = writeln!(s, "| diameter [m] | {:.3} | 0.29 | {:+.1} % |", sel.iter().find(|t| t.0 == 10.0).map(|t| t.1[6]).unwrap_or(f64::NAN), (sel.iter().find(|t| t.0 == 10.0).map(|t| t.1[6]).unwrap_or(f64::NAN) - 0.29) / 0.29 * 100.0);
+        let _ = writeln!(
+            s,
+            "\n{}",
+            if refined_pool {
+                "karman's design is the epsilon-constraint SQP optimum at this payload; the paper's are NSGA-II front points, and the gradient refinement finds lighter designs than a GA front at equal payload (section Refinement)."
+            } else {
+                "karman's design is a GA front point."
+            }
+        );
+        // the front's slope against the paper's (Table 6: 10 and 25 kg)
+        let pts: Vec<(f64, f64)> = sel.iter().map(|t| (t.2[R::Payload as usize], t.2[R::PropellantMass as usize])).collect();
+        if pts.len() >= 2 {
+            let n = pts.len() as f64;
+            let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+            let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+            let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
+            let _ = writeln!(s, "\nFront slope: {slope:.2} kg of propellant per kg of payload over {} designs; the paper's Table 6: {:.2} kg/kg between 10 and 25 kg.", pts.len(), (295.59 - 240.11) / 15.0);
+        }
+        if let Ok(x4) = model.study.design("table4_10kg")
+            && let Ok(e) = model.evaluate::<f64>(x4)
+        {
+            let _ = writeln!(
+                s,
+                "\nThe paper's own 10 kg design (Table 4, `table4_10kg`) flies to {:.1} km in karman with a minimum static margin of {:.2} cal (a constraint of 1.5): karman's static margin uses the Mach- and Reynolds-dependent build-up CP over the stability window (docs/models/flight.md Eq. 7b), the paper's RocketPy margin the Mach-0 CP, and karman's masses, drag and engine differ as its model docs state; the optimum moves accordingly.",
+                e.responses[R::Apogee as usize] / 1e3,
+                e.responses[R::StaticMarginMin as usize]
+            );
+        }
     } else {
         let _ = writeln!(s, "\nNo design within 1.5 kg of 10 kg payload for the Table 6 comparison.");
     }

@@ -233,6 +233,43 @@ pub fn pick_spread(front: &[DesignRecord], count: usize) -> Vec<usize> {
     out
 }
 
+/// Which designs seed the refinement.
+#[derive(Debug, Clone)]
+pub enum Seeds {
+    /// These indices into `front.json`.
+    Indices(Vec<usize>),
+    /// This many front designs spread over payload ([`pick_spread`]).
+    Spread(usize),
+    /// One seed per payload target, kg ([`payload_seeds`]).
+    Payloads(Vec<f64>),
+}
+
+/// Seeds for payload targets (epsilon-constraint points of the front): for each target, the
+/// feasible front design with the smallest payload at or above it (else the largest), with its
+/// `payload_mass` set to the target. A lighter payload leaves the apogee feasible; the SQP then
+/// restores whatever else moved (the static margin, as the nose lightens) and minimises the
+/// propellant at `payload >= target`.
+pub fn payload_seeds(problem: &StudyProblem, front: &[DesignRecord], targets: &[f64]) -> Result<Vec<Vec<f64>>, Error> {
+    let study = &problem.model().study;
+    let ip = study
+        .variables
+        .iter()
+        .position(|v| v.name == "payload_mass")
+        .ok_or_else(|| Error::config(study.path.display().to_string(), "optimiser.refine_payloads", "the study has no payload_mass variable"))?;
+    let mut ok: Vec<&DesignRecord> = front.iter().filter(|d| d.failure.is_none() && d.violation <= 0.0).collect();
+    ok.sort_by(|a, b| a.x[ip].total_cmp(&b.x[ip]));
+    let last = ok.last().ok_or_else(|| Error::invalid("front", "no feasible design", "at least one feasible GA design to refine"))?;
+    Ok(targets
+        .iter()
+        .map(|&t| {
+            let d = ok.iter().find(|d| d.x[ip] >= t).unwrap_or(last);
+            let mut x = d.x.clone();
+            x[ip] = t;
+            x
+        })
+        .collect())
+}
+
 /// The objective the refinement minimises: the first minimised one (propellant mass).
 pub fn refined_objective(problem: &StudyProblem) -> usize {
     problem.spec().objectives.iter().position(|o| o.sense == Sense::Minimise).unwrap_or(0)
@@ -284,26 +321,30 @@ fn refine_anchored(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> c
     r
 }
 
-/// Refine designs of a run's front (`indices` into `front.json`, or `count` spread ones) and
-/// write `refined.json` and `refined.csv`.
-pub fn refine_run(problem: &StudyProblem, run: &Path, indices: Option<&[usize]>, count: usize, sqp: SqpOptions) -> Result<RefinedSet, Error> {
+/// Refine the seeds `which` picks from a run's front and write `refined.json` and
+/// `refined.csv`.
+pub fn refine_run(problem: &StudyProblem, run: &Path, which: &Seeds, sqp: SqpOptions) -> Result<RefinedSet, Error> {
     check_manifest(problem, run)?;
     let front: DesignSet = read_json(&run.join("front.json"))?;
-    let chosen: Vec<usize> = match indices {
-        Some(ix) => {
+    let chosen: Vec<usize> = match which {
+        Seeds::Indices(ix) => {
             for &i in ix {
                 if i >= front.designs.len() {
                     return Err(Error::invalid("design index", i, format!("< {} (front size)", front.designs.len())));
                 }
             }
-            ix.to_vec()
+            ix.clone()
         }
-        None => pick_spread(&front.designs, count),
+        Seeds::Spread(count) => pick_spread(&front.designs, *count),
+        Seeds::Payloads(_) => Vec::new(),
     };
-    if chosen.is_empty() {
+    let seeds: Vec<Vec<f64>> = match which {
+        Seeds::Payloads(t) => payload_seeds(problem, &front.designs, t)?,
+        _ => chosen.iter().map(|&i| front.designs[i].x.clone()).collect(),
+    };
+    if seeds.is_empty() {
         return Err(Error::invalid("front", "no feasible design", "at least one feasible GA design to refine"));
     }
-    let seeds: Vec<Vec<f64>> = chosen.iter().map(|&i| front.designs[i].x.clone()).collect();
     let set = refine(problem, &seeds, sqp);
     json(&run.join("refined.json"), &set)?;
     let mut header: Vec<String> = vec!["status".into()];
