@@ -191,6 +191,8 @@ impl FlightFn {
             r.max_static_margin.unwrap().value,
             r.max_dynamic_pressure.unwrap().value,
             r.burnout.unwrap().altitude,
+            r.subsonic_min_static_margin.unwrap().value,
+            r.supersonic_min_static_margin.unwrap().value,
         ];
         if let Some(w) = r.stability_window_end {
             out.extend([w.time, w.altitude, r.coast_static_margin.unwrap().max.value]);
@@ -253,7 +255,7 @@ fn six_dof_at_zero_incidence_matches_point_mass() {
     assert!((y2[0] - y[0]).abs() / y[0] < 1e-4);
 }
 
-const NAMES: [&str; 11] = [
+const NAMES: [&str; 13] = [
     "apogee",
     "t_apogee",
     "rail exit speed",
@@ -262,6 +264,8 @@ const NAMES: [&str; 11] = [
     "max SM",
     "max q",
     "burnout altitude",
+    "subsonic min SM",
+    "supersonic min SM",
     "stability window end time",
     "stability window end altitude",
     "coast max SM",
@@ -306,13 +310,14 @@ fn stability_window_ends_where_the_dynamic_pressure_falls_through_the_gate() {
     whole.stability_min_dynamic_pressure = 0.0;
     let f0 = FlightFn::adaptive(84.0, Wind::Calm, whole);
     let y_whole = f0.eval::<f64>(&X0).unwrap();
-    assert_eq!(y_whole.len(), 8, "no gate, no window end");
+    assert_eq!(y_whole.len(), 10, "no gate, no window end");
+    assert!((y_whole[4] - y_whole[8].min(y_whole[9])).abs() < 1e-9, "the window's minimum margin is the smaller of its Mach regimes' ({:?})", &y_whole[4..10]);
     let mut gated = whole;
     gated.stability_min_dynamic_pressure = 0.5 * y_whole[6];
     let mut f = FlightFn::adaptive(84.0, Wind::Calm, gated);
     let y = f.eval::<f64>(&X0).unwrap();
-    assert_eq!(y.len(), 11, "the window closes before apogee");
-    let (t_end, z_end) = (y[8], y[9]);
+    assert_eq!(y.len(), 13, "the window closes before apogee");
+    let (t_end, z_end) = (y[10], y[11]);
     assert!(t_end < y[1] && z_end < y[0], "window end {t_end} s at {z_end} m, apogee {} s at {} m", y[1], y[0]);
     // q at the window end from its state: re-fly to that time and read the speed
     let motor = thrust_curve();

@@ -81,8 +81,10 @@ responses! {
     DryMass = "dry_mass", "kg", 150.0, "vehicle without propellant, with payload";
     Length = "length", "m", 10.0, "overall length";
     Apogee = "apogee", "m", 1.0e5, "apogee above sea level (Eq. 9)";
-    StaticMarginMin = "static_margin_min", "cal", 1.0, "smallest static margin over the ascent (Eq. 10)";
+    StaticMarginMin = "static_margin_min", "cal", 1.0, "smallest static margin over the stability window (Eq. 10; flight.md Eq. 7b)";
     StaticMarginMax = "static_margin_max", "cal", 1.0, "largest static margin over the ascent (Eq. 11)";
+    StaticMarginMinSubsonic = "static_margin_min_subsonic", "cal", 1.0, "smallest static margin while subsonic in the stability window (flight.md Eq. 7c; the window's smallest if never subsonic)";
+    StaticMarginMinSupersonic = "static_margin_min_supersonic", "cal", 1.0, "smallest static margin while supersonic in the stability window (flight.md Eq. 7c; the window's smallest if never supersonic)";
     FlutterSafetyFactor = "flutter_safety_factor", "-", 1.0, "smallest fin flutter speed / airspeed over the ascent (Eq. 12)";
     RailExitSpeed = "rail_exit_speed", "m/s", 30.0, "speed leaving the rail (Eq. 13)";
     NozzleClipping = "nozzle_clipping", "m", 0.01, "nozzle exit minus base diameter (Eq. 14)";
@@ -318,6 +320,9 @@ impl StudyModel {
         r[R::Apogee as usize] = flight.apogee_asl.ok_or_else(|| missing("apogee"))?;
         r[R::StaticMarginMin as usize] = flight.min_static_margin.as_ref().ok_or_else(|| missing("static margin"))?.value;
         r[R::StaticMarginMax as usize] = flight.max_static_margin.as_ref().ok_or_else(|| missing("static margin"))?.value;
+        let sm_min = r[R::StaticMarginMin as usize];
+        r[R::StaticMarginMinSubsonic as usize] = flight.subsonic_min_static_margin.as_ref().map_or(sm_min, |e| e.value);
+        r[R::StaticMarginMinSupersonic as usize] = flight.supersonic_min_static_margin.as_ref().map_or(sm_min, |e| e.value);
         r[R::FlutterSafetyFactor as usize] = flight.max_flutter_ratio.as_ref().ok_or_else(|| missing("flutter check"))?.value.recip();
         r[R::RailExitSpeed as usize] = flight.rail_exit.as_ref().ok_or_else(|| missing("rail exit"))?.speed;
         let named = |name: &str| constraints.iter().find(|c| c.0 == name).map(|c| c.1).ok_or_else(|| EvalError::unphysical("structures", format!("no `{name}` constraint")));

@@ -214,6 +214,10 @@ pub struct FlightResult<D> {
     pub coast_static_margin: Option<MarginRange<D>>,
     /// When the stability window closed (`None`: it lasted to apogee).
     pub stability_window_end: Option<EventPoint<D>>,
+    /// Minimum static margin over the subsonic part of the stability window (Eq. 7c).
+    pub subsonic_min_static_margin: Option<Extremum<D>>,
+    /// Minimum static margin over the supersonic part of the stability window (Eq. 7c).
+    pub supersonic_min_static_margin: Option<Extremum<D>>,
     /// Largest ratio of airspeed to fin flutter speed over the ascent (the worst point).
     pub max_flutter_ratio: Option<Extremum<D>>,
     /// Landing time and point (east, north), m.
@@ -244,6 +248,13 @@ struct Tracker<D> {
 impl<D: Scalar> Tracker<D> {
     fn new() -> Self {
         Tracker { best: [None; NQ], last: [f64::NEG_INFINITY; NQ], rising: [false; NQ], active: [true; NQ] }
+    }
+
+    /// A tracker of quantity `i` alone.
+    fn only(i: usize) -> Self {
+        let mut t = Self::new();
+        t.active = std::array::from_fn(|k| k == i);
+        t
     }
 
     fn offer(&mut self, i: usize, v: D, t: D, phase: Phase) {
@@ -370,6 +381,56 @@ fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
     if let Err(e) = res {
         *err = Some(e);
     }
+}
+
+/// The Mach-1 crossing inside `step` that leaves regime `reg` (0 subsonic, 1 supersonic), from
+/// Mach `m0` at the step's start: its fraction of the step, time and state in `D` (located on
+/// the dense output by bisection in f64, then lifted by one Newton step on `M - 1 = 0` with the
+/// state carried along the dense output's rate, as the integrator lifts events, Eq. 5), and
+/// the Mach number at the step's end. The integration itself goes on through the crossing:
+/// restarting there would move the step grid with the design.
+#[allow(clippy::type_complexity)]
+fn mach_crossing<D: Scalar, A: AtmosphereModel<D>>(
+    ff: &FreeFlight<'_, D, A>,
+    step: &Step<'_, D>,
+    reg: usize,
+    m0: f64,
+) -> Result<(Option<(f64, D, [D; STATE_6DOF])>, f64), EvalError> {
+    let te = step.theta_end;
+    let mut y = [D::zero(); STATE_6DOF];
+    let mach = |th: f64, y: &mut [D; STATE_6DOF]| -> Result<f64, EvalError> {
+        step.state_at(th, y);
+        Ok(ff.flow_state(y)?.mach.val())
+    };
+    let m1 = mach(te, &mut y)?;
+    let leaves = if reg == 0 { m0 < 1.0 && m1 >= 1.0 } else { m0 >= 1.0 && m1 < 1.0 };
+    if !leaves {
+        return Ok((None, m1));
+    }
+    let (mut a, mut b) = (0.0, te);
+    for _ in 0..60 {
+        let c = 0.5 * (a + b);
+        if (mach(c, &mut y)? >= 1.0) == (reg == 0) {
+            b = c;
+        } else {
+            a = c;
+        }
+    }
+    let th = 0.5 * (a + b);
+    let d = 1e-6 * te;
+    let (tp, tm) = ((th + d).min(te), (th - d).max(0.0));
+    let mdot = (mach(tp, &mut y)? - mach(tm, &mut y)?) / (step.h.val() * (tp - tm));
+    if !(mdot.abs() > 0.0 && mdot.is_finite()) {
+        return Err(EvalError::unphysical("flight", "the Mach number is tangent to 1"));
+    }
+    step.state_at(th, &mut y);
+    let mut rate = [D::zero(); STATE_6DOF];
+    step.rate_at(th, &mut rate);
+    let dt = -(ff.flow_state(&y)?.mach - 1.0) / mdot;
+    for i in 0..STATE_6DOF {
+        y[i] += rate[i] * dt;
+    }
+    Ok((Some((th, step.t0 + step.h * th + dt, y)), m1))
 }
 
 /// Maximum of a smooth `f` on `[a, b]`: golden-section search to a narrow bracket, then Newton
@@ -521,6 +582,8 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
         powered_static_margin: None,
         coast_static_margin: None,
         stability_window_end: None,
+        subsonic_min_static_margin: None,
+        supersonic_min_static_margin: None,
         max_flutter_ratio: None,
         landing: None,
         steps: 0,
@@ -558,6 +621,9 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     // one tracker per ascent phase (index 0 powered, 1 coast)
     let mut trackers = [Tracker::<D>::new(), Tracker::<D>::new()];
     let slot = |p: Phase| usize::from(p != Phase::Powered);
+    // the minimum static margin per Mach regime of the stability window (Eq. 7c): index 0
+    // subsonic, 1 supersonic; `reg` is the current one
+    let mut regimes = [Tracker::<D>::only(Q_SM_MIN), Tracker::<D>::only(Q_SM_MIN)];
     let mut h_next = r.last_step;
 
     // Powered and coasting ascent.
@@ -568,12 +634,18 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     // below the gate; `gate` is `None` once it has closed
     let mut gate = (options.stability_min_dynamic_pressure > 0.0).then_some(options.stability_min_dynamic_pressure);
     let below = |q: &[D; NQ], gate: Option<f64>| gate.is_some_and(|g| q[Q_DYN].val() <= g);
+    let mut reg = usize::from(q[Q_MACH].val() >= 1.0);
+    let mut mach_last = q[Q_MACH].val();
+    let mut window_open = true;
+    trackers[slot(phase)].offer_all(&q, t, phase);
+    regimes[reg].offer_all(&q, t, phase);
     if phase == Phase::Coast && below(&q, gate) {
         trackers[1].close_stability();
+        regimes.iter_mut().for_each(Tracker::close_stability);
         gate = None;
+        window_open = false;
         result.stability_window_end = Some(event_point(t, &y));
     }
-    trackers[slot(phase)].offer_all(&q, t, phase);
     loop {
         let powered = phase == Phase::Powered;
         // a powered segment ends at the next thrust discontinuity, else at burnout
@@ -589,6 +661,34 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
         };
         let r = ig.integrate(&ff, t, &y, t_end, h_next, |s| {
             observe_ascent(&ff, s, phase, &mut trackers[slot(phase)], &mut obs_err);
+            if window_open && obs_err.is_none() {
+                // the Mach regimes split at Mach 1, located inside the step (Eq. 7c)
+                match mach_crossing(&ff, s, reg, mach_last) {
+                    Ok((Some((th, tc, yc)), m_end)) => {
+                        observe_ascent(&ff, &s.until(th), phase, &mut regimes[reg], &mut obs_err);
+                        match quantities(&ff, tc, &yc) {
+                            Ok(q) => {
+                                regimes[reg].offer_all(&q, tc, phase);
+                                reg = 1 - reg;
+                                regimes[reg].offer_all(&q, tc, phase);
+                            }
+                            Err(e) => obs_err = Some(e),
+                        }
+                        if s.theta_end == 1.0 {
+                            match quantities(&ff, s.t1(), s.end_state()) {
+                                Ok(q) => regimes[reg].offer_all(&q, s.t1(), phase),
+                                Err(e) => obs_err = Some(e),
+                            }
+                        }
+                        mach_last = m_end;
+                    }
+                    Ok((None, m_end)) => {
+                        observe_ascent(&ff, s, phase, &mut regimes[reg], &mut obs_err);
+                        mach_last = m_end;
+                    }
+                    Err(e) => obs_err = Some(e),
+                }
+            }
             if options.record {
                 let mut ys = vec![D::zero(); STATE_6DOF];
                 s.state_at(s.theta_end, &mut ys);
@@ -609,19 +709,23 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                 // a thrust discontinuity: the powered ascent goes on from its right limit
                 let q = quantities(&ff, t, &y)?;
                 trackers[0].offer_all(&q, t, phase);
+                regimes[reg].offer_all(&q, t, phase);
             }
             PhaseEnd::EndTime if powered && t_end.val() < options.max_time => {
                 // Burnout: the last powered step landed on the (dual) burnout time; the end
                 // state of the powered phase is a candidate for every extremum
                 let q = quantities(&ff, t, &y)?;
                 trackers[0].offer_all(&q, t, phase);
+                regimes[reg].offer_all(&q, t, phase);
                 result.burnout = Some(event_point(t, &y));
                 phase = Phase::Coast;
                 let ffc = FreeFlight::new(vehicle, env, false);
                 let q = quantities(&ffc, t, &y)?;
                 if below(&q, gate) {
                     trackers[1].close_stability();
+                    regimes.iter_mut().for_each(Tracker::close_stability);
                     gate = None;
+                    window_open = false;
                     result.stability_window_end = Some(event_point(t, &y));
                 }
                 trackers[1].offer_all(&q, t, phase);
@@ -630,13 +734,17 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                 // the stability window closes: its end is a candidate for the margin extrema
                 let q = quantities(&ff, t, &y)?;
                 trackers[1].offer_all(&q, t, phase);
+                regimes[reg].offer_all(&q, t, phase);
                 trackers[1].close_stability();
+                regimes.iter_mut().for_each(Tracker::close_stability);
                 gate = None;
+                window_open = false;
                 result.stability_window_end = Some(event_point(t, &y));
             }
             PhaseEnd::Event(0) => {
                 let q = quantities(&ff, t, &y)?;
                 trackers[slot(phase)].offer_all(&q, t, phase);
+                regimes[reg].offer_all(&q, t, phase);
                 result.apogee = Some(event_point(t, &y));
                 result.apogee_asl = Some(y[2] + launch.site_altitude);
                 break;
@@ -670,6 +778,8 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     let range = |tr: &Tracker<D>| Some(MarginRange { min: tr.extremum(Q_SM_MIN, true)?, max: tr.extremum(Q_SM_MAX, false)? });
     result.powered_static_margin = range(&trackers[0]);
     result.coast_static_margin = range(&trackers[1]);
+    result.subsonic_min_static_margin = regimes[0].extremum(Q_SM_MIN, true);
+    result.supersonic_min_static_margin = regimes[1].extremum(Q_SM_MIN, true);
     result.max_flutter_ratio = if vehicle.aero.flutter_speed(&env.atmosphere.air(D::from(launch.site_altitude))?).is_some() {
         both(Q_FLUTTER, false)
     } else {

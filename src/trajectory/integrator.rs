@@ -98,7 +98,12 @@ pub struct Step<'a, D> {
     end: &'a [D],
 }
 
-impl<D: Scalar> Step<'_, D> {
+impl<'a, D: Scalar> Step<'a, D> {
+    /// The same step cut at fraction `theta` (an observer splitting it at a crossing).
+    pub fn until(&self, theta: f64) -> Step<'a, D> {
+        Step { t0: self.t0, h: self.h, theta_end: theta, dense: self.dense, end: self.end }
+    }
+
     /// State at fraction `theta` in `[0, 1]` of the step (Eq. 4).
     pub fn state_at(&self, theta: f64, out: &mut [D]) {
         for (o, r) in out.iter_mut().zip(self.dense) {
