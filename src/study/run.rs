@@ -310,14 +310,13 @@ pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> Re
     RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs }
 }
 
-/// Refine one seed (`docs/study.md`, refinement): the SQP anchors the model's step schedules
-/// at every iterate ([`crate::optimize::Problem::anchor`]), so each line search sees one smooth
-/// function and every iterate's values are the adaptive ones; the anchor is cleared after.
+/// Refine one seed (`docs/study.md`, refinement): the refiner anchors the model's step
+/// schedules at the seed and the SQP at every iterate ([`crate::optimize::Problem::anchor`]),
+/// so each line search sees one smooth function and every iterate's values are the adaptive
+/// ones; the anchor is cleared after.
 fn refine_anchored(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> crate::optimize::Refined {
-    let model = problem.model();
-    model.clear_anchor();
     let r = refiner.refine_one(problem, seed);
-    model.clear_anchor();
+    problem.model().clear_anchor();
     r
 }
 

@@ -383,30 +383,28 @@ fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
     }
 }
 
-/// The Mach-1 crossing inside `step` that leaves regime `reg` (0 subsonic, 1 supersonic), from
-/// Mach `m0` at the step's start: its fraction of the step, time and state in `D` (located on
-/// the dense output by bisection in f64, then lifted by one Newton step on `M - 1 = 0` with the
-/// state carried along the dense output's rate, as the integrator lifts events, Eq. 5), and
-/// the Mach number at the step's end. The integration itself goes on through the crossing:
-/// restarting there would move the step grid with the design.
-#[allow(clippy::type_complexity)]
+/// The Mach-1 crossing inside `step` that leaves regime `reg` (0 subsonic, 1 supersonic), given
+/// the Mach numbers `m0` and `m1` at the step's start and end: its fraction of the step, time
+/// and state in `D` (located on the dense output by bisection in f64, then lifted by one Newton
+/// step on `M - 1 = 0` with the state carried along the dense output's rate, as the integrator
+/// lifts events, Eq. 5). The integration itself goes on through the crossing: restarting there
+/// would move the step grid with the design.
 fn mach_crossing<D: Scalar, A: AtmosphereModel<D>>(
     ff: &FreeFlight<'_, D, A>,
     step: &Step<'_, D>,
     reg: usize,
-    m0: f64,
-) -> Result<(Option<(f64, D, [D; STATE_6DOF])>, f64), EvalError> {
+    (m0, m1): (f64, f64),
+) -> Result<Option<(f64, D, [D; STATE_6DOF])>, EvalError> {
+    let leaves = if reg == 0 { m0 < 1.0 && m1 >= 1.0 } else { m0 >= 1.0 && m1 < 1.0 };
+    if !leaves {
+        return Ok(None);
+    }
     let te = step.theta_end;
     let mut y = [D::zero(); STATE_6DOF];
     let mach = |th: f64, y: &mut [D; STATE_6DOF]| -> Result<f64, EvalError> {
         step.state_at(th, y);
         Ok(ff.flow_state(y)?.mach.val())
     };
-    let m1 = mach(te, &mut y)?;
-    let leaves = if reg == 0 { m0 < 1.0 && m1 >= 1.0 } else { m0 >= 1.0 && m1 < 1.0 };
-    if !leaves {
-        return Ok((None, m1));
-    }
     let (mut a, mut b) = (0.0, te);
     for _ in 0..60 {
         let c = 0.5 * (a + b);
@@ -430,7 +428,14 @@ fn mach_crossing<D: Scalar, A: AtmosphereModel<D>>(
     for i in 0..STATE_6DOF {
         y[i] += rate[i] * dt;
     }
-    Ok((Some((th, step.t0 + step.h * th + dt, y)), m1))
+    Ok(Some((th, step.t0 + step.h * th + dt, y)))
+}
+
+/// Close the stability window (Eq. 7b): the coast tracker and both Mach regimes stop tracking
+/// the static margin.
+fn close_window<D: Scalar>(coast: &mut Tracker<D>, regimes: &mut [Tracker<D>; 2]) {
+    coast.close_stability();
+    regimes.iter_mut().for_each(Tracker::close_stability);
 }
 
 /// Maximum of a smooth `f` on `[a, b]`: golden-section search to a narrow bracket, then Newton
@@ -631,20 +636,16 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     let ff0 = FreeFlight::new(vehicle, env, phase == Phase::Powered);
     let q = quantities(&ff0, t, &y)?;
     // the stability window (Eq. 7b) closes in the coast where the dynamic pressure falls
-    // below the gate; `gate` is `None` once it has closed
-    let mut gate = (options.stability_min_dynamic_pressure > 0.0).then_some(options.stability_min_dynamic_pressure);
-    let below = |q: &[D; NQ], gate: Option<f64>| gate.is_some_and(|g| q[Q_DYN].val() <= g);
+    // below the gate; `window_end` is set once it has
+    let gate = (options.stability_min_dynamic_pressure > 0.0).then_some(options.stability_min_dynamic_pressure);
+    let below = |q: &[D; NQ]| gate.is_some_and(|g| q[Q_DYN].val() <= g);
+    let mut window_end = None;
     let mut reg = usize::from(q[Q_MACH].val() >= 1.0);
-    let mut mach_last = q[Q_MACH].val();
-    let mut window_open = true;
     trackers[slot(phase)].offer_all(&q, t, phase);
     regimes[reg].offer_all(&q, t, phase);
-    if phase == Phase::Coast && below(&q, gate) {
-        trackers[1].close_stability();
-        regimes.iter_mut().for_each(Tracker::close_stability);
-        gate = None;
-        window_open = false;
-        result.stability_window_end = Some(event_point(t, &y));
+    if phase == Phase::Coast && below(&q) {
+        close_window(&mut trackers[1], &mut regimes);
+        window_end = Some(event_point(t, &y));
     }
     loop {
         let powered = phase == Phase::Powered;
@@ -652,7 +653,7 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
         let jump = if powered { jumps.iter().find(|j| j.val() > t.val() * (1.0 + 1e-12) && j.val() < tb.val()).copied() } else { None };
         let ff = FreeFlight::new(vehicle, env, powered)
             .ending_at(jump.map_or(f64::INFINITY, |j| j.val()))
-            .gated_at(if powered { None } else { gate });
+            .gated_at(if powered || window_end.is_some() { None } else { gate });
         let mut obs_err = None;
         let t_end = match jump {
             Some(j) if j.val() < options.max_time => j,
@@ -660,11 +661,14 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
             _ => D::from(options.max_time),
         };
         let r = ig.integrate(&ff, t, &y, t_end, h_next, |s| {
-            observe_ascent(&ff, s, phase, &mut trackers[slot(phase)], &mut obs_err);
-            if window_open && obs_err.is_none() {
+            let tr = &mut trackers[slot(phase)];
+            // (the phase tracker holds the Mach number at the step's start, then at its end)
+            let m0 = tr.last[Q_MACH];
+            observe_ascent(&ff, s, phase, tr, &mut obs_err);
+            if window_end.is_none() && obs_err.is_none() {
                 // the Mach regimes split at Mach 1, located inside the step (Eq. 7c)
-                match mach_crossing(&ff, s, reg, mach_last) {
-                    Ok((Some((th, tc, yc)), m_end)) => {
+                match mach_crossing(&ff, s, reg, (m0, tr.last[Q_MACH])) {
+                    Ok(Some((th, tc, yc))) => {
                         observe_ascent(&ff, &s.until(th), phase, &mut regimes[reg], &mut obs_err);
                         match quantities(&ff, tc, &yc) {
                             Ok(q) => {
@@ -680,12 +684,8 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                                 Err(e) => obs_err = Some(e),
                             }
                         }
-                        mach_last = m_end;
                     }
-                    Ok((None, m_end)) => {
-                        observe_ascent(&ff, s, phase, &mut regimes[reg], &mut obs_err);
-                        mach_last = m_end;
-                    }
+                    Ok(None) => observe_ascent(&ff, s, phase, &mut regimes[reg], &mut obs_err),
                     Err(e) => obs_err = Some(e),
                 }
             }
@@ -721,12 +721,9 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                 phase = Phase::Coast;
                 let ffc = FreeFlight::new(vehicle, env, false);
                 let q = quantities(&ffc, t, &y)?;
-                if below(&q, gate) {
-                    trackers[1].close_stability();
-                    regimes.iter_mut().for_each(Tracker::close_stability);
-                    gate = None;
-                    window_open = false;
-                    result.stability_window_end = Some(event_point(t, &y));
+                if window_end.is_none() && below(&q) {
+                    close_window(&mut trackers[1], &mut regimes);
+                    window_end = Some(event_point(t, &y));
                 }
                 trackers[1].offer_all(&q, t, phase);
             }
@@ -735,11 +732,8 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
                 let q = quantities(&ff, t, &y)?;
                 trackers[1].offer_all(&q, t, phase);
                 regimes[reg].offer_all(&q, t, phase);
-                trackers[1].close_stability();
-                regimes.iter_mut().for_each(Tracker::close_stability);
-                gate = None;
-                window_open = false;
-                result.stability_window_end = Some(event_point(t, &y));
+                close_window(&mut trackers[1], &mut regimes);
+                window_end = Some(event_point(t, &y));
             }
             PhaseEnd::Event(0) => {
                 let q = quantities(&ff, t, &y)?;
@@ -778,6 +772,7 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     let range = |tr: &Tracker<D>| Some(MarginRange { min: tr.extremum(Q_SM_MIN, true)?, max: tr.extremum(Q_SM_MAX, false)? });
     result.powered_static_margin = range(&trackers[0]);
     result.coast_static_margin = range(&trackers[1]);
+    result.stability_window_end = window_end;
     result.subsonic_min_static_margin = regimes[0].extremum(Q_SM_MIN, true);
     result.supersonic_min_static_margin = regimes[1].extremum(Q_SM_MIN, true);
     result.max_flutter_ratio = if vehicle.aero.flutter_speed(&env.atmosphere.air(D::from(launch.site_altitude))?).is_some() {
