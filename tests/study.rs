@@ -86,6 +86,8 @@ fn study_file_errors_name_file_line_and_key() {
     assert!(e.contains("optimiser.refine_payloads") && e.contains("-5 outside the payload bounds [0, 25]"), "{e}");
     let e = error_of(&good.replace("stop_at = \"apogee\"", "stop_at = \"apogee\"\nstability_min_dynamic_pressure = \"high\""));
     assert!(e.contains("flight.stability_min_dynamic_pressure"), "{e}");
+    let e = error_of(&good.replace("stability_min_dynamic_pressure = 100.0", "stability_min_dynamic_pressure = -5.0"));
+    assert!(e.contains("flight.stability_min_dynamic_pressure") && e.contains("-5 Pa outside [0, inf)"), "{e}");
 }
 
 fn problem() -> &'static StudyProblem {
