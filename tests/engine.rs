@@ -161,8 +161,9 @@ fn sizing_and_transient_derivatives_match_central_differences() {
     if let StepSchedule::Record(log) = sched {
         f.steps = Some(log);
     }
-    // Plain central differences at h = 1e-6 agree to 7.4e-4 only: their error scales as h^2
-    // (1.9e-2 at h = 1e-5), the map has a large third derivative. The reference is therefore
+    // Plain central differences at h = 1e-6 agree to 1.8e-4 only (7.4e-4 before the knot slopes
+    // near depletion were fixed): their error scales as h^2, the map has a large third
+    // derivative. The reference is therefore
     // Richardson-extrapolated central differences, (4 D(h) - D(2h))/3, accurate to O(h^4).
     let c = check_derivatives(&f, &x, 1e-6, 1e-3).unwrap();
     let d2 = central_differences(&f, &x, 2e-6).unwrap();
@@ -183,6 +184,42 @@ fn sizing_and_transient_derivatives_match_central_differences() {
     }
     eprintln!("sizing + transient derivatives: max relative error {:.2e} at {:?} (plain central differences), {worst:.2e} at {at:?} (Richardson)", c.max_rel_error, c.worst);
     assert!(worst < 1e-5, "Richardson reference: {worst:.3e} at {at:?}; {c:?}");
+}
+
+#[test]
+fn curves_are_smooth_up_to_liquid_depletion_and_the_map_at_optimiser_scales() {
+    let (p, table) = sounding();
+    let (inp, opts) = p.sizing.unwrap();
+    let (_, h) = size_and_simulate(&p.params, table, &inp, &opts, &mut StepSchedule::Adaptive).unwrap();
+    let td = h.liquid_depletion_time.unwrap();
+    // The thrust slope of the liquid phase's last piece (its left limit at the event) follows
+    // the liquid trend 50 ms before: the knot slopes' +-1 ms stencil stays on the liquid model
+    // past the event (it reached superheated vapour before, and the left-limit slope was 3.7x).
+    let slope = |t: f64| (h.vacuum_thrust(t) - h.vacuum_thrust(t - 1e-7)) / 1e-7;
+    let (s_end, s_before) = (slope(td - 1e-9), slope(td - 0.05));
+    eprintln!("thrust slope at depletion {s_end:.1} N/s, 50 ms before {s_before:.1} N/s");
+    assert!(rel(s_end, s_before) < 0.05, "{s_end} vs {s_before}");
+    // The replayed sized burn is one smooth map at the scales an optimiser steps: central
+    // differences at 1e-6 and 1e-4 (relative inputs) agree (a branch picked by rounding at
+    // the dew line moved the burn end by a step before, a jump at any scale).
+    let x0 = inp.to_vec();
+    let x = vec![1.0; x0.len()];
+    let mut f = SizedBurn { steps: None, x0 };
+    let mut sched = StepSchedule::Record(Vec::new());
+    f.run::<f64>(&x, &mut sched).unwrap();
+    if let StepSchedule::Record(log) = sched {
+        f.steps = Some(log);
+    }
+    let (fine, coarse) = (central_differences(&f, &x, 1e-6).unwrap(), central_differences(&f, &x, 1e-4).unwrap());
+    let mut worst = 0.0f64;
+    for r in 0..fine.nrows() {
+        for k in 0..fine.ncols() {
+            let (a, b) = (fine[(r, k)], coarse[(r, k)]);
+            worst = worst.max((a - b).abs() / a.abs().max(b.abs()).max(5e-2));
+        }
+    }
+    eprintln!("sized burn: central differences at 1e-6 and 1e-4 agree to {worst:.2e}");
+    assert!(worst < 1e-3, "{worst:.3e}");
 }
 
 #[test]

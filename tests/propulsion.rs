@@ -200,6 +200,31 @@ fn tank_initial_state_and_supercharge() {
 }
 
 #[test]
+fn tank_phases_keep_their_branch_at_the_dew_line() {
+    // Past liquid depletion (quality > 1) the liquid phase keeps the two-phase formulas
+    // (negative liquid mass, p = p_sat + p_N2), linear in the N2O mass through the event, while
+    // the vapour phase switches to superheated vapour only clearly past the dew line.
+    let tank = tank20();
+    let t = 280.0;
+    let s = saturation(t).unwrap();
+    let m_dew = tank.volume * s.vapour_density;
+    let at = |m: f64| TankState { n2o_mass: m, n2_mass: 0.01, temperature: t, wall_temperature: t };
+    let pl = |m: f64| tank.properties_in(TankPhase::Liquid, &at(m)).unwrap();
+    let (below, dew, past) = (pl(m_dew * 1.001), pl(m_dew), pl(m_dew * 0.999));
+    assert!(past.liquid_mass < 0.0 && below.liquid_mass > 0.0 && dew.liquid_mass.abs() < 1e-9 * m_dew);
+    // the extension is the same smooth function: over +-0.1 % of the mass the second difference
+    // of p is a small fraction of the first (a switch of branch would make them comparable)
+    let (first, second) = ((below.pressure - past.pressure).abs(), (below.pressure - 2.0 * dew.pressure + past.pressure).abs());
+    assert!(first > 0.0 && second < 1e-2 * first, "{second} vs {first}");
+    assert_eq!(past.vapour_pressure, s.pressure);
+    // the vapour phase: superheated past the dew line, two-phase within round-off of it
+    let pv_past = tank.properties_in(TankPhase::Vapour, &at(m_dew * 0.999)).unwrap();
+    assert!(pv_past.vapour_pressure < s.pressure, "superheated vapour is below p_sat at its T");
+    let pv_dew = tank.properties_in(TankPhase::Vapour, &at(m_dew * (1.0 - 1e-13))).unwrap();
+    assert_eq!(pv_dew.vapour_pressure, s.pressure);
+}
+
+#[test]
 fn tank_blowdown_reaches_liquid_depletion_then_vapour_phase() {
     let tank = Tank { volume: 0.02, wall: Wall::Lumped { heat_capacity: 2000.0 } };
     let mut st = tank.initial_state(293.0, 0.9, None).unwrap();

@@ -359,7 +359,7 @@ impl<D: Scalar> EngineOde<'_, D> {
         let d = self.design;
         let p = &self.params;
         let ts = Self::tank_state(y);
-        let tp = self.tank.properties(&ts)?;
+        let tp = self.tank.properties_in(self.phase, &ts)?;
         let port = d.grain.burn(y[4])?;
         let area_cd = d.injector_area * p.injector_discharge_coefficient;
         let p1 = tp.pressure;
@@ -469,6 +469,17 @@ fn is_mixture_range_exit(e: &EvalError) -> bool {
 /// Outputs and their time slopes at a state with rate `dy` (Eq. 10), both sides in the
 /// current phase (the slopes never straddle liquid depletion).
 fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
+    stencil_knot(ode, y, dy, true)
+}
+
+/// The knot at the start of a phase (the right limit at a break): a forward difference, since
+/// the phase's model does not extend back across the break (the backward side of the vapour
+/// phase at liquid depletion is superheated vapour, not the two-phase contents it holds).
+fn knot_forward<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
+    stencil_knot(ode, y, dy, false)
+}
+
+fn stencil_knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D], backward: bool) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
     let p0 = ode.point(y)?;
     let mut yp = [D::zero(); 6];
     let mut ym = [D::zero(); 6];
@@ -478,7 +489,8 @@ fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOU
     }
     // Centred difference; one-sided where a side leaves the model's domain (at ignition the
     // web burned is zero and cannot step back).
-    let (a, b, width) = match (ode.point(&yp), ode.point(&ym)) {
+    let back = if backward { ode.point(&ym) } else { Err(EvalError::unphysical(DISCIPLINE, "forward difference at a phase start")) };
+    let (a, b, width) = match (ode.point(&yp), back) {
         (Ok(a), Ok(b)) => (a.out, b.out, 2.0 * SLOPE_DT),
         (Ok(a), Err(_)) => (a.out, p0.out, SLOPE_DT),
         (Err(_), Ok(b)) => (p0.out, b.out, SLOPE_DT),
@@ -602,7 +614,7 @@ pub fn simulate<D: Scalar>(
             // jump; the curves carry the jump (left limit above, right limit here, Eq. 10).
             ode.phase = TankPhase::Vapour;
             ode.rate(&y, &mut dy)?;
-            let (v, s) = knot(&ode, &y, &dy)?;
+            let (v, s) = knot_forward(&ode, &y, &dy)?;
             for k in 0..NOUT {
                 curves[k].push_break(v[k], s[k]);
             }

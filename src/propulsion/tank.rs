@@ -45,6 +45,12 @@ pub enum TankPhase {
     Vapour,
 }
 
+/// Quality above 1 at which the vapour-phase contents are taken as superheated (Eq. 11). The
+/// vapour phase starts on the dew line (quality 1 at liquid depletion, to round-off), and a
+/// switch at exactly 1 let rounding pick the branch of its first rates, a jump of the whole
+/// tail-off; the two-phase formulas extend continuously over this sliver.
+const DEW_MARGIN: f64 = 1e-9;
+
 /// Properties, saturation slopes and (past the dew line) the superheated vapour state.
 type Evaluated<D> = (TankProperties<D>, Saturation<D>, Option<FluidState<D>>);
 
@@ -137,12 +143,20 @@ impl Tank {
         Ok(TankState { n2o_mass, n2_mass, temperature, wall_temperature: temperature })
     }
 
-    /// Tank quantities at a state (Eqs. 1-5).
+    /// Tank quantities at a state (Eqs. 1-5; superheated vapour past the dew line, Eq. 11).
     pub fn properties<D: Scalar>(&self, state: &TankState<D>) -> Result<TankProperties<D>, EvalError> {
-        Ok(self.evaluate(state)?.0)
+        Ok(self.evaluate(TankPhase::Vapour, state)?.0)
     }
 
-    fn evaluate<D: Scalar>(&self, state: &TankState<D>) -> Result<Evaluated<D>, EvalError> {
+    /// Tank quantities at a state while `phase` drains: in the liquid phase the saturated
+    /// formulas extend smoothly past depletion (negative liquid mass, no switch to superheated
+    /// vapour), so that the engine's outputs and their slopes near the event belong to one
+    /// smooth model (engine.md Eq. 10).
+    pub fn properties_in<D: Scalar>(&self, phase: TankPhase, state: &TankState<D>) -> Result<TankProperties<D>, EvalError> {
+        Ok(self.evaluate(phase, state)?.0)
+    }
+
+    fn evaluate<D: Scalar>(&self, phase: TankPhase, state: &TankState<D>) -> Result<Evaluated<D>, EvalError> {
         let m = state.n2o_mass;
         if !(m.val() > 0.0 && state.n2_mass.val() >= 0.0) {
             return Err(EvalError::unphysical(DISCIPLINE, format!("tank masses N2O {} kg, N2 {} kg", m.val(), state.n2_mass.val())));
@@ -151,7 +165,7 @@ impl Tank {
         let (vl, vv) = (s.liquid_density.recip(), s.vapour_density.recip());
         let quality = (m.recip() * self.volume - vl) / (vv - vl);
         let liquid_mass = (-quality + 1.0) * m;
-        if quality.val() > 1.0 {
+        if quality.val() > 1.0 + DEW_MARGIN && phase == TankPhase::Vapour {
             // superheated: single-phase vapour filling the tank (Eq. 11)
             let st = nitrous::state(state.temperature, m / self.volume)?;
             let p_n2 = state.n2_mass * N2_R * state.temperature / self.volume;
@@ -185,7 +199,7 @@ impl Tank {
 
     /// Liquid-depletion event function: the liquid N2O mass \[kg\] (Eq. 2), zero at depletion.
     pub fn liquid_depletion<D: Scalar>(&self, state: &TankState<D>) -> Result<D, EvalError> {
-        Ok(self.properties(state)?.liquid_mass)
+        Ok(self.properties_in(TankPhase::Liquid, state)?.liquid_mass)
     }
 
     /// Time derivative of the state with total mass flow `outflow` [kg/s] leaving in `phase`
@@ -200,7 +214,7 @@ impl Tank {
         if !state.wall_temperature.val().is_finite() {
             return Err(EvalError::non_finite(DISCIPLINE, "wall temperature"));
         }
-        let (p, ds, superheated) = self.evaluate(state)?;
+        let (p, ds, superheated) = self.evaluate(phase, state)?;
         let s = &p.saturation;
         let t = state.temperature;
         let m = state.n2o_mass;
