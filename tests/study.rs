@@ -230,7 +230,6 @@ fn an_anchor_holds_only_for_the_thread_that_set_it() {
 }
 
 #[test]
-#[ignore = "KNOWN, open: with the model anchored at every iterate and the static-margin minimum split at Mach 1, the SQP converges the objective of ga_19kg to 203.535 kg (1e-5) with feasibility <= 1e-6, but the stationarity residual stays at 1e-4 to 1e-2 (it was 0.05-1), above the 1e-6 of a certificate; docs/study.md"]
 fn refining_one_design_gives_a_kkt_certificate_no_worse_than_its_seed() {
     let m = model();
     let x = m.study.design("ga_19kg").unwrap().to_vec();

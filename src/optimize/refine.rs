@@ -4,8 +4,8 @@
 //! when it is at least as good as its seed in every objective; otherwise the seed is kept and
 //! the reason recorded.
 
-use super::problem::{Bound, Constraint, Problem, Sense, Spec};
-use super::sqp::{Kkt, Sqp, SqpOptions, SqpResult, SqpStatus};
+use super::problem::{Bound, Constraint, Counters, Problem, Sense, Spec};
+use super::sqp::{Iteration, Kkt, Sqp, SqpOptions, SqpResult, SqpStatus};
 use crate::error::EvalError;
 use nalgebra::DMatrix;
 
@@ -73,6 +73,28 @@ impl<P: Problem + ?Sized> Problem for EpsilonProblem<'_, P> {
     }
 }
 
+/// A problem on the discretisation it is anchored at now: [`Problem::anchor`] does nothing,
+/// so an SQP on it sees one fixed smooth map (the polish of [`Refiner::refine_one`]).
+struct Frozen<'a, P: ?Sized>(&'a P);
+
+impl<P: Problem + ?Sized> Problem for Frozen<'_, P> {
+    fn spec(&self) -> &Spec {
+        self.0.spec()
+    }
+    fn evaluate(&self, x: &[f64], p: &[f64]) -> Result<Vec<f64>, EvalError> {
+        self.0.evaluate(x, p)
+    }
+    fn jacobian(&self, x: &[f64], p: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>), EvalError> {
+        self.0.jacobian(x, p)
+    }
+    fn parameter_jacobian(&self, x: &[f64], p: &[f64]) -> Result<DMatrix<f64>, EvalError> {
+        self.0.parameter_jacobian(x, p)
+    }
+}
+
+/// Iteration limit of the polish on the frozen discretisation.
+const POLISH_ITERATIONS: usize = 50;
+
 /// Outcome of refining one seed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RefineStatus {
@@ -118,6 +140,36 @@ pub struct Refiner {
 }
 
 impl Refiner {
+    /// Polish a feasible SQP result whose KKT residuals stalled above the tolerance: an SQP on
+    /// the discretisation frozen at `r.x` (re-anchoring at every iterate changes the map by the
+    /// integrators' error, ~1e-7 of the responses, and the steps near a solution are that
+    /// small), then the certificate of the model as it is at the polished point (anchored
+    /// there, no step). `None` when that certificate is no better than `r`'s
+    /// (docs/optimisation.md Eq. 4.2).
+    fn polish<P: Problem + ?Sized>(&self, eps: &EpsilonProblem<'_, P>, r: &SqpResult) -> Option<SqpResult> {
+        eps.anchor(&r.x).ok()?;
+        let tight = SqpOptions { tolerance: self.sqp.tolerance * 1e-2, max_iterations: POLISH_ITERATIONS, ..self.sqp.clone() };
+        let frozen = Sqp::new(tight).solve(&Frozen(eps), &r.x);
+        if !(frozen.kkt.feasibility <= self.sqp.acceptable_tolerance) {
+            return None;
+        }
+        let mut cert = Sqp::new(SqpOptions { max_iterations: 0, ..self.sqp.clone() }).solve(eps, &frozen.x);
+        if !(cert.kkt.max() < r.kkt.max()) || cert.status == SqpStatus::EvaluationFailure {
+            return None;
+        }
+        if !matches!(cert.status, SqpStatus::Converged | SqpStatus::Acceptable) {
+            cert.status = r.status;
+            cert.message = format!("{}; polished on the frozen discretisation", r.message);
+        }
+        cert.iterations = r.iterations + frozen.iterations;
+        let mut log = r.log.clone();
+        log.extend(frozen.log.iter().chain(&cert.log).map(|it| Iteration { kind: format!("polish {}", it.kind), ..it.clone() }));
+        cert.log = log;
+        let add = |a: Counters, b: Counters| Counters { values: a.values + b.values, jacobians: a.jacobians + b.jacobians, failures: a.failures + b.failures };
+        cert.counters = add(add(r.counters, frozen.counters), cert.counters);
+        Some(cert)
+    }
+
     /// Refine every seed (unscaled designs).
     pub fn refine<P: Problem + ?Sized>(&self, problem: &P, seeds: &[Vec<f64>]) -> Vec<Refined> {
         seeds.iter().map(|s| self.refine_one(problem, s)).collect()
@@ -170,6 +222,12 @@ impl Refiner {
         if r.status == SqpStatus::Infeasible {
             eps = bounds(0.0);
             r = Sqp::new(self.sqp.clone()).solve(&EpsilonProblem::new(problem, self.objective, &eps), seed);
+        }
+        if r.status != SqpStatus::Converged
+            && r.kkt.feasibility <= self.sqp.acceptable_tolerance
+            && let Some(p) = self.polish(&EpsilonProblem::new(problem, self.objective, &eps), &r)
+        {
+            r = p;
         }
         // (the model as it is at the result, not at the SQP's last iterate)
         if let Err(e) = problem.anchor(&r.x) {

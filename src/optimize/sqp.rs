@@ -348,13 +348,15 @@ impl Sqp {
             // the certificate asks only that some multipliers satisfy the KKT conditions: the
             // QP's carry its quasi-Newton step (grad L = -B p); least-squares ones on the
             // near-active set do not
-            if kkt.stationarity > o.tolerance
-                && let Some(m) = least_squares_multipliers(ctx, &pt, &d, LS_ACTIVE)
-            {
-                let k2 = self.residuals(ctx, &pt, &d, &m);
-                if k2.max() < kkt.max() {
-                    kkt = k2;
-                    cert = m;
+            if kkt.stationarity > o.tolerance {
+                for delta in LS_ACTIVE {
+                    if let Some(m) = least_squares_multipliers(ctx, &pt, &d, delta) {
+                        let k2 = self.residuals(ctx, &pt, &d, &m);
+                        if k2.max() < kkt.max() {
+                            kkt = k2;
+                            cert = m;
+                        }
+                    }
                 }
             }
             if kkt.feasibility <= o.acceptable_tolerance && best.as_ref().is_none_or(|(b, _, _)| pt.f < b.f) {
@@ -679,9 +681,10 @@ impl Sqp {
     }
 }
 
-/// Scaled distance within which a constraint or bound enters the least-squares multiplier
-/// estimate.
-const LS_ACTIVE: f64 = 1e-6;
+/// Scaled distances within which constraints and bounds enter a least-squares multiplier
+/// estimate, tried in turn (the complementarity residual weighs each choice; a constraint
+/// active at a solution sits up to the model's noise, ~1e-6, from its bound).
+const LS_ACTIVE: [f64; 3] = [1e-6, 1e-5, 1e-4];
 
 /// Multipliers minimising `||grad L||_2` over the constraints and bounds within `delta` of
 /// activity (scaled), with inequality and bound multipliers `>= 0` (Lawson-Hanson NNLS;
