@@ -244,6 +244,33 @@ fn refining_one_design_gives_a_kkt_certificate_no_worse_than_its_seed() {
     assert!(apogee.margin >= -1e-6 * 1e5);
 }
 
+/// Issue 7's sensitivity acceptance: the multiplier of the apogee bound at a certified point
+/// (kg of propellant per m of apogee target) against central differences of designs re-refined
+/// at bounds 500 m either side.
+#[test]
+fn apogee_shadow_price_matches_re_refined_designs() {
+    let mut x = model().study.design("ga_19kg").unwrap().to_vec();
+    let ip = karman::study::VARIABLES.iter().position(|v| *v == "payload_mass").unwrap();
+    x[ip] = 10.0;
+    let sqp = SqpOptions { tolerance: 1e-6, acceptable_tolerance: 1e-6, max_iterations: 100, ..SqpOptions::default() };
+    let refined_at = |bound: f64| {
+        let mut study = Study::load(&repo(PARAFFIN)).unwrap();
+        for c in study.constraints.iter_mut().filter(|c| c.name == "apogee_lower") {
+            c.bound = karman::optimize::Bound::Lower(bound);
+        }
+        let p = ModelProblem::new(StudyModel::new(study).unwrap()).unwrap();
+        let d = refine(&p, &[x.clone()], sqp.clone()).designs.remove(0);
+        assert_eq!(d.status, RefineStatus::Refined, "bound {bound}: {}", d.reason);
+        let lambda = d.constraints.iter().find(|c| c.name == "apogee_lower").unwrap().shadow_price;
+        (d.objectives[1], lambda)
+    };
+    let (_, lambda) = refined_at(100.0e3);
+    let ((lo, _), (hi, _)) = (refined_at(99.5e3), refined_at(100.5e3));
+    let fd = (hi - lo) / 1.0e3;
+    eprintln!("apogee shadow price {lambda:.6e} kg/m, re-refined central difference {fd:.6e} kg/m");
+    assert!((lambda - fd).abs() <= 1e-3 * fd.abs(), "{lambda} vs {fd}");
+}
+
 /// The whole paraffin study as in the paper (population 100, 100 generations, 6 refined
 /// designs); scripts/study-timing.sh measures it from the command line.
 #[test]
