@@ -7,7 +7,9 @@ use karman::ad::{central_differences, check_derivatives, Function};
 use karman::error::EvalError;
 use karman::propulsion::engine::{simulate, EngineHistory};
 use karman::propulsion::problem::EngineProblem;
-use karman::propulsion::sizing::{size, size_and_simulate, SizingInputs};
+use karman::propulsion::engine::BurnEnd;
+use karman::propulsion::grain::Port;
+use karman::propulsion::sizing::{size, size_and_simulate, PortSizing, SizingInputs, SizingOptions};
 use karman::thermo::PerformanceTable;
 use karman::trajectory::integrator::StepSchedule;
 use karman::trajectory::vehicle::Propulsion;
@@ -220,6 +222,56 @@ fn curves_are_smooth_up_to_liquid_depletion_and_the_map_at_optimiser_scales() {
     }
     eprintln!("sized burn: central differences at 1e-6 and 1e-4 agree to {worst:.2e}");
     assert!(worst < 1e-3, "{worst:.3e}");
+}
+
+/// The steady sizing of a 5-point star (Eq. S7b) as a function of relative sizing inputs.
+struct StarSizing {
+    x0: Vec<f64>,
+}
+
+impl Function for StarSizing {
+    type Error = EvalError;
+    fn n_inputs(&self) -> usize {
+        9
+    }
+    fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
+        let (p, table) = sounding();
+        let (_, opts) = p.sizing.unwrap();
+        let opts = SizingOptions { port: PortSizing::Star { points: 5, valley_ratio: 0.5 }, ..opts };
+        let xs: Vec<D> = x.iter().zip(&self.x0).map(|(v, x0)| *v * *x0).collect();
+        let e = size(&p.params, table, &SizingInputs::from_slice(&xs), &opts)?;
+        let g = &e.design.grain;
+        Ok(vec![g.casing_radius * 10.0, g.length, e.fuel_mass / 40.0, e.oxidiser_mass / 200.0])
+    }
+}
+
+#[test]
+fn star_port_sizing_meets_its_targets_with_exact_derivatives() {
+    let (p, table) = sounding();
+    let (inp, opts) = p.sizing.unwrap();
+    let opts = SizingOptions { port: PortSizing::Star { points: 5, valley_ratio: 0.5 }, ..opts };
+    let (sized, h) = size_and_simulate(&p.params, table, &inp, &opts, &mut StepSchedule::Adaptive).unwrap();
+    let g = sized.design.grain;
+    assert!(matches!(g.port, Port::Star { points: 5, .. }), "{:?}", g.port);
+    // the engine's own port geometry and regression law at ignition give the sizing's targets:
+    // the initial flux G_0 (Eq. S5) and the fuel flow of the O/F target (Eq. S6, the star's
+    // perimeter)
+    let a0 = g.burn(0.0).unwrap().port_area;
+    let flux = h.oxidiser_flow(0.0) / a0;
+    let of = h.mixture_ratio(0.0);
+    let t_liq = h.liquid_depletion_time.unwrap();
+    eprintln!(
+        "5-point star: casing {:.4} m, length {:.3} m, fuel {:.1} kg, flux at ignition {flux:.1} (target {:.1}), O/F {of:.3} (target {:.3}), liquid burn {t_liq:.2} s, end {:?} at {:.2} s",
+        g.casing_radius, g.length, sized.fuel_mass, inp.initial_flux, inp.mixture_ratio, h.end, h.burn_time
+    );
+    assert!(rel(flux, inp.initial_flux) < 0.03 && rel(of, inp.mixture_ratio) < 0.03);
+    assert!(rel(t_liq, inp.burn_time) < 0.05, "liquid burn {t_liq} vs {}", inp.burn_time);
+    // the fuel lasts the liquid burn (casing sized to the web burned in t_b, Eq. S7b)
+    assert!(h.end != BurnEnd::FuelBurnout || h.burn_time > t_liq, "{:?} at {}", h.end, h.burn_time);
+    let x0 = inp.to_vec();
+    let c = check_derivatives(&StarSizing { x0: x0.clone() }, &vec![1.0; x0.len()], 1e-6, 1e-3).unwrap();
+    eprintln!("star sizing derivatives: max relative error {:.2e} at {:?}", c.max_rel_error, c.worst);
+    assert!(c.max_rel_error < 1e-5, "{c:?}");
 }
 
 #[test]

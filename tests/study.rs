@@ -28,7 +28,7 @@ fn error_of(text: &str) -> String {
 
 #[test]
 fn study_files_load() {
-    for f in [PARAFFIN, "problems/sounding-100km-htpb-circular.toml"] {
+    for f in [PARAFFIN, "problems/sounding-100km-htpb-circular.toml", "problems/sounding-100km-htpb-star.toml"] {
         let s = Study::load(repo(f)).unwrap();
         assert_eq!(s.variables.len(), 19, "{f}");
         assert_eq!(s.objectives.len(), 2);
@@ -37,9 +37,16 @@ fn study_files_load() {
         assert!(spec.response_names().contains(&"apogee_lower") && spec.response_names().contains(&"apogee_upper"));
         assert_eq!(s.design("table4_10kg").unwrap().len(), 19);
     }
-    // the star variant is refused with a reason until star ports can be sized
-    let e = Study::load(repo("problems/sounding-100km-htpb-star.toml")).unwrap_err().to_string();
-    assert!(e.contains("fixed.port") && e.contains("star"), "{e}");
+    // a star that is not re-entrant, or a valley ratio without a star, is refused by key
+    let star = std::fs::read_to_string(repo("problems/sounding-100km-htpb-star.toml")).unwrap();
+    let e = error_of(&star.replace("star_points = 5", "star_points = 5\nstar_valley_ratio = 0.9"));
+    assert!(e.contains("fixed.star_valley_ratio") && e.contains("0.809"), "{e}");
+    let e = error_of(&paraffin_text().replace("[fixed]", "[fixed]\nstar_valley_ratio = 0.5"));
+    assert!(e.contains("fixed.star_valley_ratio") && e.contains("only for port"), "{e}");
+    // and a star design is evaluated with its star grain
+    let m = StudyModel::new(Study::load(repo("problems/sounding-100km-htpb-star.toml")).unwrap()).unwrap();
+    let e = m.evaluate::<f64>(m.study.design("table4_10kg").unwrap()).unwrap();
+    assert!(matches!(e.engine.design.grain.port, karman::propulsion::grain::Port::Star { points: 5, .. }));
 }
 
 #[test]

@@ -6,7 +6,7 @@ use super::engine::{EngineDesign, EngineParams};
 use super::grain::{GrainGeometry, Port, RegressionDatabase};
 use super::injector::InjectorModel;
 use super::nozzle::{Contour, Nozzle};
-use super::sizing::{SizingInputs, SizingOptions};
+use super::sizing::{PortSizing, SizingInputs, SizingOptions};
 use super::tank::Wall;
 use crate::error::Error;
 use crate::thermo::{PerformanceTable, Rocket, TableRanges};
@@ -199,7 +199,7 @@ impl EngineProblem {
                     initial_flux: s.initial_flux,
                     ullage_fraction: s.ullage_fraction,
                 },
-                SizingOptions { tank_diameter: s.tank_diameter, fuel_margin: s.fuel_margin, transient_corrections: s.transient_corrections },
+                SizingOptions { tank_diameter: s.tank_diameter, port: PortSizing::Circular, fuel_margin: s.fuel_margin, transient_corrections: s.transient_corrections },
             )
         });
         let design = match &f.design {

@@ -68,6 +68,8 @@ impl<D: Scalar> SizingInputs<D> {
 pub struct SizingOptions {
     /// Tank internal diameter \[m\].
     pub tank_diameter: f64,
+    /// Fuel port shape to size (Eqs. S5-S7, S7b).
+    pub port: PortSizing,
     /// Fuel web margin: the casing radius is (1 + margin) times the constant-flux final port
     /// radius (Eq. S7).
     pub fuel_margin: f64,
@@ -75,9 +77,99 @@ pub struct SizingOptions {
     pub transient_corrections: usize,
 }
 
+/// The port shape a sizing produces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PortSizing {
+    /// One circular port (Eqs. S5-S7).
+    Circular,
+    /// An N-point star of fixed shape, valley radius `valley_ratio` times the tip radius
+    /// (Eqs. S5, S6, S7b).
+    Star {
+        /// Number of points (3-12).
+        points: u32,
+        /// Valley radius / tip radius, in (0, 1) and re-entrant.
+        valley_ratio: f64,
+    },
+}
+
+/// Casing radius of the unit star (tip radius 1) while its port area and web are integrated:
+/// far enough that the burnback of Eq. S7b never reaches it.
+const FREE_CASING: f64 = 100.0;
+/// Fixed RK4 steps of the star burnback (Eq. S7b).
+const STAR_BURNBACK_STEPS: usize = 200;
+
+/// Eq. S7b: a star port of fixed shape with the initial port area `port_area` [m^2] burning
+/// for `burn_time` s at the constant oxidiser flow `oxidiser_flow` [kg/s]; returns the grain
+/// (length from the fuel flow, Eq. S6 with the star's perimeter; casing whose burnout web,
+/// `GrainGeometry::burnout_web`, is the web burned, times 1 + `margin`) and the fuel mass.
+#[allow(clippy::too_many_arguments)]
+fn size_star<D: Scalar>(
+    params: &EngineParams,
+    points: u32,
+    valley_ratio: f64,
+    port_area: D,
+    initial_flux: D,
+    oxidiser_flow: D,
+    fuel_flow: D,
+    burn_time: D,
+    margin: f64,
+) -> Result<(GrainGeometry<D>, D), EvalError> {
+    let law = &params.regression;
+    let star = |tip: D, casing: D, length: D| GrainGeometry { port: Port::Star { points, valley_radius: tip * valley_ratio, tip_radius: tip }, casing_radius: casing, length, contact_smoothing: 1e-4 };
+    // the shape's area and perimeter scale as tip^2 and tip
+    let unit = star(D::one(), D::cst(FREE_CASING), D::one()).burn(D::zero())?;
+    let tip = (port_area / unit.port_area).sqrt();
+    let perimeter = unit.perimeter * tip;
+    let per_length = initial_flux.powf(law.n) * law.a * perimeter * params.fuel_density;
+    let length = (fuel_flow / per_length).powf(1.0 / (1.0 + law.m));
+    // web burned in t_b: dw/dt = r_dot(mdot_ox / A_p(w), L), the casing far away
+    let free = star(tip, tip * FREE_CASING, length);
+    let rate = |w: D| -> Result<D, EvalError> { law.rate(oxidiser_flow / free.burn(w)?.port_area, length) };
+    let h = burn_time / STAR_BURNBACK_STEPS as f64;
+    let mut web = D::zero();
+    for _ in 0..STAR_BURNBACK_STEPS {
+        let k1 = rate(web)?;
+        let k2 = rate(web + k1 * h * 0.5)?;
+        let k3 = rate(web + k2 * h * 0.5)?;
+        let k4 = rate(web + k3 * h)?;
+        web += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * h / 6.0;
+    }
+    // casing radius whose burnout web is `web`, at least the tips' reach `tip + web` (a star
+    // whose valleys need more web than the burn leaves slivers: its tips meet the casing at
+    // t_b); bisection in f64 (the burnout web grows with the casing), one Newton step in D
+    let excess = |rc: D| star(tip, rc, length).burnout_web() - web;
+    let reach = tip + web;
+    let rc = if excess(reach).val() >= 0.0 {
+        reach
+    } else {
+        let (mut lo, mut hi) = (reach.val(), reach.val() + web.val() + tip.val());
+        while !(excess(D::cst(hi)).val() > 0.0) {
+            if hi > 1e3 * reach.val() {
+                return Err(EvalError::unphysical(DISCIPLINE, format!("no star casing burns out at a web of {:.4e} m", web.val())));
+            }
+            hi *= 2.0;
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if excess(D::cst(mid)).val() > 0.0 { hi = mid } else { lo = mid }
+            if hi - lo <= 1e-14 * hi {
+                break;
+            }
+        }
+        let rc = 0.5 * (lo + hi);
+        let dr = 1e-7 * rc;
+        let slope = (excess(D::cst(rc + dr)).val() - excess(D::cst(rc - dr)).val()) / (2.0 * dr);
+        D::cst(rc) - excess(D::cst(rc)) / slope
+    };
+    let casing = rc * (1.0 + margin);
+    let grain = star(tip, casing, length);
+    let fuel_mass = (casing * casing * PI - port_area) * length * params.fuel_density;
+    Ok((grain, fuel_mass))
+}
+
 impl Default for SizingOptions {
     fn default() -> Self {
-        SizingOptions { tank_diameter: 0.25, fuel_margin: 0.05, transient_corrections: 1 }
+        SizingOptions { tank_diameter: 0.25, port: PortSizing::Circular, fuel_margin: 0.05, transient_corrections: 1 }
     }
 }
 
@@ -169,18 +261,25 @@ pub fn size<D: Scalar>(params: &EngineParams, thermo: &PerformanceTable, inp: &S
     let fuel_flow = mass_flow / (of + 1.0);
     // Eq. S5: initial port
     let port_area = oxidiser_flow / inp.initial_flux;
-    let r0 = (port_area / PI).sqrt();
-    // Eq. S6: grain length from the fuel flow, r_dot = a G^n L^m
-    let law = &params.regression;
-    let per_length = inp.initial_flux.powf(law.n) * law.a * r0 * (2.0 * PI) * params.fuel_density;
-    let length = (fuel_flow / per_length).powf(1.0 / (1.0 + law.m));
-    // Eq. S7: constant-flux burnback r^(2n+1) = r0^(2n+1) + (2n+1) a (mox/pi)^n L^m t_b
-    let k = 2.0 * law.n + 1.0;
-    let growth = (oxidiser_flow / PI).powf(law.n) * law.a * length.powf(law.m) * inp.burn_time * k;
-    let rf = (r0.powf(k) + growth).powf(1.0 / k);
-    let casing_radius = rf * (1.0 + opts.fuel_margin);
-    let grain = GrainGeometry { port: Port::Circular { radius: r0 }, casing_radius, length, contact_smoothing: 1e-4 };
-    let fuel_mass = (casing_radius * casing_radius - r0 * r0) * PI * length * params.fuel_density;
+    let (grain, fuel_mass) = match opts.port {
+        PortSizing::Circular => {
+            let r0 = (port_area / PI).sqrt();
+            // Eq. S6: grain length from the fuel flow, r_dot = a G^n L^m
+            let law = &params.regression;
+            let per_length = inp.initial_flux.powf(law.n) * law.a * r0 * (2.0 * PI) * params.fuel_density;
+            let length = (fuel_flow / per_length).powf(1.0 / (1.0 + law.m));
+            // Eq. S7: constant-flux burnback r^(2n+1) = r0^(2n+1) + (2n+1) a (mox/pi)^n L^m t_b
+            let k = 2.0 * law.n + 1.0;
+            let growth = (oxidiser_flow / PI).powf(law.n) * law.a * length.powf(law.m) * inp.burn_time * k;
+            let rf = (r0.powf(k) + growth).powf(1.0 / k);
+            let casing_radius = rf * (1.0 + opts.fuel_margin);
+            let grain = GrainGeometry { port: Port::Circular { radius: r0 }, casing_radius, length, contact_smoothing: 1e-4 };
+            (grain, (casing_radius * casing_radius - r0 * r0) * PI * length * params.fuel_density)
+        }
+        PortSizing::Star { points, valley_ratio } => {
+            size_star(params, points, valley_ratio, port_area, inp.initial_flux, oxidiser_flow, fuel_flow, inp.burn_time, opts.fuel_margin)?
+        }
+    };
     // Eq. S8: oxidiser load and tank volume with ullage
     let fill = -inp.ullage_fraction + 1.0;
     let liquid_mass = oxidiser_flow * inp.burn_time;

@@ -284,6 +284,7 @@ impl StudyModel {
         let d_body = design.airframe.body_diameter.val();
         let opts = SizingOptions {
             tank_diameter: d_body - s.fixed.tank_clearance,
+            port: s.fixed.port_sizing(),
             fuel_margin: s.fixed.fuel_margin,
             transient_corrections: s.fixed.transient_corrections,
         };

@@ -10,7 +10,9 @@ use crate::aero::flutter::FlutterModel;
 use crate::aero::geometry::NoseShape;
 use crate::error::Error;
 use crate::optimize::{Bound, Sense, Spec};
+use crate::propulsion::grain::{GrainGeometry, Port};
 use crate::propulsion::problem::EngineProblem;
+use crate::propulsion::sizing::PortSizing;
 use crate::structures::Construction;
 use crate::trajectory::{FlightOptions, Launch};
 use serde::Deserialize;
@@ -76,7 +78,23 @@ pub struct Fixed {
     /// Points of a star port.
     #[serde(default)]
     pub star_points: Option<u32>,
+    /// Valley radius / tip radius of a star port (sizing Eq. S7b; default 0.5).
+    #[serde(default)]
+    pub star_valley_ratio: Option<f64>,
 }
+
+impl Fixed {
+    /// The port the sizing produces (validated at load).
+    pub fn port_sizing(&self) -> PortSizing {
+        match (self.port, self.star_points) {
+            (PortShape::Star, Some(points)) => PortSizing::Star { points, valley_ratio: self.star_valley_ratio.unwrap_or(DEFAULT_STAR_VALLEY_RATIO) },
+            _ => PortSizing::Circular,
+        }
+    }
+}
+
+/// Valley radius / tip radius of a star port when the file gives none.
+const DEFAULT_STAR_VALLEY_RATIO: f64 = 0.5;
 
 /// Fuel port shape of a study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -330,9 +348,16 @@ impl Study {
             (PortShape::Circular, Some(_)) => return Err(Error::config(&fname, "fixed.star_points", "only for port = \"star\"")),
             (PortShape::Star, None) => return Err(Error::config(&fname, "fixed.star_points", "a star port needs star_points")),
             (PortShape::Star, Some(n)) if !(3..=12).contains(&n) => return Err(Error::config(&fname, "fixed.star_points", format!("{n} outside 3..=12"))),
-            (PortShape::Star, Some(_)) => {
-                return Err(Error::config(&fname, "fixed.port", "star-port sizing is not available yet: propulsion::sizing::size sizes circular ports only"));
+            (PortShape::Star, Some(n)) => {
+                let k = fx.star_valley_ratio.unwrap_or(DEFAULT_STAR_VALLEY_RATIO);
+                let unit = GrainGeometry { port: Port::Star { points: n, valley_radius: k, tip_radius: 1.0 }, casing_radius: 2.0, length: 1.0, contact_smoothing: 1e-4 };
+                if !(k > 0.0 && k < 1.0) || unit.validate().is_err() {
+                    return Err(Error::config(&fname, "fixed.star_valley_ratio", format!("{k}: a re-entrant {n}-point star needs a valley/tip radius ratio in (0, {:.3})", (std::f64::consts::PI / n as f64).cos())));
+                }
             }
+        }
+        if fx.star_valley_ratio.is_some() && fx.port != PortShape::Star {
+            return Err(Error::config(&fname, "fixed.star_valley_ratio", "only for port = \"star\""));
         }
         if !(3..=8).contains(&fx.fin_count) {
             return Err(Error::config(&fname, "fixed.fin_count", format!("{} outside 3..=8", fx.fin_count)));
