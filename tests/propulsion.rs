@@ -509,6 +509,25 @@ fn star_derivatives_match_central_differences() {
 }
 
 #[test]
+fn star_derivatives_are_finite_through_the_whole_burn() {
+    // a sized HTPB star (Eq. S7b): the smoothed first contact with the casing (Eq. 9) once
+    // gave NaN dual parts one web step before contact (acos at 1 - 1e-17)
+    use num_dual::Dual64;
+    let (ri, ro, rc, l) = (0.04676988665678122, 0.09353977331356245, 0.13270320840879354, 1.1187165422296181);
+    let g0 = GrainGeometry { port: Port::Star { points: 5, valley_radius: ri, tip_radius: ro }, casing_radius: rc, length: l, contact_smoothing: 1e-4 };
+    let wb = g0.burnout_web();
+    for which in 0..3 {
+        let d = |v: f64, k: usize| if k == which { Dual64::new(v, 1.0) } else { Dual64::from(v) };
+        let g = GrainGeometry { port: Port::Star { points: 5, valley_radius: d(ri, 0), tip_radius: d(ro, 1) }, casing_radius: d(rc, 2), length: Dual64::from(l), contact_smoothing: 1e-4 };
+        for i in 0..=4000 {
+            let w = wb * 1.05 * i as f64 / 4000.0;
+            let s = g.burn(Dual64::from(w)).unwrap();
+            assert!(s.port_area.eps.is_finite() && s.perimeter.eps.is_finite(), "parameter {which}, web {w}: {s:?}");
+        }
+    }
+}
+
+#[test]
 fn regression_laws_from_data() {
     let db = RegressionDatabase::load(repo("data/regression.toml")).unwrap();
     let p = db.law("paraffin_n2o").unwrap();

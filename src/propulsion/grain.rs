@@ -264,8 +264,18 @@ fn star_half_wedge<D: Scalar>(points: u32, ri: D, ro: D, rc: D, w: D, smoothing:
     }
     // first contact with the casing on the tip arc, smoothed (Eq. 9)
     let cc = (rc * rc - ro * ro - w * w) / (ro * w * 2.0);
-    let z = (-cc + 1.0) / smoothing;
-    let phi_x = if z.val() < -40.0 { D::zero() } else { (-softplus(-cc + 1.0, smoothing) + 1.0).acos() };
+    // acos(1 - e) for the smoothed excess e; near e = 0 its series sqrt(2 e) (1 + e / 12),
+    // since 1 - e rounds to 1 for e < 1e-16 and acos' infinite slope there turned the dual
+    // parts into NaN one web step before contact
+    let e = softplus(-cc + 1.0, smoothing);
+    let phi_x = if (-cc.val() + 1.0) / smoothing < -40.0 {
+        // no contact yet (phi_x < 3e-11)
+        D::zero()
+    } else if e.val() < 1e-8 {
+        (e * 2.0).sqrt() * (e / 12.0 + 1.0)
+    } else {
+        (-e + 1.0).acos()
+    };
     if phi_x.val() < phi_end.val() {
         // crossing on the arc (or no contact when phi_x ~ 0)
         let x = (ro + w * phi_x.cos(), w * phi_x.sin());
