@@ -164,6 +164,24 @@ impl Spec {
         self.parameters.push(Parameter { name: name.into(), value });
         self
     }
+    /// Total scaled constraint violation of `responses` (objectives first, as
+    /// [`Problem::evaluate`] returns them): the sum of each excess over its bound in units
+    /// of the constraint's scale.
+    pub fn violation(&self, responses: &[f64]) -> f64 {
+        let no = self.objectives.len();
+        self.constraints
+            .iter()
+            .zip(responses.iter().skip(no))
+            .map(|(c, &v)| {
+                let excess = match c.bound {
+                    Bound::Upper(b) => v - b,
+                    Bound::Lower(b) => b - v,
+                    Bound::Equal(b) => (v - b).abs(),
+                };
+                excess.max(0.0) / c.scale
+            })
+            .sum()
+    }
     /// Number of variables.
     pub fn n_variables(&self) -> usize {
         self.variables.len()

@@ -193,8 +193,8 @@ impl Refiner {
         };
         // (the model anchored at the seed evaluates as it is there, whatever an earlier
         // refinement left anchored)
-        let seed_obj: Vec<f64> = match problem.anchor(seed).and_then(|()| problem.evaluate(seed, &p)) {
-            Ok(r) if r.len() == spec.n_responses() && r.iter().all(|v| v.is_finite()) => r[..no].to_vec(),
+        let (seed_obj, seed_feasible): (Vec<f64>, bool) = match problem.anchor(seed).and_then(|()| problem.evaluate(seed, &p)) {
+            Ok(r) if r.len() == spec.n_responses() && r.iter().all(|v| v.is_finite()) => (r[..no].to_vec(), spec.violation(&r) <= self.sqp.acceptable_tolerance),
             _ => {
                 let eps = vec![0.0; no];
                 return kept("the seed cannot be evaluated".into(), Vec::new(), eps, None);
@@ -246,7 +246,8 @@ impl Refiner {
             Sense::Minimise => a > b,
             Sense::Maximise => a < b,
         });
-        if worse {
+        // (an infeasible seed's objectives are no standard: its refined point is feasible)
+        if worse && seed_feasible {
             return kept("refined point worse than the seed in some objective".into(), seed_obj, eps, Some(r));
         }
         Refined {

@@ -280,34 +280,73 @@ pub fn refined_objective(problem: &StudyProblem) -> usize {
 pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> RefinedSet {
     let k = refined_objective(problem);
     let refiner = Refiner { sqp, objective: k };
-    let designs = seeds
-        .iter()
-        .map(|s| {
-            let r = refine_anchored(problem, &refiner, s);
-            let (constraints, iterations) = match (&r.sqp, r.status) {
-                (Some(sol), RefineStatus::Refined | RefineStatus::Improved) => {
-                    let eps = crate::optimize::EpsilonProblem::new(problem, k, &r.epsilon);
-                    (activity_report(&eps, sol), sol.iterations)
-                }
-                (Some(sol), _) => (Vec::new(), sol.iterations),
-                _ => (Vec::new(), 0),
-            };
-            let all_responses = problem.model().evaluate::<f64>(&r.x).map(|e| e.responses).unwrap_or_default();
-            RefinedRecord {
-                status: r.status,
-                reason: r.reason,
-                seed: r.seed,
-                seed_objectives: r.seed_objectives,
-                x: r.x,
-                objectives: r.objectives,
-                kkt: Some([r.kkt.stationarity, r.kkt.feasibility, r.kkt.complementarity]).filter(|k| k.iter().all(|v| v.is_finite())),
-                iterations,
-                constraints,
-                all_responses,
-            }
-        })
-        .collect();
+    let designs = seeds.iter().map(|s| refine_record(problem, &refiner, s)).collect();
     RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs }
+}
+
+/// Refine payload targets in ascending order by continuation (`docs/study.md`, refinement):
+/// each target starts from its GA seed ([`payload_seeds`]), or, when that is infeasible, from
+/// the refined design of the target below with its payload set to this one if that violates
+/// the constraints less (a front that ends below a target leaves its GA seed far from
+/// feasible).
+pub fn refine_payloads(problem: &StudyProblem, front: &[DesignRecord], targets: &[f64], sqp: SqpOptions) -> Result<RefinedSet, Error> {
+    let ga = payload_seeds(problem, front, targets)?;
+    let ip = problem.model().study.variables.iter().position(|v| v.name == "payload_mass").unwrap_or(0);
+    let k = refined_objective(problem);
+    let refiner = Refiner { sqp, objective: k };
+    let mut order: Vec<usize> = (0..targets.len()).collect();
+    order.sort_by(|&a, &b| targets[a].total_cmp(&targets[b]));
+    let mut designs: Vec<Option<RefinedRecord>> = vec![None; targets.len()];
+    let mut below: Option<Vec<f64>> = None;
+    for i in order {
+        let mut seed = ga[i].clone();
+        if let Some(prev) = &below {
+            let mut c = prev.clone();
+            c[ip] = targets[i];
+            let v = violation(problem, &seed);
+            if v > 0.0 && violation(problem, &c) < v {
+                seed = c;
+            }
+        }
+        let rec = refine_record(problem, &refiner, &seed);
+        if matches!(rec.status, RefineStatus::Refined | RefineStatus::Improved) {
+            below = Some(rec.x.clone());
+        }
+        designs[i] = Some(rec);
+    }
+    Ok(RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs: designs.into_iter().flatten().collect() })
+}
+
+/// Total scaled constraint violation of `x` (infinite when it cannot be evaluated).
+fn violation(problem: &StudyProblem, x: &[f64]) -> f64 {
+    problem.evaluate(x, &[]).map_or(f64::INFINITY, |r| problem.spec().violation(&r))
+}
+
+/// Refine one seed and record it with its constraint activity.
+fn refine_record(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> RefinedRecord {
+    let k = refiner.objective;
+    let r = refine_anchored(problem, refiner, seed);
+    let (constraints, iterations) = match (&r.sqp, r.status) {
+        (Some(sol), RefineStatus::Refined | RefineStatus::Improved) => {
+            let eps = crate::optimize::EpsilonProblem::new(problem, k, &r.epsilon);
+            (activity_report(&eps, sol), sol.iterations)
+        }
+        (Some(sol), _) => (Vec::new(), sol.iterations),
+        _ => (Vec::new(), 0),
+    };
+    let all_responses = problem.model().evaluate::<f64>(&r.x).map(|e| e.responses).unwrap_or_default();
+    RefinedRecord {
+        status: r.status,
+        reason: r.reason,
+        seed: r.seed,
+        seed_objectives: r.seed_objectives,
+        x: r.x,
+        objectives: r.objectives,
+        kkt: Some([r.kkt.stationarity, r.kkt.feasibility, r.kkt.complementarity]).filter(|k| k.iter().all(|v| v.is_finite())),
+        iterations,
+        constraints,
+        all_responses,
+    }
 }
 
 /// Refine one seed (`docs/study.md`, refinement): the refiner anchors the model's step
@@ -337,14 +376,16 @@ pub fn refine_run(problem: &StudyProblem, run: &Path, which: &Seeds, sqp: SqpOpt
         Seeds::Spread(count) => pick_spread(&front.designs, *count),
         Seeds::Payloads(_) => Vec::new(),
     };
-    let seeds: Vec<Vec<f64>> = match which {
-        Seeds::Payloads(t) => payload_seeds(problem, &front.designs, t)?,
-        _ => chosen.iter().map(|&i| front.designs[i].x.clone()).collect(),
+    let set = match which {
+        Seeds::Payloads(t) => refine_payloads(problem, &front.designs, t, sqp)?,
+        _ => {
+            let seeds: Vec<Vec<f64>> = chosen.iter().map(|&i| front.designs[i].x.clone()).collect();
+            if seeds.is_empty() {
+                return Err(Error::invalid("front", "no feasible design", "at least one feasible GA design to refine"));
+            }
+            refine(problem, &seeds, sqp)
+        }
     };
-    if seeds.is_empty() {
-        return Err(Error::invalid("front", "no feasible design", "at least one feasible GA design to refine"));
-    }
-    let set = refine(problem, &seeds, sqp);
     json(&run.join("refined.json"), &set)?;
     let mut header: Vec<String> = vec!["status".into()];
     header.extend(problem.spec().variables.iter().map(|v| v.name.clone()));

@@ -375,3 +375,14 @@ fn nsga2_seeds_and_validates_its_settings() {
     assert_eq!(post.dx_dp.ncols(), 0);
     assert_eq!(post.active, vec![0, 1]);
 }
+
+#[test]
+fn spec_violation_sums_scaled_excesses() {
+    use karman::optimize::Bound;
+    let mut spec = Spec::new().variable("x", 0.0, 1.0).minimise("f").upper("a", 1.0).lower("b", 2.0).equal("c", 0.0);
+    spec.constraints[1].scale = 4.0;
+    // f, a = 3 (2 over), b = 1 (1 under, scale 4), c = -0.5
+    assert_eq!(spec.violation(&[9.0, 3.0, 1.0, -0.5]), 2.0 + 0.25 + 0.5);
+    assert_eq!(spec.violation(&[9.0, 1.0, 2.0, 0.0]), 0.0);
+    assert!(matches!(spec.constraints[1].bound, Bound::Lower(b) if b == 2.0));
+}
