@@ -100,10 +100,10 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             let (p, m) = (d.objectives.get(ip).copied().unwrap_or(f64::NAN), d.objectives.get(im).copied().unwrap_or(f64::NAN));
             let _ = writeln!(
                 s,
-                "| {i} | {:?}{} | {sp:.3} -> {p:.3} | {sm:.2} -> {m:.2} | {:.2} | {:.1e} | {:.1e} | {:.1e} | {} |",
+                "| {i} | {:?}{} | {sp:.3} -> {p:.3} | {sm:.2} -> {m:.2} | {} | {:.1e} | {:.1e} | {:.1e} | {} |",
                 d.status,
                 if d.reason.is_empty() { String::new() } else { format!(" ({})", d.reason) },
-                sm - m,
+                if d.seed_violation > 0.0 { format!("- (seed infeasible, violation {:.2e})", d.seed_violation) } else { format!("{:.2}", sm - m) },
                 d.kkt.map_or(f64::NAN, |k| k[0]),
                 d.kkt.map_or(f64::NAN, |k| k[1]),
                 d.kkt.map_or(f64::NAN, |k| k[2]),

@@ -82,6 +82,10 @@ pub struct RefinedRecord {
     pub seed: Vec<f64>,
     /// Seed objectives.
     pub seed_objectives: Vec<f64>,
+    /// Total scaled constraint violation of the seed (0: feasible; its objectives are then
+    /// the standard the refined point is held to).
+    #[serde(default)]
+    pub seed_violation: f64,
     /// Refined design.
     pub x: Vec<f64>,
     /// Refined objectives.
@@ -338,6 +342,7 @@ fn refine_record(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> Ref
     RefinedRecord {
         status: r.status,
         reason: r.reason,
+        seed_violation: violation(problem, &r.seed),
         seed: r.seed,
         seed_objectives: r.seed_objectives,
         x: r.x,
