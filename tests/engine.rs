@@ -125,6 +125,17 @@ const OUT_SCALE: [f64; 9] = [4e5, 20.0, 20.0, 2e4, 200.0, 40.0, 2e4, 2e4, 2e4];
 const SAMPLE_TIMES: [f64; 3] = [1.0, 12.0, 30.0];
 
 impl SizedBurn {
+    /// The sized burn around relative inputs 1, on the schedule recorded there.
+    fn recorded(x0: Vec<f64>) -> Self {
+        let mut f = SizedBurn { steps: None, x0 };
+        let mut sched = StepSchedule::Record(Vec::new());
+        f.run::<f64>(&vec![1.0; f.x0.len()], &mut sched).unwrap();
+        if let StepSchedule::Record(log) = sched {
+            f.steps = Some(log);
+        }
+        f
+    }
+
     fn run<D: Scalar>(&self, x: &[D], sched: &mut StepSchedule) -> Result<Vec<D>, EvalError> {
         let (p, table) = sounding();
         let (_, opts) = p.sizing.unwrap();
@@ -152,17 +163,27 @@ impl Function for SizedBurn {
     }
 }
 
+/// Largest entry-wise relative difference of two matrices and where it is; entries below
+/// `floor` in both are compared absolutely.
+fn worst_relative(a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>, floor: f64) -> (f64, (usize, usize)) {
+    let (mut worst, mut at) = (0.0f64, (0, 0));
+    for r in 0..a.nrows() {
+        for k in 0..a.ncols() {
+            let (x, y) = (a[(r, k)], b[(r, k)]);
+            let e = (x - y).abs() / x.abs().max(y.abs()).max(floor);
+            if e > worst {
+                (worst, at) = (e, (r, k));
+            }
+        }
+    }
+    (worst, at)
+}
+
 #[test]
 fn sizing_and_transient_derivatives_match_central_differences() {
     let (p, _) = sounding();
-    let x0 = p.sizing.unwrap().0.to_vec();
-    let x = vec![1.0; x0.len()];
-    let mut f = SizedBurn { steps: None, x0 };
-    let mut sched = StepSchedule::Record(Vec::new());
-    f.run::<f64>(&x, &mut sched).unwrap();
-    if let StepSchedule::Record(log) = sched {
-        f.steps = Some(log);
-    }
+    let f = SizedBurn::recorded(p.sizing.unwrap().0.to_vec());
+    let x = vec![1.0; f.x0.len()];
     // Plain central differences at h = 1e-6 agree to 1.8e-4 only (7.4e-4 before the knot slopes
     // near depletion were fixed): their error scales as h^2, the map has a large third
     // derivative. The reference is therefore
@@ -170,20 +191,10 @@ fn sizing_and_transient_derivatives_match_central_differences() {
     let c = check_derivatives(&f, &x, 1e-6, 1e-3).unwrap();
     let d2 = central_differences(&f, &x, 2e-6).unwrap();
     let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
-    // Entries below FLOOR (outputs O(1), inputs relative: an elasticity below 5 %) are compared
+    // Entries below 5e-2 (outputs O(1), inputs relative: an elasticity below 5 %) are compared
     // absolutely: the differences' noise is ~3e-7 there (e.g. d F(12 s)/d G_0, exactly zero
     // because a circular port with n = 0.5 gives a fuel flow independent of its radius).
-    const FLOOR: f64 = 5e-2;
-    let (mut worst, mut at) = (0.0f64, (0, 0));
-    for r in 0..rich.nrows() {
-        for k in 0..rich.ncols() {
-            let (a, b) = (c.dual[(r, k)], rich[(r, k)]);
-            let e = (a - b).abs() / a.abs().max(b.abs()).max(FLOOR);
-            if e > worst {
-                (worst, at) = (e, (r, k));
-            }
-        }
-    }
+    let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
     eprintln!("sizing + transient derivatives: max relative error {:.2e} at {:?} (plain central differences), {worst:.2e} at {at:?} (Richardson)", c.max_rel_error, c.worst);
     assert!(worst < 1e-5, "Richardson reference: {worst:.3e} at {at:?}; {c:?}");
 }
@@ -204,22 +215,10 @@ fn curves_are_smooth_up_to_liquid_depletion_and_the_map_at_optimiser_scales() {
     // The replayed sized burn is one smooth map at the scales an optimiser steps: central
     // differences at 1e-6 and 1e-4 (relative inputs) agree (a branch picked by rounding at
     // the dew line moved the burn end by a step before, a jump at any scale).
-    let x0 = inp.to_vec();
-    let x = vec![1.0; x0.len()];
-    let mut f = SizedBurn { steps: None, x0 };
-    let mut sched = StepSchedule::Record(Vec::new());
-    f.run::<f64>(&x, &mut sched).unwrap();
-    if let StepSchedule::Record(log) = sched {
-        f.steps = Some(log);
-    }
+    let f = SizedBurn::recorded(inp.to_vec());
+    let x = vec![1.0; f.x0.len()];
     let (fine, coarse) = (central_differences(&f, &x, 1e-6).unwrap(), central_differences(&f, &x, 1e-4).unwrap());
-    let mut worst = 0.0f64;
-    for r in 0..fine.nrows() {
-        for k in 0..fine.ncols() {
-            let (a, b) = (fine[(r, k)], coarse[(r, k)]);
-            worst = worst.max((a - b).abs() / a.abs().max(b.abs()).max(5e-2));
-        }
-    }
+    let (worst, _) = worst_relative(&fine, &coarse, 5e-2);
     eprintln!("sized burn: central differences at 1e-6 and 1e-4 agree to {worst:.2e}");
     assert!(worst < 1e-3, "{worst:.3e}");
 }

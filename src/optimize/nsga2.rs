@@ -323,7 +323,7 @@ impl Nsga2 {
         observer: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
     ) -> crate::Result<Nsga2Result> {
         let o = &self.options;
-        let counters = |st: &State| add(st.base, nlp.counters());
+        let counters = |st: &State| st.base + nlp.counters();
         let mut status = Nsga2Status::Completed;
         loop {
             if let Some(path) = &o.checkpoint {
@@ -451,10 +451,6 @@ impl std::hash::Hasher for IdentityHasher {
 }
 
 type Identity = std::hash::BuildHasherDefault<IdentityHasher>;
-
-fn add(a: Counters, b: Counters) -> Counters {
-    Counters { values: a.values + b.values, jacobians: a.jacobians + b.jacobians, failures: a.failures + b.failures }
-}
 
 fn failed(x: Vec<f64>, z: Vec<f64>, n_obj: usize, e: &EvalError) -> Individual {
     Individual {

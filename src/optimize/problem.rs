@@ -412,6 +412,13 @@ pub struct Counters {
     pub failures: u64,
 }
 
+impl std::ops::Add for Counters {
+    type Output = Counters;
+    fn add(self, b: Counters) -> Counters {
+        Counters { values: self.values + b.values, jacobians: self.jacobians + b.jacobians, failures: self.failures + b.failures }
+    }
+}
+
 /// A problem in the optimisers' standard form, scaled: variables `z = x / x_ref`, objectives
 /// `f = sign * r / r_ref` (minimised), inequalities `c_I(z) <= 0`, equalities `c_E(z) = 0`.
 /// Counts evaluations (thread-safe).

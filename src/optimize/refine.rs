@@ -4,7 +4,7 @@
 //! when it is at least as good as its seed in every objective; otherwise the seed is kept and
 //! the reason recorded.
 
-use super::problem::{Bound, Constraint, Counters, Problem, Sense, Spec};
+use super::problem::{Bound, Constraint, Problem, Sense, Spec};
 use super::sqp::{Iteration, Kkt, Sqp, SqpOptions, SqpResult, SqpStatus};
 use crate::error::EvalError;
 use nalgebra::DMatrix;
@@ -116,6 +116,9 @@ pub struct Refined {
     pub seed: Vec<f64>,
     /// Raw objectives at the seed (as declared).
     pub seed_objectives: Vec<f64>,
+    /// Total scaled constraint violation at the seed (`Spec::violation`; infinite when it
+    /// cannot be evaluated).
+    pub seed_violation: f64,
     /// Refined design (the seed when kept).
     pub x: Vec<f64>,
     /// Raw objectives at `x`.
@@ -165,8 +168,7 @@ impl Refiner {
         let mut log = r.log.clone();
         log.extend(frozen.log.iter().chain(&cert.log).map(|it| Iteration { kind: format!("polish {}", it.kind), ..it.clone() }));
         cert.log = log;
-        let add = |a: Counters, b: Counters| Counters { values: a.values + b.values, jacobians: a.jacobians + b.jacobians, failures: a.failures + b.failures };
-        cert.counters = add(add(r.counters, frozen.counters), cert.counters);
+        cert.counters = r.counters + frozen.counters + cert.counters;
         Some(cert)
     }
 
@@ -180,6 +182,14 @@ impl Refiner {
         let spec = problem.spec();
         let p = spec.parameter_values();
         let no = spec.objectives.len();
+        // (the model anchored at the seed evaluates as it is there, whatever an earlier
+        // refinement left anchored)
+        let seed_responses = problem
+            .anchor(seed)
+            .and_then(|()| problem.evaluate(seed, &p))
+            .ok()
+            .filter(|r| r.len() == spec.n_responses() && r.iter().all(|v| v.is_finite()));
+        let seed_violation = seed_responses.as_ref().map_or(f64::INFINITY, |r| spec.violation(r));
         let kept = |reason: String, seed_obj: Vec<f64>, eps: Vec<f64>, sqp: Option<SqpResult>| Refined {
             status: RefineStatus::KeptSeed,
             reason,
@@ -187,19 +197,16 @@ impl Refiner {
             x: seed.to_vec(),
             objectives: seed_obj.clone(),
             seed_objectives: seed_obj,
+            seed_violation,
             epsilon: eps,
             kkt: Kkt { stationarity: f64::INFINITY, feasibility: f64::INFINITY, complementarity: f64::INFINITY },
             sqp,
         };
-        // (the model anchored at the seed evaluates as it is there, whatever an earlier
-        // refinement left anchored)
-        let (seed_obj, seed_feasible): (Vec<f64>, bool) = match problem.anchor(seed).and_then(|()| problem.evaluate(seed, &p)) {
-            Ok(r) if r.len() == spec.n_responses() && r.iter().all(|v| v.is_finite()) => (r[..no].to_vec(), spec.violation(&r) <= self.sqp.acceptable_tolerance),
-            _ => {
-                let eps = vec![0.0; no];
-                return kept("the seed cannot be evaluated".into(), Vec::new(), eps, None);
-            }
+        let Some(seed_responses) = seed_responses else {
+            return kept("the seed cannot be evaluated".into(), Vec::new(), vec![0.0; no], None);
         };
+        let seed_obj = seed_responses[..no].to_vec();
+        let seed_feasible = seed_violation <= self.sqp.acceptable_tolerance;
         if self.objective >= no {
             return kept(format!("objective index {} out of range", self.objective), seed_obj.clone(), seed_obj, None);
         }
@@ -259,6 +266,7 @@ impl Refiner {
             },
             seed: seed.to_vec(),
             seed_objectives: seed_obj,
+            seed_violation,
             x: r.x.clone(),
             objectives: obj,
             epsilon: eps,

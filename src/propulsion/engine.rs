@@ -489,12 +489,12 @@ fn stencil_knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D], backward: 
     }
     // Centred difference; one-sided where a side leaves the model's domain (at ignition the
     // web burned is zero and cannot step back).
-    let back = if backward { ode.point(&ym) } else { Err(EvalError::unphysical(DISCIPLINE, "forward difference at a phase start")) };
+    let back = if backward { ode.point(&ym).ok() } else { None };
     let (a, b, width) = match (ode.point(&yp), back) {
-        (Ok(a), Ok(b)) => (a.out, b.out, 2.0 * SLOPE_DT),
-        (Ok(a), Err(_)) => (a.out, p0.out, SLOPE_DT),
-        (Err(_), Ok(b)) => (p0.out, b.out, SLOPE_DT),
-        (Err(e), Err(_)) => return Err(e),
+        (Ok(a), Some(b)) => (a.out, b.out, 2.0 * SLOPE_DT),
+        (Ok(a), None) => (a.out, p0.out, SLOPE_DT),
+        (Err(_), Some(b)) => (p0.out, b.out, SLOPE_DT),
+        (Err(e), None) => return Err(e),
     };
     let mut s = [D::zero(); NOUT];
     for k in 0..NOUT {

@@ -254,12 +254,7 @@ pub enum Seeds {
 /// restores whatever else moved (the static margin, as the nose lightens) and minimises the
 /// propellant at `payload >= target`.
 pub fn payload_seeds(problem: &StudyProblem, front: &[DesignRecord], targets: &[f64]) -> Result<Vec<Vec<f64>>, Error> {
-    let study = &problem.model().study;
-    let ip = study
-        .variables
-        .iter()
-        .position(|v| v.name == "payload_mass")
-        .ok_or_else(|| Error::config(study.path.display().to_string(), "optimiser.refine_payloads", "the study has no payload_mass variable"))?;
+    let ip = payload_index(problem)?;
     let mut ok: Vec<&DesignRecord> = front.iter().filter(|d| d.failure.is_none() && d.violation <= 0.0).collect();
     ok.sort_by(|a, b| a.x[ip].total_cmp(&b.x[ip]));
     let last = ok.last().ok_or_else(|| Error::invalid("front", "no feasible design", "at least one feasible GA design to refine"))?;
@@ -272,6 +267,16 @@ pub fn payload_seeds(problem: &StudyProblem, front: &[DesignRecord], targets: &[
             x
         })
         .collect())
+}
+
+/// Index of the `payload_mass` design variable (payload targets need one).
+fn payload_index(problem: &StudyProblem) -> Result<usize, Error> {
+    let study = &problem.model().study;
+    study
+        .variables
+        .iter()
+        .position(|v| v.name == "payload_mass")
+        .ok_or_else(|| Error::config(study.path.display().to_string(), "optimiser.refine_payloads", "the study has no payload_mass variable"))
 }
 
 /// The objective the refinement minimises: the first minimised one (propellant mass).
@@ -295,7 +300,7 @@ pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> Re
 /// feasible).
 pub fn refine_payloads(problem: &StudyProblem, front: &[DesignRecord], targets: &[f64], sqp: SqpOptions) -> Result<RefinedSet, Error> {
     let ga = payload_seeds(problem, front, targets)?;
-    let ip = problem.model().study.variables.iter().position(|v| v.name == "payload_mass").unwrap_or(0);
+    let ip = payload_index(problem)?;
     let k = refined_objective(problem);
     let refiner = Refiner { sqp, objective: k };
     let mut order: Vec<usize> = (0..targets.len()).collect();
@@ -342,7 +347,7 @@ fn refine_record(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> Ref
     RefinedRecord {
         status: r.status,
         reason: r.reason,
-        seed_violation: violation(problem, &r.seed),
+        seed_violation: r.seed_violation,
         seed: r.seed,
         seed_objectives: r.seed_objectives,
         x: r.x,
