@@ -7,6 +7,7 @@
 //! amounts, pressure, enthalpy / entropy / temperature (implicit function theorem).
 
 use crate::Scalar;
+use super::active::{ActiveGas, Coefficients, dots};
 use crate::db::species::{Interval, Phase, R_GAS, TPowers, ThermoDb, nasa9_pow};
 use crate::error::{Error, EvalError};
 
@@ -36,10 +37,6 @@ pub struct Product {
     /// Temperature range of the data [K].
     pub range: (f64, f64),
     small: bool,
-    /// Non-zero entries of `a`: element indices and atom counts (the first `nnz`).
-    nz_idx: [usize; MAX_ELEMENTS],
-    nz_val: [f64; MAX_ELEMENTS],
-    nnz: usize,
 }
 
 impl Product {
@@ -107,14 +104,6 @@ impl Products {
                 a[k] += n;
             }
             let atoms: f64 = sp.formula.iter().map(|(_, n)| n).sum();
-            let (mut nz_idx, mut nz_val, mut nnz) = ([0usize; MAX_ELEMENTS], [0.0; MAX_ELEMENTS], 0);
-            for (k, v) in a.iter().enumerate() {
-                if *v != 0.0 {
-                    nz_idx[nnz] = k;
-                    nz_val[nnz] = *v;
-                    nnz += 1;
-                }
-            }
             let range = sp.temperature_range().unwrap_or((0.0, 0.0));
             let p = Product {
                 name: sp.name.clone(),
@@ -124,9 +113,6 @@ impl Products {
                 intervals: sp.intervals.clone(),
                 range,
                 small: atoms <= 4.0 || sp.name == "CH4",
-                nz_idx,
-                nz_val,
-                nnz,
             };
             match sp.phase {
                 Phase::Gas if p.intervals.len() > 3 => {
@@ -247,30 +233,14 @@ pub struct MixtureProps<D> {
     pub dlnv_dlnp: D,
 }
 
-/// Compact per-gas data for the Newton loop (cache-friendly layout).
-#[derive(Debug, Clone, Copy)]
-struct NzRow {
-    nnz: u8,
-    idx: [u8; MAX_ELEMENTS],
-    val: [f64; MAX_ELEMENTS],
-}
-
-/// Eqs. (1)-(3) from a coefficient row [a1..a7, b1, b2].
-#[inline]
-fn nasa9_row(a: &[f64; 9], w: &TPowers<f64>, out_h: &mut f64, out_s: &mut f64, out_cp: &mut f64) {
-    let (t, t2, t3, t4, ti, ti2, lt) = w.parts();
-    *out_cp = ti2 * a[0] + ti * a[1] + a[2] + t * a[3] + t2 * a[4] + t3 * a[5] + t4 * a[6];
-    *out_h = -ti2 * a[0] + lt * ti * a[1] + a[2] + t * (a[3] / 2.0) + t2 * (a[4] / 3.0) + t3 * (a[5] / 4.0) + t4 * (a[6] / 5.0) + ti * a[7];
-    *out_s = -ti2 * (a[0] / 2.0) - ti * a[1] + lt * a[2] + t * a[3] + t2 * (a[4] / 2.0) + t3 * (a[5] / 3.0) + t4 * (a[6] / 4.0) + a[8];
-}
-
 /// Equilibrium solver for one product set, with preallocated work arrays.
 #[derive(Debug, Clone)]
 pub struct Equilibrium {
     /// Per gas: coefficient rows of up to three intervals and the interval breaks.
-    coef: Vec<[[f64; 9]; 3]>,
+    coef: Vec<Coefficients>,
     tbrk: Vec<[f64; 2]>,
-    nz: Vec<NzRow>,
+    /// The gas species in the Newton iteration.
+    act: ActiveGas,
     /// The product set.
     pub products: Products,
     /// Statistics: (solves, Newton iterations) since creation.
@@ -279,12 +249,6 @@ pub struct Equilibrium {
     /// A condensed species used a little outside its data range because the adjacent phase of
     /// the same formula continues it without latent heat (a change of fit, not of phase).
     continuation: Option<usize>,
-    h: Vec<f64>,
-    s: Vec<f64>,
-    cp: Vec<f64>,
-    nj: Vec<f64>,
-    mu: Vec<f64>,
-    dln: Vec<f64>,
     ch: Vec<f64>,
     cs: Vec<f64>,
     ccp: Vec<f64>,
@@ -441,7 +405,6 @@ impl Equilibrium {
         let m = products.elements.len() + nc + 2;
         let mut coef = Vec::with_capacity(ng);
         let mut tbrk = Vec::with_capacity(ng);
-        let mut nz = Vec::with_capacity(ng);
         for g in &products.gas {
             let mut c = [[0.0; 9]; 3];
             let mut b = [f64::INFINITY; 2];
@@ -455,23 +418,11 @@ impl Equilibrium {
             }
             coef.push(c);
             tbrk.push(b);
-            let mut row = NzRow { nnz: g.nnz as u8, idx: [0; MAX_ELEMENTS], val: [0.0; MAX_ELEMENTS] };
-            for q in 0..g.nnz {
-                row.idx[q] = g.nz_idx[q] as u8;
-                row.val[q] = g.nz_val[q];
-            }
-            nz.push(row);
         }
         Equilibrium {
             coef,
             tbrk,
-            nz,
-            h: vec![0.0; ng],
-            s: vec![0.0; ng],
-            cp: vec![0.0; ng],
-            nj: vec![0.0; ng],
-            mu: vec![0.0; ng],
-            dln: vec![0.0; ng],
+            act: ActiveGas::default(),
             ch: vec![0.0; nc],
             cs: vec![0.0; nc],
             ccp: vec![0.0; nc],
@@ -504,14 +455,8 @@ impl Equilibrium {
     }
 
     fn eval_thermo(&mut self, t: f64) {
+        self.act.eval_thermo(t, &self.coef, &self.tbrk);
         let w = TPowers::new(t);
-        for j in 0..self.coef.len() {
-            if self.gas_on[j] {
-                let b = self.tbrk[j];
-                let k = if t <= b[0] { 0 } else if t <= b[1] { 1 } else { 2 };
-                nasa9_row(&self.coef[j][k], &w, &mut self.h[j], &mut self.s[j], &mut self.cp[j]);
-            }
-        }
         for (j, g) in self.products.condensed.iter().enumerate() {
             let p = g.props_pow(&w);
             self.ch[j] = p.h;
@@ -722,8 +667,8 @@ impl Equilibrium {
     }
 
     /// Assemble the reduced Gordon-McBride system (Eqs. 8-12) at the current (f64) state into
-    /// `self.mat` / `self.rhs`; returns the system size. `self.h/s/cp`, `self.nj`, `self.mu`
-    /// must be current.
+    /// `self.mat` / `self.rhs`; returns the system size. The rows of `self.act` must be
+    /// current (`eval_thermo`, `update_nj_mu`).
     fn assemble(&mut self, st: &EqState, b0: &[f64], c: Constraint<f64>) -> usize {
         let ne = self.products.elements.len();
         self.cidx.clear();
@@ -742,41 +687,33 @@ impl Equilibrium {
         let mut ek = [0.0; MAX_ELEMENTS]; // sum a n h (HP) or a n S (SP)
         let mut hk = [0.0; MAX_ELEMENTS];
         let mut mk = [0.0; MAX_ELEMENTS];
-        let (mut sn, mut sne, mut snh, mut snmu, mut snemu, mut sncp, mut snhe) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         let is_s = matches!(c, Constraint::Entropy(_));
-        for j in 0..self.nz.len() {
-            if !self.gas_on[j] {
-                continue;
-            }
-            let nj = self.nj[j];
-            if nj == 0.0 {
-                continue;
-            }
-            let sp = &self.nz[j];
-            let mu = self.mu[j];
-            let h = self.h[j];
-            let e = if is_s { self.s[j] - (st.ln_nj[j] - st.ln_n) - lnp } else { h };
-            let (ne_, nh, nmu) = (nj * e, nj * h, nj * mu);
-            for q in 0..sp.nnz as usize {
-                let k = sp.idx[q] as usize;
-                let av = sp.val[q];
-                let akn = av * nj;
-                for r in 0..=q {
-                    g[k][sp.idx[r] as usize] += akn * sp.val[r];
-                }
-                ak[k] += akn;
-                ek[k] += av * ne_;
-                hk[k] += av * nh;
-                mk[k] += av * nmu;
-            }
-            sn += nj;
-            sne += ne_;
-            snh += nh;
-            snmu += nmu;
-            snemu += ne_ * mu;
-            sncp += nj * self.cp[j];
-            snhe += nh * e;
+        // Rows e_j (H_j/RT for HP, S_j/R for SP), n_j e_j, n_j h_j, n_j mu_j.
+        let ActiveGas { idx, a: arow, h, s, lnx, nj, mu, cp, one, w1, w2, w3, w4, w5, .. } = &mut self.act;
+        for q in 0..idx.len() {
+            let e = if is_s { s[q] - lnx[q] - lnp } else { h[q] };
+            w4[q] = e;
+            w1[q] = nj[q] * e;
+            w2[q] = nj[q] * h[q];
+            w3[q] = nj[q] * mu[q];
         }
+        let (nj, w1, w2, w3, w4) = (&nj[..], &w1[..], &w2[..], &w3[..], &w4[..]);
+        for k in 0..ne {
+            [ak[k], ek[k], hk[k], mk[k]] = dots(&arow[k], [nj, w1, w2, w3]);
+            // G_ki = sum a_kj a_ij n_j, four columns i per pass (the last row repeated).
+            for (t, (a, n)) in w5.iter_mut().zip(arow[k].iter().zip(nj)) {
+                *t = a * n;
+            }
+            for i0 in (0..ne).step_by(4) {
+                let v = dots(w5, std::array::from_fn::<_, 4, _>(|r| &arow[(i0 + r).min(ne - 1)][..]));
+                for (r, x) in v.iter().enumerate().take(ne - i0) {
+                    g[k][i0 + r] = *x;
+                }
+            }
+        }
+        let [sn, sncp, snh, snmu] = dots(nj, [one, cp, h, mu]);
+        let [sne, snhe, snemu] = dots(w4, [nj, w2, w3]);
+        let mut sncp = sncp;
         let mut bk = ak;
         let mat = &mut self.mat;
         let rhs = &mut self.rhs;
@@ -833,27 +770,35 @@ impl Equilibrium {
         m
     }
 
-    fn update_nj_mu(&mut self, st: &EqState) {
-        let lnp = (st.p / P_REF).ln();
-        for j in 0..self.products.gas.len() {
-            if self.gas_on[j] {
-                let lnx = st.ln_nj[j] - st.ln_n;
-                self.nj[j] = if lnx > LN_NEGLIGIBLE { st.ln_nj[j].exp() } else { 0.0 };
-                self.mu[j] = self.h[j] - self.s[j] + lnx + lnp;
-            } else {
-                self.nj[j] = 0.0;
-            }
+    fn update_nj_mu(&mut self, ln_n: f64, p: f64) {
+        let lnp = (p / P_REF).ln();
+        let ActiveGas { idx, h, s, ln_nj, lnx, nj, mu, .. } = &mut self.act;
+        let n = idx.len();
+        let (h, s, ln_nj, lnx, mu) = (&h[..n], &s[..n], &ln_nj[..n], &mut lnx[..n], &mut mu[..n]);
+        for q in 0..n {
+            let x = ln_nj[q] - ln_n;
+            lnx[q] = x;
+            nj[q] = if x > LN_NEGLIGIBLE { ln_nj[q].exp() } else { 0.0 };
+            mu[q] = h[q] - s[q] + x + lnp;
         }
     }
 
-    /// Newton iterations at a fixed phase set (RP-1311 §3); returns the iteration count.
+    /// Newton iterations at a fixed phase set (RP-1311 §3) over the gas species `gas_on`;
+    /// returns the iteration count.
     fn newton(&mut self, st: &mut EqState, b0: &[f64], c: Constraint<f64>) -> Result<usize, EvalError> {
+        self.act.gather(&self.gas_on, &self.products.gas, self.products.elements.len(), &st.ln_nj);
+        let r = self.newton_gathered(st, b0, c);
+        self.act.scatter(&mut st.ln_nj);
+        r
+    }
+
+    fn newton_gathered(&mut self, st: &mut EqState, b0: &[f64], c: Constraint<f64>) -> Result<usize, EvalError> {
         let ne = self.products.elements.len();
         let energy = !matches!(c, Constraint::Temperature(_));
         let mut last = f64::INFINITY;
         for it in 1..=MAX_ITER {
             self.eval_thermo(st.t);
-            self.update_nj_mu(st);
+            self.update_nj_mu(st.ln_n, st.p);
             let m = self.assemble(st, b0, c);
             let nca = self.cidx.len();
             if !lu_factor(&mut self.mat, m, &mut self.piv) {
@@ -865,32 +810,30 @@ impl Equilibrium {
             let dlnt = if energy { x[ne + nca + 1] } else { 0.0 };
             st.pi[..ne].copy_from_slice(&x[..ne]);
             // Eq. (7): corrections of the gas log-moles.
+            let ActiveGas { idx, a: arow, h, ln_nj, lnx, nj, mu, d, one, w1, .. } = &mut self.act;
+            let na = idx.len();
+            let (h, lnx, mu, d, w1s) = (&h[..na], &lnx[..na], &mu[..na], &mut d[..na], &mut w1[..na]);
+            for ((dq, m), hq) in d.iter_mut().zip(mu).zip(h) {
+                *dq = -m + dlnn + hq * dlnt;
+            }
+            for (row, &xk) in arow.iter().zip(&x[..ne]) {
+                for (dq, r) in d.iter_mut().zip(&row[..na]) {
+                    *dq += r * xk;
+                }
+            }
             let mut lam1_den = 5.0 * dlnt.abs().max(dlnn.abs());
             let mut lam2 = 1.0f64;
-            let mut sum_n = 0.0;
-            let mut sum_dn = 0.0;
-            for j in 0..self.nz.len() {
-                if !self.gas_on[j] {
-                    continue;
-                }
-                let g = &self.nz[j];
-                let mut api = 0.0;
-                for q in 0..g.nnz as usize {
-                    api += g.val[q] * x[g.idx[q] as usize];
-                }
-                let d = -self.mu[j] + api + dlnn + self.h[j] * dlnt;
-                self.dln[j] = d;
-                let lnx = st.ln_nj[j] - st.ln_n;
-                if lnx > -SIZE {
-                    if d > 0.0 {
-                        lam1_den = lam1_den.max(d);
+            for ((&dq, &lx), wq) in d.iter().zip(lnx).zip(w1s.iter_mut()) {
+                if lx > -SIZE {
+                    if dq > 0.0 {
+                        lam1_den = lam1_den.max(dq);
                     }
-                } else if d >= 0.0 && d - dlnn > 0.0 {
-                    lam2 = lam2.min(((-lnx - 9.2103404) / (d - dlnn)).abs());
+                } else if dq >= 0.0 && dq - dlnn > 0.0 {
+                    lam2 = lam2.min(((-lx - 9.2103404) / (dq - dlnn)).abs());
                 }
-                sum_n += self.nj[j];
-                sum_dn += self.nj[j] * d.abs();
+                *wq = dq.abs();
             }
+            let [sum_n, sum_dn] = dots(nj, [one, w1]);
             let lam1 = if lam1_den > 2.0 { 2.0 / lam1_den } else { 1.0 };
             let lam = lam1.min(lam2).min(1.0);
             let mut dc_max = 0.0f64;
@@ -898,10 +841,9 @@ impl Equilibrium {
                 dc_max = dc_max.max(x[ne + q].abs());
                 st.nc[cc] += lam * x[ne + q];
             }
-            for j in 0..self.products.gas.len() {
-                if self.gas_on[j] {
-                    st.ln_nj[j] = (st.ln_nj[j] + lam * self.dln[j]).max(st.ln_n - 1500.0);
-                }
+            let floor = st.ln_n - 1500.0;
+            for (l, dq) in ln_nj[..na].iter_mut().zip(d.iter()) {
+                *l = (*l + lam * dq).max(floor);
             }
             st.ln_n += lam * dlnn;
             if energy {
@@ -953,8 +895,9 @@ impl Equilibrium {
         if let Constraint::Temperature(t) = cr {
             st_re.t = t;
         }
+        self.act.gather(&self.gas_on, &self.products.gas, ne, &st_re.ln_nj);
         self.eval_thermo(st_re.t);
-        self.update_nj_mu(&st_re);
+        self.update_nj_mu(st_re.ln_n, st_re.p);
         let m = self.assemble(&st_re, &b0r, cr);
         let nca = self.cidx.len();
         if !lu_factor(&mut self.mat, m, &mut self.piv) {
@@ -970,16 +913,18 @@ impl Equilibrium {
         let n = st_re.ln_n.exp();
         let is_s = matches!(c, Constraint::Entropy(_));
         let energy = !tp;
-        let mut mu_d: Vec<D> = Vec::with_capacity(ng);
+        // Gas rows in D (the iteration's columns: every gas, in order).
+        let act = &self.act;
+        let mut mu_d: Vec<D> = Vec::with_capacity(act.len());
         let w_d = TPowers::new(t_d);
-        for (j, g) in self.products.gas.iter().enumerate() {
+        for (q, &j) in act.idx.iter().enumerate() {
             let g_rt = if tp {
-                let pr = g.props_pow(&w_d);
+                let pr = self.products.gas[j].props_pow(&w_d);
                 pr.h - pr.s
             } else {
-                D::from(self.h[j] - self.s[j])
+                D::from(act.h[q] - act.s[q])
             };
-            mu_d.push(g_rt + (st_re.ln_nj[j] - st_re.ln_n) + lnp_d);
+            mu_d.push(g_rt + act.lnx[q] + lnp_d);
         }
         let mut rhs: Vec<D> = vec![D::zero(); m];
         let mut bk = [0.0; MAX_ELEMENTS];
@@ -988,22 +933,23 @@ impl Equilibrium {
         let mut snmu = D::zero();
         let mut snemu = D::zero();
         let mut sne_d = D::zero();
-        for (j, g) in self.products.gas.iter().enumerate() {
-            let nj = self.nj[j];
+        for (q, &j) in act.idx.iter().enumerate() {
+            let nj = act.nj[q];
             if nj == 0.0 {
                 continue;
             }
-            let e_d = if is_s { D::from(self.s[j] - (st_re.ln_nj[j] - st_re.ln_n)) - lnp_d } else { D::from(self.h[j]) };
+            let g = &self.products.gas[j];
+            let e_d = if is_s { D::from(act.s[q] - act.lnx[q]) - lnp_d } else { D::from(act.h[q]) };
             for k in 0..ne {
                 if g.a[k] != 0.0 {
                     bk[k] += g.a[k] * nj;
-                    mk[k] += mu_d[j] * (g.a[k] * nj);
+                    mk[k] += mu_d[q] * (g.a[k] * nj);
                 }
             }
             sn += nj;
-            snmu += mu_d[j] * nj;
+            snmu += mu_d[q] * nj;
             // S_j multiplies the gas residual as a Jacobian coefficient: real part only.
-            snemu += mu_d[j] * (e_d.val() * nj);
+            snemu += mu_d[q] * (e_d.val() * nj);
             sne_d += e_d * nj;
         }
         let mut hc = 0.0;
@@ -1041,21 +987,21 @@ impl Equilibrium {
         let dlnn = rhs[rn];
         let dlnt = if energy { rhs[rn + 1] } else { D::zero() };
         let ln_t = if tp { t_d.ln() } else { dlnt + st_re.t.ln() };
-        let mut nj_d = Vec::with_capacity(ng);
-        for (j, g) in self.products.gas.iter().enumerate() {
-            if self.nj[j] == 0.0 {
-                nj_d.push(D::zero());
+        let mut nj_d = vec![D::zero(); ng];
+        for (q, &j) in act.idx.iter().enumerate() {
+            if act.nj[q] == 0.0 {
                 continue;
             }
+            let g = &self.products.gas[j];
             let mut api = D::zero();
             for i in 0..ne {
                 if g.a[i] != 0.0 {
                     api += rhs[i] * g.a[i];
                 }
             }
-            let d = -mu_d[j] + api + dlnn + dlnt * self.h[j];
+            let d = -mu_d[q] + api + dlnn + dlnt * act.h[q];
             // exp(ln n_j + d): the real part of d is ~0 at convergence.
-            nj_d.push((d + st_re.ln_nj[j]).exp());
+            nj_d[j] = (d + act.ln_nj[q]).exp();
         }
         let mut nc_d = vec![D::zero(); self.products.condensed.len()];
         for (q, &cc) in self.cidx.iter().enumerate() {

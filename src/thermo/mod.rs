@@ -2,6 +2,7 @@
 //! (infinite-area combustor, shifting and frozen expansion) and C1 performance tables for the
 //! engine loop. Equations: `docs/models/thermo.md`.
 
+mod active;
 pub mod equilibrium;
 pub mod rocket;
 pub mod table;
