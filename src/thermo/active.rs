@@ -18,6 +18,8 @@ pub(super) struct ActiveGas {
     pub idx: Vec<usize>,
     /// Atoms of element k per molecule: row k.
     pub a: Vec<Vec<f64>>,
+    /// Products a_k a_i of the element rows, i <= k, in the order (0,0), (1,0), (1,1), (2,0)...
+    pub pair: Vec<Vec<f64>>,
     /// NASA-9 coefficients of the interval containing the last temperature: row i = a_{i+1}
     /// (rows 7, 8: b1, b2).
     coef: [Vec<f64>; 9],
@@ -42,7 +44,6 @@ pub(super) struct ActiveGas {
     pub w2: Vec<f64>,
     pub w3: Vec<f64>,
     pub w4: Vec<f64>,
-    pub w5: Vec<f64>,
 }
 
 impl ActiveGas {
@@ -51,10 +52,23 @@ impl ActiveGas {
         self.idx.len()
     }
 
-    /// Gather the species `on` of `gas` (their first `ne` element rows) and their log-moles.
-    pub fn gather(&mut self, on: &[bool], gas: &[Product], ne: usize, ln_nj: &[f64]) {
+    /// Gather the species j of `gas` with `on[j] == want` (their first `ne` element rows) and
+    /// their log-moles. With `superset`, columns may remain for species no longer wanted (as
+    /// long as they are fewer than 16) instead of rebuilding the rows. The rows are rebuilt
+    /// only when the set changed (then the products of the element rows are gone until
+    /// [`ActiveGas::build_pairs`]).
+    pub fn gather(&mut self, on: &[bool], want: bool, superset: bool, gas: &[Product], ne: usize, ln_nj: &[f64]) {
+        let wanted = on.iter().filter(|o| **o == want).count();
+        let held = self.idx.iter().filter(|&&j| on[j] == want).count();
+        let keep = self.a.len() == ne && held == wanted && (self.idx.len() == wanted || (superset && self.idx.len() < wanted + 16));
+        if keep {
+            for (l, &j) in self.ln_nj.iter_mut().zip(&self.idx) {
+                *l = ln_nj[j];
+            }
+            return;
+        }
         self.idx.clear();
-        self.idx.extend(on.iter().enumerate().filter(|(_, o)| **o).map(|(j, _)| j));
+        self.idx.extend(on.iter().enumerate().filter(|(_, o)| **o == want).map(|(j, _)| j));
         let n = self.idx.len();
         let np = n.next_multiple_of(4);
         self.a.resize(ne, Vec::new());
@@ -63,11 +77,12 @@ impl ActiveGas {
             row.extend(self.idx.iter().map(|&j| gas[j].a[k]));
             row.resize(np, 0.0);
         }
+        self.pair.clear();
         self.ln_nj.clear();
         self.ln_nj.extend(self.idx.iter().map(|&j| ln_nj[j]));
         self.one.clear();
         self.one.resize(n, 1.0);
-        for v in self.coef.iter_mut().chain([&mut self.h, &mut self.s, &mut self.cp, &mut self.lnx, &mut self.nj, &mut self.mu, &mut self.d]).chain([&mut self.w1, &mut self.w2, &mut self.w3, &mut self.w4, &mut self.w5, &mut self.ln_nj, &mut self.one]) {
+        for v in self.coef.iter_mut().chain([&mut self.h, &mut self.s, &mut self.cp, &mut self.lnx, &mut self.nj, &mut self.mu, &mut self.d]).chain([&mut self.w1, &mut self.w2, &mut self.w3, &mut self.w4, &mut self.ln_nj, &mut self.one]) {
             v.truncate(n);
             v.resize(np, 0.0);
         }
@@ -76,6 +91,36 @@ impl ActiveGas {
         self.lo.resize(n, f64::INFINITY);
         self.hi.clear();
         self.hi.resize(n, f64::NEG_INFINITY);
+    }
+
+    /// The products a_k a_i of the element rows (for the Gordon-McBride matrix), if missing.
+    pub fn build_pairs(&mut self) {
+        let ne = self.a.len();
+        if self.pair.len() == ne * (ne + 1) / 2 {
+            return;
+        }
+        self.pair.clear();
+        for k in 0..ne {
+            for i in 0..=k {
+                self.pair.push(self.a[k].iter().zip(&self.a[i]).map(|(x, y)| x * y).collect());
+            }
+        }
+    }
+
+    /// ln(n_j / n) = -(H_j/RT - S_j/R) + sum_k a_kj pi_k - ln(p / p_ref) of every column at the
+    /// element potentials `pi` (Eq. 7 with zero corrections), into `lnx`; `eval_thermo` must
+    /// be current.
+    pub fn from_potentials(&mut self, pi: &[f64], lnp: f64) {
+        let n = self.idx.len();
+        let (h, s, lnx) = (&self.h[..n], &self.s[..n], &mut self.lnx[..n]);
+        for ((l, hq), sq) in lnx.iter_mut().zip(h).zip(s) {
+            *l = sq - hq - lnp;
+        }
+        for (row, &p) in self.a.iter().zip(pi) {
+            for (l, r) in lnx.iter_mut().zip(&row[..n]) {
+                *l += r * p;
+            }
+        }
     }
 
     /// Write the iterate's log-moles back to the full per-product vector.
@@ -123,18 +168,76 @@ impl ActiveGas {
     }
 }
 
+/// e^x for |x| <= 700, within 2 ulp of the correctly rounded value: the Cody-Waite reduction
+/// x = k ln 2 + r, |r| <= ln 2 / 2 (k = x / ln 2 rounded to nearest), and the Taylor polynomial of e^r to degree 13 (truncation
+/// error below 5e-18). Branch-free, so that loops over it vectorise.
+#[inline]
+pub(super) fn exp(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // Adding 1.5 2^52 rounds to an integer k held in the low mantissa bits (no rounding
+    // instruction, no float-to-integer conversion: both would keep the loop scalar).
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let x = x.clamp(-700.0, 700.0);
+    let kf = x * std::f64::consts::LOG2_E + SHIFT;
+    let k_bits = kf.to_bits().wrapping_sub(SHIFT.to_bits());
+    let k = kf - SHIFT;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    // Horner on 1/n! from degree 13 down.
+    const C: [f64; 14] = {
+        let mut c = [1.0; 14];
+        let mut i = 1;
+        while i < 14 {
+            c[i] = c[i - 1] / i as f64;
+            i += 1;
+        }
+        c
+    };
+    let mut p = C[13];
+    let mut i = 13;
+    while i > 0 {
+        i -= 1;
+        p = p * r + C[i];
+    }
+    p * f64::from_bits(k_bits.wrapping_add(1023) << 52)
+}
+
+/// [`dots`] for any number of rows (four per pass): `out[m] = sum_q x_q ys[m]_q`.
+pub(super) fn dot_rows(x: &[f64], ys: &[&[f64]], out: &mut [f64]) {
+    for (yc, oc) in ys.chunks(4).zip(out.chunks_mut(4)) {
+        let v = dots(x, std::array::from_fn::<_, 4, _>(|i| yc[i.min(yc.len() - 1)]));
+        oc.copy_from_slice(&v[..oc.len()]);
+    }
+}
+
 /// sum_q x_q y_{m,q} for every row y_m, in one pass with four interleaved partial sums per
 /// row (vectorises). All rows have the same length, a multiple of four.
 #[inline]
 pub(super) fn dots<const M: usize>(x: &[f64], ys: [&[f64]; M]) -> [f64; M] {
+    let xc = x.as_chunks::<4>().0;
+    let yc: [&[[f64; 4]]; M] = ys.map(|y| &y.as_chunks::<4>().0[..xc.len()]);
     let mut acc = [[0.0; 4]; M];
-    for (c, xc) in x.chunks_exact(4).enumerate() {
-        for (m, y) in ys.iter().enumerate() {
-            let yc = &y[4 * c..4 * c + 4];
+    for (c, xv) in xc.iter().enumerate() {
+        for (a, y) in acc.iter_mut().zip(&yc) {
             for l in 0..4 {
-                acc[m][l] += xc[l] * yc[l];
+                a[l] += xv[l] * y[c][l];
             }
         }
     }
     acc.map(|a| (a[0] + a[1]) + (a[2] + a[3]))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn exp_is_within_two_ulp_of_the_library_exp() {
+        let mut worst = 0.0f64;
+        let mut x = -700.0;
+        while x < 700.0 {
+            let (a, b) = (super::exp(x), x.exp());
+            worst = worst.max(((a - b) / b).abs() / f64::EPSILON);
+            x += 0.001_37;
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp");
+    }
 }

@@ -7,7 +7,7 @@
 //! amounts, pressure, enthalpy / entropy / temperature (implicit function theorem).
 
 use crate::Scalar;
-use super::active::{ActiveGas, Coefficients, dots};
+use super::active::{ActiveGas, Coefficients, dot_rows, dots, exp};
 use crate::db::species::{Interval, Phase, R_GAS, TPowers, ThermoDb, nasa9_pow};
 use crate::error::{Error, EvalError};
 
@@ -239,8 +239,9 @@ pub struct Equilibrium {
     /// Per gas: coefficient rows of up to three intervals and the interval breaks.
     coef: Vec<Coefficients>,
     tbrk: Vec<[f64; 2]>,
-    /// The gas species in the Newton iteration.
+    /// The gas species in the Newton iteration, and the dormant ones.
     act: ActiveGas,
+    asleep: ActiveGas,
     /// The product set.
     pub products: Products,
     /// Statistics: (solves, Newton iterations) since creation.
@@ -261,36 +262,27 @@ pub struct Equilibrium {
 
 /// LU factorisation with partial pivoting of the `n x n` row-major `a`, in place.
 fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
-    let mut scale = 0.0f64;
-    for v in a[..n * n].iter() {
-        scale = scale.max(v.abs());
-    }
+    let a = &mut a[..n * n];
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for k in 0..n {
-        let mut p = k;
-        let mut best = a[k * n + k].abs();
-        for r in k + 1..n {
-            let v = a[r * n + k].abs();
-            if v > best {
-                best = v;
-                p = r;
-            }
-        }
+        let (p, best) = (k..n).map(|r| (r, a[r * n + k].abs())).fold((k, -1.0), |b, x| if x.1 > b.1 { x } else { b });
         if !(best > 1e-14 * scale) {
             return false;
         }
         piv[k] = p;
         if p != k {
-            for c in 0..n {
-                a.swap(k * n + c, p * n + c);
-            }
+            let (top, bottom) = a.split_at_mut(p * n);
+            top[k * n..(k + 1) * n].swap_with_slice(&mut bottom[..n]);
         }
-        let d = a[k * n + k];
-        for r in k + 1..n {
-            let f = a[r * n + k] / d;
-            a[r * n + k] = f;
+        let (top, bottom) = a.split_at_mut((k + 1) * n);
+        let pivot_row = &top[k * n..];
+        let d = pivot_row[k];
+        for row in bottom.chunks_exact_mut(n) {
+            let f = row[k] / d;
+            row[k] = f;
             if f != 0.0 {
-                for c in k + 1..n {
-                    a[r * n + c] -= f * a[k * n + c];
+                for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                    *x -= f * y;
                 }
             }
         }
@@ -423,6 +415,7 @@ impl Equilibrium {
             coef,
             tbrk,
             act: ActiveGas::default(),
+            asleep: ActiveGas::default(),
             ch: vec![0.0; nc],
             cs: vec![0.0; nc],
             ccp: vec![0.0; nc],
@@ -547,16 +540,16 @@ impl Equilibrium {
             if self.gas_on.iter().any(|on| !on) {
                 // Wake the dormant species at the converged element potentials (Eq. 7 with
                 // zero corrections): those above the threshold join the iteration.
-                let w = TPowers::new(st.t);
-                let lnp = (st.p / P_REF).ln();
+                self.asleep.gather(&self.gas_on, false, true, &self.products.gas, ne, &st.ln_nj);
+                self.asleep.eval_thermo(st.t, &self.coef, &self.tbrk);
+                self.asleep.from_potentials(&st.pi, (st.p / P_REF).ln());
+                let cap = if first { -2.3 } else { 0.0 };
                 let mut woke = false;
-                for (j, g) in self.products.gas.iter().enumerate() {
+                for (&j, &l) in self.asleep.idx.iter().zip(&self.asleep.lnx) {
                     if self.gas_on[j] {
                         continue;
                     }
-                    let pr = g.props_pow(&w);
-                    let api: f64 = (0..ne).map(|i| g.a[i] * st.pi[i]).sum();
-                    let lnx = (-(pr.h - pr.s) + api - lnp).clamp(-1500.0, if first { -2.3 } else { 0.0 });
+                    let lnx = l.clamp(-1500.0, cap);
                     st.ln_nj[j] = lnx + st.ln_n;
                     if lnx > DORMANT {
                         self.gas_on[j] = true;
@@ -689,29 +682,41 @@ impl Equilibrium {
         let mut mk = [0.0; MAX_ELEMENTS];
         let is_s = matches!(c, Constraint::Entropy(_));
         // Rows e_j (H_j/RT for HP, S_j/R for SP), n_j e_j, n_j h_j, n_j mu_j.
-        let ActiveGas { idx, a: arow, h, s, lnx, nj, mu, cp, one, w1, w2, w3, w4, w5, .. } = &mut self.act;
-        for q in 0..idx.len() {
-            let e = if is_s { s[q] - lnx[q] - lnp } else { h[q] };
-            w4[q] = e;
-            w1[q] = nj[q] * e;
+        let ActiveGas { idx, a: arow, pair, h, s, lnx, nj, mu, cp, one, w1, w2, w3, w4, .. } = &mut self.act;
+        let na = idx.len();
+        if is_s {
+            for q in 0..na {
+                w4[q] = s[q] - lnx[q] - lnp;
+            }
+        } else {
+            w4[..na].copy_from_slice(&h[..na]);
+        }
+        for q in 0..na {
+            w1[q] = nj[q] * w4[q];
             w2[q] = nj[q] * h[q];
             w3[q] = nj[q] * mu[q];
         }
-        let (nj, w1, w2, w3, w4) = (&nj[..], &w1[..], &w2[..], &w3[..], &w4[..]);
+        // Sums over n_j of a_k a_i (G), a_k, 1, cp, h, mu: one pass per four rows.
+        let mut rows: [&[f64]; MAX_ELEMENTS * (MAX_ELEMENTS + 1) / 2 + MAX_ELEMENTS + 4] = [&one[..]; _];
+        let np = pair.len();
+        for (r, row) in pair.iter().chain(arow.iter()).enumerate() {
+            rows[r] = row;
+        }
+        let nr = np + ne + 4;
+        rows[np + ne..nr].copy_from_slice(&[&one[..], &cp[..], &h[..], &mu[..]]);
+        let mut out = [0.0; MAX_ELEMENTS * (MAX_ELEMENTS + 1) / 2 + MAX_ELEMENTS + 4];
+        dot_rows(nj, &rows[..nr], &mut out);
         for k in 0..ne {
-            [ak[k], ek[k], hk[k], mk[k]] = dots(&arow[k], [nj, w1, w2, w3]);
-            // G_ki = sum a_kj a_ij n_j, four columns i per pass (the last row repeated).
-            for (t, (a, n)) in w5.iter_mut().zip(arow[k].iter().zip(nj)) {
-                *t = a * n;
-            }
-            for i0 in (0..ne).step_by(4) {
-                let v = dots(w5, std::array::from_fn::<_, 4, _>(|r| &arow[(i0 + r).min(ne - 1)][..]));
-                for (r, x) in v.iter().enumerate().take(ne - i0) {
-                    g[k][i0 + r] = *x;
-                }
+            for i in 0..=k {
+                g[k][i] = out[k * (k + 1) / 2 + i];
             }
         }
-        let [sn, sncp, snh, snmu] = dots(nj, [one, cp, h, mu]);
+        ak[..ne].copy_from_slice(&out[np..np + ne]);
+        let [sn, sncp, snh, snmu] = [out[np + ne], out[np + ne + 1], out[np + ne + 2], out[np + ne + 3]];
+        let arows: [&[f64]; MAX_ELEMENTS] = std::array::from_fn(|k| arow.get(k).map_or(&one[..], |r| &r[..]));
+        dot_rows(w1, &arows[..ne], &mut ek);
+        dot_rows(w2, &arows[..ne], &mut hk);
+        dot_rows(w3, &arows[..ne], &mut mk);
         let [sne, snhe, snemu] = dots(w4, [nj, w2, w3]);
         let mut sncp = sncp;
         let mut bk = ak;
@@ -774,11 +779,12 @@ impl Equilibrium {
         let lnp = (p / P_REF).ln();
         let ActiveGas { idx, h, s, ln_nj, lnx, nj, mu, .. } = &mut self.act;
         let n = idx.len();
-        let (h, s, ln_nj, lnx, mu) = (&h[..n], &s[..n], &ln_nj[..n], &mut lnx[..n], &mut mu[..n]);
+        let (h, s, ln_nj, lnx, nj, mu) = (&h[..n], &s[..n], &ln_nj[..n], &mut lnx[..n], &mut nj[..n], &mut mu[..n]);
         for q in 0..n {
             let x = ln_nj[q] - ln_n;
             lnx[q] = x;
-            nj[q] = if x > LN_NEGLIGIBLE { ln_nj[q].exp() } else { 0.0 };
+            let e = exp(ln_nj[q]);
+            nj[q] = if x > LN_NEGLIGIBLE { e } else { 0.0 };
             mu[q] = h[q] - s[q] + x + lnp;
         }
     }
@@ -786,7 +792,8 @@ impl Equilibrium {
     /// Newton iterations at a fixed phase set (RP-1311 §3) over the gas species `gas_on`;
     /// returns the iteration count.
     fn newton(&mut self, st: &mut EqState, b0: &[f64], c: Constraint<f64>) -> Result<usize, EvalError> {
-        self.act.gather(&self.gas_on, &self.products.gas, self.products.elements.len(), &st.ln_nj);
+        self.act.gather(&self.gas_on, true, false, &self.products.gas, self.products.elements.len(), &st.ln_nj);
+        self.act.build_pairs();
         let r = self.newton_gathered(st, b0, c);
         self.act.scatter(&mut st.ln_nj);
         r
@@ -881,7 +888,7 @@ impl Equilibrium {
                 Constraint::Temperature(t) => t,
                 _ => D::from(st.t),
             };
-            let nj = st.ln_nj.iter().map(|l| if l - st.ln_n > LN_NEGLIGIBLE { D::from(l.exp()) } else { D::zero() }).collect();
+            let nj = st.ln_nj.iter().map(|&l| if l - st.ln_n > LN_NEGLIGIBLE { D::from(exp(l)) } else { D::zero() }).collect();
             let nc = st.nc.iter().zip(&st.active).map(|(v, a)| if *a { D::from(*v) } else { D::zero() }).collect();
             return Ok(Lifted { t, p, nj, nc, n: D::from(st.ln_n.exp()) });
         }
@@ -895,7 +902,8 @@ impl Equilibrium {
         if let Constraint::Temperature(t) = cr {
             st_re.t = t;
         }
-        self.act.gather(&self.gas_on, &self.products.gas, ne, &st_re.ln_nj);
+        self.act.gather(&self.gas_on, true, false, &self.products.gas, ne, &st_re.ln_nj);
+        self.act.build_pairs();
         self.eval_thermo(st_re.t);
         self.update_nj_mu(st_re.ln_n, st_re.p);
         let m = self.assemble(&st_re, &b0r, cr);
