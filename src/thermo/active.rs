@@ -52,21 +52,35 @@ impl ActiveGas {
         self.idx.len()
     }
 
-    /// Gather the species j of `gas` with `on[j] == want` (their first `ne` element rows) and
-    /// their log-moles. With `superset`, columns may remain for species no longer wanted (as
-    /// long as they are fewer than 16) instead of rebuilding the rows. The rows are rebuilt
-    /// only when the set changed (then the products of the element rows are gone until
-    /// [`ActiveGas::build_pairs`]).
-    pub fn gather(&mut self, on: &[bool], want: bool, superset: bool, gas: &[Product], ne: usize, ln_nj: &[f64]) {
+    /// Whether the columns are the species j with `on[j] == want` (`superset`: include them,
+    /// with fewer than 16 others).
+    fn holds(&self, on: &[bool], want: bool, superset: bool, ne: usize) -> bool {
         let wanted = on.iter().filter(|o| **o == want).count();
         let held = self.idx.iter().filter(|&&j| on[j] == want).count();
-        let keep = self.a.len() == ne && held == wanted && (self.idx.len() == wanted || (superset && self.idx.len() < wanted + 16));
-        if keep {
-            for (l, &j) in self.ln_nj.iter_mut().zip(&self.idx) {
-                *l = ln_nj[j];
+        self.a.len() == ne && held == wanted && (self.idx.len() == wanted || (superset && self.idx.len() < wanted + 16))
+    }
+
+    /// The columns of the species j of `gas` with `on[j] == want` (their first `ne` element
+    /// rows) and their log-moles, taken from `sets` (most recent first) if one holds them
+    /// (see [`ActiveGas::holds`]), else rebuilt in the least recent; it becomes `sets[0]`.
+    /// Rebuilt rows lack the products of the element rows until [`ActiveGas::build_pairs`].
+    pub fn gather<'a>(sets: &'a mut [ActiveGas], on: &[bool], want: bool, superset: bool, gas: &[Product], ne: usize, ln_nj: &[f64]) -> &'a mut ActiveGas {
+        match sets.iter().position(|s| s.holds(on, want, superset, ne)) {
+            Some(k) => {
+                sets[..=k].rotate_right(1);
+                for (l, &j) in sets[0].ln_nj.iter_mut().zip(&sets[0].idx) {
+                    *l = ln_nj[j];
+                }
             }
-            return;
+            None => {
+                sets.rotate_right(1);
+                sets[0].rebuild(on, want, gas, ne, ln_nj);
+            }
         }
+        &mut sets[0]
+    }
+
+    fn rebuild(&mut self, on: &[bool], want: bool, gas: &[Product], ne: usize, ln_nj: &[f64]) {
         self.idx.clear();
         self.idx.extend(on.iter().enumerate().filter(|(_, o)| **o == want).map(|(j, _)| j));
         let n = self.idx.len();

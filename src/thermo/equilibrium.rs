@@ -239,9 +239,10 @@ pub struct Equilibrium {
     /// Per gas: coefficient rows of up to three intervals and the interval breaks.
     coef: Vec<Coefficients>,
     tbrk: Vec<[f64; 2]>,
-    /// The gas species in the Newton iteration, and the dormant ones.
-    act: ActiveGas,
-    asleep: ActiveGas,
+    /// The gas species in the Newton iteration (`act[0]`) and the dormant ones (`asleep[0]`),
+    /// with the sets of recent solves (a rocket problem alternates between three stations).
+    act: [ActiveGas; 3],
+    asleep: [ActiveGas; 3],
     /// The product set.
     pub products: Products,
     /// Statistics: (solves, Newton iterations) since creation.
@@ -414,8 +415,8 @@ impl Equilibrium {
         Equilibrium {
             coef,
             tbrk,
-            act: ActiveGas::default(),
-            asleep: ActiveGas::default(),
+            act: Default::default(),
+            asleep: Default::default(),
             ch: vec![0.0; nc],
             cs: vec![0.0; nc],
             ccp: vec![0.0; nc],
@@ -448,7 +449,7 @@ impl Equilibrium {
     }
 
     fn eval_thermo(&mut self, t: f64) {
-        self.act.eval_thermo(t, &self.coef, &self.tbrk);
+        self.act[0].eval_thermo(t, &self.coef, &self.tbrk);
         let w = TPowers::new(t);
         for (j, g) in self.products.condensed.iter().enumerate() {
             let p = g.props_pow(&w);
@@ -536,16 +537,16 @@ impl Equilibrium {
         let mut total_iter = 0;
         let mut changes = 0;
         loop {
-            total_iter += self.newton(&mut st, b0, c)?;
+            total_iter += self.newton(&mut st, b0, c, warm)?;
             if self.gas_on.iter().any(|on| !on) {
                 // Wake the dormant species at the converged element potentials (Eq. 7 with
                 // zero corrections): those above the threshold join the iteration.
-                self.asleep.gather(&self.gas_on, false, true, &self.products.gas, ne, &st.ln_nj);
-                self.asleep.eval_thermo(st.t, &self.coef, &self.tbrk);
-                self.asleep.from_potentials(&st.pi, (st.p / P_REF).ln());
+                let asleep = ActiveGas::gather(&mut self.asleep, &self.gas_on, false, true, &self.products.gas, ne, &st.ln_nj);
+                asleep.eval_thermo(st.t, &self.coef, &self.tbrk);
+                asleep.from_potentials(&st.pi, (st.p / P_REF).ln());
                 let cap = if first { -2.3 } else { 0.0 };
                 let mut woke = false;
-                for (&j, &l) in self.asleep.idx.iter().zip(&self.asleep.lnx) {
+                for (&j, &l) in self.asleep[0].idx.iter().zip(&self.asleep[0].lnx) {
                     if self.gas_on[j] {
                         continue;
                     }
@@ -660,7 +661,7 @@ impl Equilibrium {
     }
 
     /// Assemble the reduced Gordon-McBride system (Eqs. 8-12) at the current (f64) state into
-    /// `self.mat` / `self.rhs`; returns the system size. The rows of `self.act` must be
+    /// `self.mat` / `self.rhs`; returns the system size. The rows of `self.act[0]` must be
     /// current (`eval_thermo`, `update_nj_mu`).
     fn assemble(&mut self, st: &EqState, b0: &[f64], c: Constraint<f64>) -> usize {
         let ne = self.products.elements.len();
@@ -682,7 +683,7 @@ impl Equilibrium {
         let mut mk = [0.0; MAX_ELEMENTS];
         let is_s = matches!(c, Constraint::Entropy(_));
         // Rows e_j (H_j/RT for HP, S_j/R for SP), n_j e_j, n_j h_j, n_j mu_j.
-        let ActiveGas { idx, a: arow, pair, h, s, lnx, nj, mu, cp, one, w1, w2, w3, w4, .. } = &mut self.act;
+        let ActiveGas { idx, a: arow, pair, h, s, lnx, nj, mu, cp, one, w1, w2, w3, w4, .. } = &mut self.act[0];
         let na = idx.len();
         if is_s {
             for q in 0..na {
@@ -777,7 +778,7 @@ impl Equilibrium {
 
     fn update_nj_mu(&mut self, ln_n: f64, p: f64) {
         let lnp = (p / P_REF).ln();
-        let ActiveGas { idx, h, s, ln_nj, lnx, nj, mu, .. } = &mut self.act;
+        let ActiveGas { idx, h, s, ln_nj, lnx, nj, mu, .. } = &mut self.act[0];
         let n = idx.len();
         let (h, s, ln_nj, lnx, nj, mu) = (&h[..n], &s[..n], &ln_nj[..n], &mut lnx[..n], &mut nj[..n], &mut mu[..n]);
         for q in 0..n {
@@ -790,12 +791,17 @@ impl Equilibrium {
     }
 
     /// Newton iterations at a fixed phase set (RP-1311 §3) over the gas species `gas_on`;
-    /// returns the iteration count.
-    fn newton(&mut self, st: &mut EqState, b0: &[f64], c: Constraint<f64>) -> Result<usize, EvalError> {
-        self.act.gather(&self.gas_on, true, false, &self.products.gas, self.products.elements.len(), &st.ln_nj);
-        self.act.build_pairs();
+    /// returns the iteration count. A warm solve keeps in the iteration a few species of the
+    /// previous solve's set that fell below the dormant threshold (they join `gas_on`) rather
+    /// than rebuild the rows.
+    fn newton(&mut self, st: &mut EqState, b0: &[f64], c: Constraint<f64>, warm: bool) -> Result<usize, EvalError> {
+        let act = ActiveGas::gather(&mut self.act, &self.gas_on, true, warm, &self.products.gas, self.products.elements.len(), &st.ln_nj);
+        act.build_pairs();
+        for &j in &act.idx {
+            self.gas_on[j] = true;
+        }
         let r = self.newton_gathered(st, b0, c);
-        self.act.scatter(&mut st.ln_nj);
+        self.act[0].scatter(&mut st.ln_nj);
         r
     }
 
@@ -817,7 +823,7 @@ impl Equilibrium {
             let dlnt = if energy { x[ne + nca + 1] } else { 0.0 };
             st.pi[..ne].copy_from_slice(&x[..ne]);
             // Eq. (7): corrections of the gas log-moles.
-            let ActiveGas { idx, a: arow, h, ln_nj, lnx, nj, mu, d, one, w1, .. } = &mut self.act;
+            let ActiveGas { idx, a: arow, h, ln_nj, lnx, nj, mu, d, one, w1, .. } = &mut self.act[0];
             let na = idx.len();
             let (h, lnx, mu, d, w1s) = (&h[..na], &lnx[..na], &mu[..na], &mut d[..na], &mut w1[..na]);
             for ((dq, m), hq) in d.iter_mut().zip(mu).zip(h) {
@@ -902,8 +908,7 @@ impl Equilibrium {
         if let Constraint::Temperature(t) = cr {
             st_re.t = t;
         }
-        self.act.gather(&self.gas_on, true, false, &self.products.gas, ne, &st_re.ln_nj);
-        self.act.build_pairs();
+        ActiveGas::gather(&mut self.act, &self.gas_on, true, false, &self.products.gas, ne, &st_re.ln_nj).build_pairs();
         self.eval_thermo(st_re.t);
         self.update_nj_mu(st_re.ln_n, st_re.p);
         let m = self.assemble(&st_re, &b0r, cr);
@@ -922,7 +927,7 @@ impl Equilibrium {
         let is_s = matches!(c, Constraint::Entropy(_));
         let energy = !tp;
         // Gas rows in D (the iteration's columns: every gas, in order).
-        let act = &self.act;
+        let act = &self.act[0];
         let mut mu_d: Vec<D> = Vec::with_capacity(act.len());
         let w_d = TPowers::new(t_d);
         for (q, &j) in act.idx.iter().enumerate() {
