@@ -983,8 +983,13 @@ fn quasi_steady_chamber_is_the_ode_fixed_point() {
     let ch = Chamber { cstar_efficiency: 0.9 };
     let noz = Nozzle::default();
     let p1 = 5.0e6;
-    let q = ch.quasi_steady(&GAS, &noz, 8e-4, 1e5, 0.999 * p1, qs_feed(p1, 5e-5)).unwrap();
+    let q = ch.quasi_steady(&GAS, &noz, 8e-4, 1e5, 0.999 * p1, None, qs_feed(p1, 5e-5)).unwrap();
     assert!(q.pressure > 1e6 && q.pressure < p1);
+    // a guess (close: bracket around it; far: the full bracket) changes the search, not the root
+    for g in [q.pressure * 1.003, q.pressure * 0.5, f64::NAN] {
+        let qg = ch.quasi_steady(&GAS, &noz, 8e-4, 1e5, 0.999 * p1, Some(g), qs_feed(p1, 5e-5)).unwrap();
+        assert!(rel(qg.pressure, q.pressure) < 1e-14, "guess {g}: {} vs {}", qg.pressure, q.pressure);
+    }
     // the ODE at that pressure, stored O/F equal to the flow ratio, fixed volume: stationary
     let st = ch.initial_state(q.pressure, 0.05, q.mixture_ratio);
     let inp = ChamberInputs { oxidiser_flow: q.oxidiser_flow, fuel_flow: q.fuel_flow, volume: 0.01, volume_rate: 0.0, ambient_pressure: 1e5, throat_area: 8e-4 };
@@ -992,13 +997,13 @@ fn quasi_steady_chamber_is_the_ode_fixed_point() {
     assert!(rel(r.nozzle_flow, q.oxidiser_flow + q.fuel_flow) < 1e-12);
     assert!(r.derivative.pressure.abs() < 1e-6 * q.pressure && r.derivative.oxidiser_mass.abs() < 1e-10);
     // no balance in the bracket: a named error
-    assert_eq!(ch.quasi_steady(&GAS, &noz, 8e-4, 1e5, 1.1e5, qs_feed(p1, 5e-5)).unwrap_err().discipline, "chamber");
+    assert_eq!(ch.quasi_steady(&GAS, &noz, 8e-4, 1e5, 1.1e5, None, qs_feed(p1, 5e-5)).unwrap_err().discipline, "chamber");
 }
 
 function!(QsFn, 3, |x| {
     let ch = Chamber { cstar_efficiency: 0.9 };
     // areas in cm^2 so that the difference steps are relative
-    let q = ch.quasi_steady(&VaryingGas, &Nozzle::default(), x[1] * 1e-4, D::cst(1e5), 0.999 * x[0].val(), qs_feed(x[0], x[2] * 1e-4))?;
+    let q = ch.quasi_steady(&VaryingGas, &Nozzle::default(), x[1] * 1e-4, D::cst(1e5), 0.999 * x[0].val(), None, qs_feed(x[0], x[2] * 1e-4))?;
     Ok(vec![q.pressure, q.mixture_ratio, q.oxidiser_flow])
 });
 

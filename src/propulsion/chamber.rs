@@ -9,6 +9,8 @@ use crate::error::EvalError;
 use crate::scalar::Scalar;
 
 const DISCIPLINE: &str = "chamber";
+/// Half-width of the bracket tried around a guessed chamber pressure (relative).
+const GUESS_BRACKET: f64 = 0.02;
 /// Universal gas constant [J/(mol K)].
 pub const UNIVERSAL_GAS_CONSTANT: f64 = 8.314_462_618;
 
@@ -255,7 +257,9 @@ impl Chamber {
     /// the current tank and port state). Safeguarded secant/bisection in f64 on
     /// (`ambient_pressure`, `upper`) with `upper` at most the feed pressure, then one Newton step
     /// in `D` (implicit-function derivatives). `feed` is called with constants during the
-    /// search.
+    /// search. A `guess` of the pressure (the previous operating point's) first tries the
+    /// bracket guess (1 -+ 2 %); the Newton step makes the result independent of the search
+    /// path to round-off.
     pub fn quasi_steady<D: Scalar, T: ChamberThermo>(
         &self,
         thermo: &T,
@@ -263,6 +267,7 @@ impl Chamber {
         throat_area: D,
         ambient_pressure: D,
         upper: f64,
+        guess: Option<f64>,
         feed: impl Fn(D) -> Result<(D, D), EvalError>,
     ) -> Result<QuasiSteady<D>, EvalError> {
         if throat_area.val().is_nan() || throat_area.val() <= 0.0 {
@@ -289,7 +294,15 @@ impl Chamber {
         if !(b > a) {
             return Err(EvalError::unphysical(DISCIPLINE, format!("quasi-steady chamber: feed pressure {upper:.4e} Pa is not above the back pressure / thermochemistry lower limit {a:.4e} Pa")));
         }
-        let (a, b, fa, fb) = self.full_bracket(&r, a, b, upper, ambient_pressure.val(), (lo, hi))?;
+        let near = guess.filter(|g| g.is_finite()).map(|g| (a.max(g * (1.0 - GUESS_BRACKET)), b.min(g * (1.0 + GUESS_BRACKET)))).filter(|(x, y)| y > x);
+        let tight = near.and_then(|(x, y)| match (r(x), r(y)) {
+            (Ok(fx), Ok(fy)) if fx > 0.0 && fy < 0.0 => Some((x, y, fx, fy)),
+            _ => None,
+        });
+        let (a, b, fa, fb) = match tight {
+            Some(t) => t,
+            None => self.full_bracket(&r, a, b, upper, ambient_pressure.val(), (lo, hi))?,
+        };
         let (mut a, mut b, mut fa, mut fb) = (a, b, fa, fb);
         // Illinois-modified regula falsi
         let mut p = b;
@@ -299,7 +312,8 @@ impl Chamber {
             p = (a * fb - b * fa) / (fb - fa);
             let fp = r(p)?;
             fp_last = fp;
-            if fp.abs() < 1e-13 * (fa.abs() + fb.abs()) || (b - a).abs() < 1e-12 * p {
+            // Loose: the Newton step below squares the error.
+            if fp.abs() < 1e-9 * (fa.abs() + fb.abs()) || (b - a).abs() < 1e-10 * p {
                 break;
             }
             if fp > 0.0 {

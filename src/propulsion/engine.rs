@@ -338,6 +338,8 @@ struct EngineOde<'a, D> {
     burnout_web: D,
     vapour_orifice: Injector,
     tank_length: D,
+    /// Chamber pressure of the last operating point [Pa]: the next one's first bracket.
+    last_pressure: std::cell::Cell<f64>,
 }
 
 /// Operating point at one state.
@@ -383,8 +385,10 @@ impl<D: Scalar> EngineOde<'_, D> {
             };
             Ok((mox, fuel_per_flux(mox)?.0))
         };
-        let qs = p.chamber.quasi_steady(self.thermo, &p.nozzle, d.throat_area, self.ambient, p1.val() * (1.0 - 1e-7), feed)?;
+        let guess = Some(self.last_pressure.get());
+        let qs = p.chamber.quasi_steady(self.thermo, &p.nozzle, d.throat_area, self.ambient, p1.val() * (1.0 - 1e-7), guess, feed)?;
         let pc = qs.pressure;
+        self.last_pressure.set(pc.val());
         let perf = p.nozzle.performance(pc, D::zero(), d.expansion_ratio, qs.props.gamma)?;
         let f_vac = perf.vacuum_thrust_coefficient * pc * d.throat_area;
         let (_, rate) = fuel_per_flux(qs.oxidiser_flow)?;
@@ -529,6 +533,7 @@ pub fn simulate<D: Scalar>(
         burnout_web: design.grain.burnout_web(),
         vapour_orifice: Injector { model: InjectorModel::Spi, discharge_coefficient: 1.0, orifice_count: 1, orifice_diameter: (4.0 / PI).sqrt() },
         tank_length,
+        last_pressure: std::cell::Cell::new(f64::NAN),
     };
     let mut y = vec![ts0.n2o_mass, ts0.n2_mass, ts0.temperature, ts0.wall_temperature, D::zero(), D::zero()];
     let mut dy = vec![D::zero(); 6];
