@@ -258,8 +258,8 @@ impl Chamber {
     /// (`ambient_pressure`, `upper`) with `upper` at most the feed pressure, then one Newton step
     /// in `D` (implicit-function derivatives). `feed` is called with constants during the
     /// search. A `guess` of the pressure (the previous operating point's) first tries the
-    /// bracket guess (1 -+ 2 %); the Newton step makes the result independent of the search
-    /// path to round-off.
+    /// bracket guess (1 -+ 2 %); the search converges to 1e-13 and the Newton step polishes,
+    /// so the root and its derivatives do not depend on the search path beyond round-off.
     pub fn quasi_steady<D: Scalar, T: ChamberThermo>(
         &self,
         thermo: &T,
@@ -312,8 +312,7 @@ impl Chamber {
             p = (a * fb - b * fa) / (fb - fa);
             let fp = r(p)?;
             fp_last = fp;
-            // Loose: the Newton step below squares the error.
-            if fp.abs() < 1e-9 * (fa.abs() + fb.abs()) || (b - a).abs() < 1e-10 * p {
+            if fp.abs() < 1e-13 * (fa.abs() + fb.abs()) || (b - a).abs() < 1e-12 * p {
                 break;
             }
             if fp > 0.0 {
