@@ -21,6 +21,9 @@ const SIZE: f64 = 18.420681;
 const TOL: f64 = 1e-9;
 const MAX_ITER: usize = 120;
 const DISC: &str = "thermo";
+/// Rows summed against n_j in the Gordon-McBride matrix: the element-row products a_k a_i
+/// (i <= k), the element rows, and 1, cp, H, mu.
+const SUM_ROWS: usize = MAX_ELEMENTS * (MAX_ELEMENTS + 1) / 2 + MAX_ELEMENTS + 4;
 
 /// A candidate product species, restricted to the system's elements.
 #[derive(Debug, Clone)]
@@ -698,14 +701,14 @@ impl Equilibrium {
             w3[q] = nj[q] * mu[q];
         }
         // Sums over n_j of a_k a_i (G), a_k, 1, cp, h, mu: one pass per four rows.
-        let mut rows: [&[f64]; MAX_ELEMENTS * (MAX_ELEMENTS + 1) / 2 + MAX_ELEMENTS + 4] = [&one[..]; _];
+        let mut rows: [&[f64]; SUM_ROWS] = [&one[..]; _];
         let np = pair.len();
         for (r, row) in pair.iter().chain(arow.iter()).enumerate() {
             rows[r] = row;
         }
         let nr = np + ne + 4;
         rows[np + ne..nr].copy_from_slice(&[&one[..], &cp[..], &h[..], &mu[..]]);
-        let mut out = [0.0; MAX_ELEMENTS * (MAX_ELEMENTS + 1) / 2 + MAX_ELEMENTS + 4];
+        let mut out = [0.0; SUM_ROWS];
         dot_rows(nj, &rows[..nr], &mut out);
         for k in 0..ne {
             for i in 0..=k {
@@ -713,13 +716,12 @@ impl Equilibrium {
             }
         }
         ak[..ne].copy_from_slice(&out[np..np + ne]);
-        let [sn, sncp, snh, snmu] = [out[np + ne], out[np + ne + 1], out[np + ne + 2], out[np + ne + 3]];
+        let [sn, mut sncp, snh, snmu] = [out[np + ne], out[np + ne + 1], out[np + ne + 2], out[np + ne + 3]];
         let arows: [&[f64]; MAX_ELEMENTS] = std::array::from_fn(|k| arow.get(k).map_or(&one[..], |r| &r[..]));
         dot_rows(w1, &arows[..ne], &mut ek);
         dot_rows(w2, &arows[..ne], &mut hk);
         dot_rows(w3, &arows[..ne], &mut mk);
         let [sne, snhe, snemu] = dots(w4, [nj, w2, w3]);
-        let mut sncp = sncp;
         let mut bk = ak;
         let mat = &mut self.mat;
         let rhs = &mut self.rhs;
