@@ -340,9 +340,13 @@ struct EngineOde<'a, D> {
     tank_length: D,
     /// Chamber pressure of the last operating point [Pa]: the next one's first bracket.
     last_pressure: std::cell::Cell<f64>,
+    /// The last operating point and the phase and state it belongs to: a step's end state is
+    /// asked for by its last stage, its event functions and its knot.
+    memo: std::cell::RefCell<Option<(TankPhase, [D; 6], Point<D>)>>,
 }
 
 /// Operating point at one state.
+#[derive(Clone, Copy)]
 struct Point<D> {
     out: [D; NOUT],
     regression_rate: D,
@@ -354,10 +358,26 @@ impl<D: Scalar> EngineOde<'_, D> {
         TankState { n2o_mass: y[0], n2_mass: y[1], temperature: y[2], wall_temperature: y[3] }
     }
 
+    /// The operating point at state `y` (kept for the next call at the same state and phase:
+    /// the same inputs give the same point).
+    fn point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
+        if let Some((phase, ym, p)) = &*self.memo.borrow()
+            && *phase == self.phase
+            && ym[..] == *y
+        {
+            return Ok(*p);
+        }
+        let p = self.operating_point(y)?;
+        let mut key = [D::zero(); 6];
+        key.copy_from_slice(y);
+        *self.memo.borrow_mut() = Some((self.phase, key, p));
+        Ok(p)
+    }
+
     /// The operating point at state `y`, the injector fed from the phase's side: in the liquid
     /// phase the liquid feed extends smoothly past depletion (negative liquid mass), so a step
     /// that crosses the event is integrated, and the event located, on one smooth model.
-    fn point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
+    fn operating_point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
         let d = self.design;
         let p = &self.params;
         let ts = Self::tank_state(y);
@@ -534,6 +554,7 @@ pub fn simulate<D: Scalar>(
         vapour_orifice: Injector { model: InjectorModel::Spi, discharge_coefficient: 1.0, orifice_count: 1, orifice_diameter: (4.0 / PI).sqrt() },
         tank_length,
         last_pressure: std::cell::Cell::new(f64::NAN),
+        memo: std::cell::RefCell::new(None),
     };
     let mut y = vec![ts0.n2o_mass, ts0.n2_mass, ts0.temperature, ts0.wall_temperature, D::zero(), D::zero()];
     let mut dy = vec![D::zero(); 6];
@@ -566,7 +587,8 @@ pub fn simulate<D: Scalar>(
                 if step.theta_end < 1.0 || err.is_some() {
                     return;
                 }
-                step.state_at(1.0, &mut tmp_y);
+                // the step's end state itself (its last stage's operating point is kept)
+                tmp_y.copy_from_slice(step.end_state());
                 step.rate_at(1.0, &mut tmp_dy);
                 match knot(o, &tmp_y, &tmp_dy) {
                     Ok((v, s)) => {

@@ -372,9 +372,9 @@ impl<D: Scalar> Dopri5<D> {
                     last_step: h,
                 });
             }
-            // FSAL: k7 is f(t_new, y_new).
+            // FSAL: k7 is f(t_new, y_new); g_new holds the events there (no event was located,
+            // so nothing overwrote them).
             self.k.swap(0, 6);
-            sys.events(t_new, &self.ynew, &mut self.g_new);
             std::mem::swap(&mut y, &mut self.ynew);
             std::mem::swap(&mut self.g_old, &mut self.g_new);
             t = t_new;
