@@ -184,16 +184,17 @@ fn sizing_and_transient_derivatives_match_central_differences() {
     let (p, _) = sounding();
     let f = SizedBurn::recorded(p.sizing.unwrap().0.to_vec());
     let x = vec![1.0; f.x0.len()];
-    // Plain central differences at h = 1e-6 agree to 1.8e-4 only (7.4e-4 before the knot slopes
-    // near depletion were fixed): their error scales as h^2, the map has a large third
-    // derivative. The reference is therefore
-    // Richardson-extrapolated central differences, (4 D(h) - D(2h))/3, accurate to O(h^4).
-    let c = check_derivatives(&f, &x, 1e-6, 1e-3).unwrap();
-    let d2 = central_differences(&f, &x, 2e-6).unwrap();
+    // The reference is Richardson-extrapolated central differences, (4 D(h) - D(2h))/3, at
+    // h = 3e-5 (inputs relative): accurate to O(h^4), and far enough above the map's round-off
+    // noise (~1e-12 relative, from the inner chamber and event solves) that the differences do
+    // not amplify it. Worst entry against the duals, by step (18 Dec 2026): h = 1e-6 1.1e-5,
+    // 3e-6 2.6e-6, 1e-5 1.2e-6, 3e-5 1.8e-7, 1e-4 2.4e-6 (truncation).
+    let c = check_derivatives(&f, &x, 3e-5, 1e-3).unwrap();
+    let d2 = central_differences(&f, &x, 6e-5).unwrap();
     let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
     // Entries below 5e-2 (outputs O(1), inputs relative: an elasticity below 5 %) are compared
-    // absolutely: the differences' noise is ~3e-7 there (e.g. d F(12 s)/d G_0, exactly zero
-    // because a circular port with n = 0.5 gives a fuel flow independent of its radius).
+    // absolutely (e.g. d F(12 s)/d G_0, exactly zero because a circular port with n = 0.5
+    // gives a fuel flow independent of its radius).
     let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
     eprintln!("sizing + transient derivatives: max relative error {:.2e} at {:?} (plain central differences), {worst:.2e} at {at:?} (Richardson)", c.max_rel_error, c.worst);
     assert!(worst < 1e-5, "Richardson reference: {worst:.3e} at {at:?}; {c:?}");

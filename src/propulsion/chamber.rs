@@ -281,9 +281,7 @@ impl Chamber {
             let of = mox / mf;
             let props = thermo.props(p, of)?;
             let cstar = props.cstar * self.cstar_efficiency;
-            let big_gamma = vandenkerckhove(props.gamma);
-            let rt = (cstar * big_gamma) * (cstar * big_gamma);
-            let mnoz = nozzle.mass_flow(p, ambient_pressure, throat_area, props.gamma, rt);
+            let mnoz = nozzle.mass_flow_from_cstar(p, ambient_pressure, throat_area, props.gamma, cstar);
             Ok((mox + mf - mnoz, mox, mf, of, props))
         };
         let r = |p: f64| residual(D::cst(p)).map(|v| v.0.val());

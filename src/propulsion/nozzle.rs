@@ -123,6 +123,13 @@ pub fn critical_pressure_ratio<D: Scalar>(gamma: D) -> D {
     ((gamma + 1.0) * 0.5).recip().powd(gamma / (gamma - 1.0))
 }
 
+/// Whether a nozzle with back-pressure ratio `r` = p_a / p_c and `gamma` is choked: `r` at or
+/// below the critical ratio, which exceeds 0.48 for every gamma <= 5/3 (so the power is
+/// evaluated only near the choking point).
+fn choked(r: f64, gamma: f64) -> bool {
+    (r <= 0.48 && gamma <= 5.0 / 3.0) || r <= critical_pressure_ratio(gamma)
+}
+
 /// Supersonic Mach number at area ratio `area_ratio` >= 1 (inverse of Eq. 1): Newton in f64 on
 /// ln(A/A*), then one Newton step in `D` (exact derivatives in area ratio and gamma).
 pub fn supersonic_mach<D: Scalar>(area_ratio_: D, gamma: D) -> Result<D, EvalError> {
@@ -211,8 +218,7 @@ impl Nozzle {
         let momentum = |r: D| big_gamma * ((-(r.powd(gm1 / gamma)) + 1.0) * gamma * 2.0 / gm1).sqrt();
         let cf_vac = (momentum(pe / pc) * lambda + pe / pc * area_ratio_) * eta;
         let schmucker = pe / (pa * (me * 1.88 - 1.0).powf(-0.64));
-        let r_crit = critical_pressure_ratio(gamma.val());
-        if par >= pcr * r_crit {
+        if !choked(par / pcr, gamma.val()) {
             // unchoked: subsonic isentropic expansion to ambient (Eq. 11), F = mdot v_e
             let r = pa / pc;
             let cf = if par >= pcr {
@@ -247,13 +253,25 @@ impl Nozzle {
         let cd = self.discharge_coefficient;
         if r.val() >= 1.0 {
             D::zero()
-        } else if r.val() <= critical_pressure_ratio(gamma.val()) {
+        } else if choked(r.val(), gamma.val()) {
             pc * throat_area * vandenkerckhove(gamma) / rt.sqrt() * cd
         } else {
             let gm1 = gamma - 1.0;
             let a = r.powd(gamma.recip() * 2.0) - r.powd((gamma + 1.0) / gamma);
             pc * throat_area * (a * gamma * 2.0 / (gm1 * rt)).sqrt() * cd
         }
+    }
+
+    /// [`Nozzle::mass_flow`] from the delivered characteristic velocity `cstar` [m/s] of a
+    /// chamber with R T_c = (c* Gamma)^2: choked, Eq. 5 reads p_c A_t C_d / c* (no power of
+    /// gamma to evaluate); unchoked, Eq. 11.
+    pub fn mass_flow_from_cstar<D: Scalar>(&self, pc: D, pa: D, throat_area: D, gamma: D, cstar: D) -> D {
+        let r = pa.val() / pc.val();
+        if r < 1.0 && choked(r, gamma.val()) {
+            return pc * throat_area / cstar * self.discharge_coefficient;
+        }
+        let cg = cstar * vandenkerckhove(gamma);
+        self.mass_flow(pc, pa, throat_area, gamma, cg * cg)
     }
 
     /// Thrust \[N\] = C_F p_c A_t.
