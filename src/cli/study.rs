@@ -121,7 +121,7 @@ pub struct SqpArgs {
     #[arg(long, default_value_t = 1e-6)]
     pub tolerance: f64,
     /// Iteration limit per design.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 300)]
     pub max_iterations: usize,
 }
 

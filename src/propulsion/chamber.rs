@@ -254,12 +254,13 @@ impl Chamber {
     /// Quasi-steady chamber pressure (Eq. 8): the root of
     /// r(p) = mdot_ox(p) + mdot_f(p) - mdot_noz(p, O/F), O/F = mdot_ox/mdot_f,
     /// where `feed(p)` returns (mdot_ox, mdot_f) at chamber pressure p (injector and grain at
-    /// the current tank and port state). Safeguarded secant/bisection in f64 on
-    /// (`ambient_pressure`, `upper`) with `upper` at most the feed pressure, then one Newton step
-    /// in `D` (implicit-function derivatives). `feed` is called with constants during the
-    /// search. A `guess` of the pressure (the previous operating point's) first tries the
-    /// bracket guess (1 -+ 2 %); the search converges to 1e-13 and the Newton step polishes,
-    /// so the root and its derivatives do not depend on the search path beyond round-off.
+    /// the current tank and port state). Brent's method in f64 on (`ambient_pressure`,
+    /// `upper`) with `upper` at most the feed pressure, then a polishing step: in f64 a secant
+    /// step through the last two iterates, in `D` a Newton step with a centred-difference slope
+    /// (implicit-function derivatives). `feed` is called with constants during the search. A
+    /// `guess` of the pressure (the previous operating point's) first tries the bracket guess
+    /// (1 -+ 2 %); the search converges to 1e-13 and the step polishes, so the root and its
+    /// derivatives do not depend on the search path beyond round-off.
     pub fn quasi_steady<D: Scalar, T: ChamberThermo>(
         &self,
         thermo: &T,
@@ -301,49 +302,81 @@ impl Chamber {
             Some(t) => t,
             None => self.full_bracket(&r, a, b, upper, ambient_pressure.val(), (lo, hi))?,
         };
-        let (mut a, mut b, mut fa, mut fb) = (a, b, fa, fb);
-        // Illinois-modified regula falsi
-        let mut p = b;
-        let mut side = 0;
-        let mut fp_last = fb;
-        for it in 0..100 {
-            p = (a * fb - b * fa) / (fb - fa);
-            let fp = r(p)?;
-            fp_last = fp;
-            if fp.abs() < 1e-13 * (fa.abs() + fb.abs()) || (b - a).abs() < 1e-12 * p {
-                break;
-            }
-            if fp > 0.0 {
-                a = p;
-                fa = fp;
-                if side == -1 {
-                    fb *= 0.5;
-                }
-                side = -1;
-            } else {
-                b = p;
-                fb = fp;
-                if side == 1 {
-                    fa *= 0.5;
-                }
-                side = 1;
-            }
-            if it == 99 {
-                return Err(EvalError::not_converged(DISCIPLINE, "quasi-steady chamber pressure", 100, fp));
-            }
-        }
-        // One Newton step with a centred-difference slope polishes the root; in D the same
-        // step carries the implicit derivatives (the real part is the same in f64 and D).
-        let h = 1e-6 * p;
-        let drdp = (r(p + h)? - r(p - h)?) / (2.0 * h);
+        let ftol = 1e-13 * (fa.abs() + fb.abs());
+        let (p, fp, (q, fq)) = brent(&r, (a, fa), (b, fb), ftol)?;
         if std::any::TypeId::of::<D>() == std::any::TypeId::of::<f64>() {
-            let pn = p - fp_last / drdp;
+            // No derivatives to carry: a secant step through the last two iterates polishes the
+            // root (converged to 1e-13, so the slope's accuracy hardly matters).
+            let pn = if fp == 0.0 || fq == fp { p } else { p - fp * (q - p) / (fq - fp) };
             let (_, oxidiser_flow, fuel_flow, mixture_ratio, props) = residual(D::cst(pn))?;
             return Ok(QuasiSteady { pressure: D::cst(pn), oxidiser_flow, fuel_flow, mixture_ratio, props });
         }
+        // One Newton step with a centred-difference slope at the root polishes it; in D the
+        // same step carries the implicit derivatives, so the slope must be accurate there.
+        let h = 1e-6 * p;
+        let drdp = (r(p + h)? - r(p - h)?) / (2.0 * h);
         let (res, _, _, _, _) = residual(D::cst(p))?;
         let pd = crate::ad::newton_lift_scalar(p, res, drdp);
         let (_, oxidiser_flow, fuel_flow, mixture_ratio, props) = residual(pd)?;
         Ok(QuasiSteady { pressure: pd, oxidiser_flow, fuel_flow, mixture_ratio, props })
     }
 }
+
+/// Brent's method (inverse quadratic interpolation, secant and bisection; Brent 1973, ch. 4)
+/// for the root of `f` between `a` and `b` whose residuals have opposite signs: stops when
+/// |f| <= `ftol` or the bracket is below 1e-12 of the root. Returns the root estimate, its
+/// residual and the previous iterate with its residual (true residuals, for a secant polish).
+fn brent(f: &dyn Fn(f64) -> Result<f64, EvalError>, (a, fa): (f64, f64), (b, fb): (f64, f64), ftol: f64) -> Result<(f64, f64, (f64, f64)), EvalError> {
+    let (mut a, mut fa, mut b, mut fb) = (a, fa, b, fb);
+    // c: the contrapoint (residual of the other sign); d, e: the last two steps
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut e = d;
+    for _ in 0..100 {
+        if (fb > 0.0) == (fc > 0.0) {
+            (c, fc) = (a, fa);
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            (a, fa) = (b, fb);
+            (b, fb) = (c, fc);
+            (c, fc) = (a, fa);
+        }
+        let tol = 2.0 * f64::EPSILON * b.abs() + 0.5e-12 * b.abs();
+        let m = 0.5 * (c - b);
+        if fb.abs() <= ftol || m.abs() <= tol {
+            return Ok((b, fb, (a, fa)));
+        }
+        if e.abs() >= tol && fa.abs() > fb.abs() {
+            // interpolation: secant when two points are known, else inverse quadratic
+            let s = fb / fa;
+            let (mut p, mut q) = if a == c {
+                (2.0 * m * s, 1.0 - s)
+            } else {
+                let (qa, rb) = (fa / fc, fb / fc);
+                (s * (2.0 * m * qa * (qa - rb) - (b - a) * (rb - 1.0)), (qa - 1.0) * (rb - 1.0) * (s - 1.0))
+            };
+            if p > 0.0 {
+                q = -q;
+            } else {
+                p = -p;
+            }
+            if 2.0 * p < (3.0 * m * q - (tol * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        (a, fa) = (b, fb);
+        b += if d.abs() > tol { d } else { tol.copysign(m) };
+        fb = f(b)?;
+    }
+    Err(EvalError::not_converged(DISCIPLINE, "quasi-steady chamber pressure", 100, fb))
+}
+
