@@ -229,38 +229,84 @@ impl<D: Scalar> HermiteCurve<D> {
         if n < 2 || j == 0 || j >= n {
             return self.eval(x);
         }
-        self.cubic(j - 1, x)
+        self.value_at(&self.inside(j - 1, x))
     }
 
     /// Value at `x`; beyond the ends the end values are held (zero when empty).
     pub fn eval(&self, x: D) -> D {
-        let n = self.x.len();
-        if n == 0 {
-            return D::zero();
-        }
-        let xv = x.val();
-        if n == 1 || xv <= self.xr[0] {
-            return self.y[0];
-        }
-        if xv >= self.xr[n - 1] {
-            return self.y[n - 1];
-        }
-        let i = self.xr.partition_point(|&k| k <= xv).clamp(1, n - 1) - 1;
-        self.cubic(i, x)
+        self.value_at(&self.position(x))
     }
 
-    /// The Hermite cubic of interval `i` at `x`.
-    fn cubic(&self, i: usize, x: D) -> D {
+    /// Where `x` falls on the knots: one search and one set of weights for every curve on the
+    /// same knots ([`HermiteCurve::value_at`], [`HermiteCurve::slope_at`]).
+    pub fn position(&self, x: D) -> KnotPosition<D> {
+        let n = self.x.len();
+        let xv = x.val();
+        if n == 0 {
+            return KnotPosition::Empty;
+        }
+        if n == 1 || xv <= self.xr[0] {
+            return KnotPosition::Held(0);
+        }
+        if xv >= self.xr[n - 1] {
+            return KnotPosition::Held(n - 1);
+        }
+        let i = self.xr.partition_point(|&k| k <= xv).clamp(1, n - 1) - 1;
+        self.inside(i, x)
+    }
+
+    /// The Hermite weights of interval `i` at `x`.
+    fn inside(&self, i: usize, x: D) -> KnotPosition<D> {
         let h = self.x[i + 1] - self.x[i];
         let t = (x - self.x[i]) / h;
         let t2 = t * t;
         let t3 = t2 * t;
-        let h00 = t3 * 2.0 - t2 * 3.0 + 1.0;
-        let h10 = t3 - t2 * 2.0 + t;
-        let h01 = t2 * 3.0 - t3 * 2.0;
-        let h11 = t3 - t2;
-        h00 * self.y[i] + h10 * h * self.slope[i] + h01 * self.y[i + 1] + h11 * h * self.slope[i + 1]
+        let w = [t3 * 2.0 - t2 * 3.0 + 1.0, (t3 - t2 * 2.0 + t) * h, t2 * 3.0 - t3 * 2.0, (t3 - t2) * h];
+        KnotPosition::Inside { i, t, h, w }
     }
+
+    /// Value at a position found by [`HermiteCurve::position`] on a curve with the same knots.
+    pub fn value_at(&self, p: &KnotPosition<D>) -> D {
+        match *p {
+            KnotPosition::Empty => D::zero(),
+            KnotPosition::Held(k) => self.y[k],
+            KnotPosition::Inside { i, w, .. } => w[0] * self.y[i] + w[1] * self.slope[i] + w[2] * self.y[i + 1] + w[3] * self.slope[i + 1],
+        }
+    }
+
+    /// Slope dy/dx of the interpolant at a position found by [`HermiteCurve::position`] on a
+    /// curve with the same knots (zero where an end value is held).
+    pub fn slope_at(&self, p: &KnotPosition<D>) -> D {
+        match *p {
+            KnotPosition::Empty | KnotPosition::Held(_) => D::zero(),
+            KnotPosition::Inside { i, t, h, .. } => {
+                let t2 = t * t;
+                let dy = (t2 - t) * 6.0 * (self.y[i] - self.y[i + 1]) / h;
+                dy + (t2 * 3.0 - t * 4.0 + 1.0) * self.slope[i] + (t2 * 3.0 - t * 2.0) * self.slope[i + 1]
+            }
+        }
+    }
+}
+
+/// Where an abscissa falls on a [`HermiteCurve`]'s knots.
+#[derive(Debug, Clone, Copy)]
+pub enum KnotPosition<D> {
+    /// The curve has no knots (value zero).
+    Empty,
+    /// Outside the knots, or a single knot: the value of knot `k` is held.
+    Held(usize),
+    /// Inside interval `i` at local coordinate `t` in [0, 1] of width `h`, with the Hermite
+    /// weights `w` of (y_i, m_i, y_i+1, m_i+1) (the slope weights include `h`).
+    Inside {
+        /// Interval index.
+        i: usize,
+        /// Local coordinate.
+        t: D,
+        /// Interval width.
+        h: D,
+        /// Weights of y_i, m_i, y_i+1, m_i+1.
+        w: [D; 4],
+    },
 }
 
 /// Three-point end slope with the PCHIP shape-preserving limits.
@@ -320,7 +366,13 @@ mod tests {
         }
         for x in [0.1, 0.7, 1.9] {
             assert!((c.eval(x) - f(x)).abs() < 1e-13);
+            // the shared position gives the same value, and the interpolant's exact slope
+            let at = c.position(x);
+            assert_eq!(c.value_at(&at), c.eval(x));
+            assert!((c.slope_at(&at) - df(x)).abs() < 1e-12, "slope at {x}");
         }
+        // slope zero where an end value is held
+        assert_eq!(c.slope_at(&c.position(3.0)), 0.0);
         // a knot abscissa that moves with a parameter p: y(x) on [0, p] for x fixed
         let p = Dual64::new(2.0, 1.0);
         let mut c = HermiteCurve::<Dual64>::new();

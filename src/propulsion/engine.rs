@@ -302,6 +302,38 @@ impl<D: Scalar> EngineHistory<D> {
     pub fn oxidiser_cg(&self, t: D) -> D {
         self.at(OXCG, t)
     }
+    /// Propellant masses, flows and the N2O centre of mass and its rate at `t`, from one search
+    /// of the knots (every channel shares them): what a vehicle's mass model reads at each
+    /// right-hand side.
+    pub fn propellant_state(&self, t: D) -> PropellantState<D> {
+        let at = self.curves[OXM].position(t);
+        let c = &self.curves;
+        PropellantState {
+            oxidiser_mass: c[OXM].value_at(&at),
+            fuel_mass: c[FUM].value_at(&at),
+            oxidiser_flow: c[MOX].value_at(&at),
+            fuel_flow: c[MF].value_at(&at),
+            oxidiser_cg: c[OXCG].value_at(&at),
+            oxidiser_cg_rate: c[OXCG].slope_at(&at),
+        }
+    }
+}
+
+/// Propellant state at one time ([`EngineHistory::propellant_state`]).
+#[derive(Debug, Clone, Copy)]
+pub struct PropellantState<D> {
+    /// N2O mass in the tank \[kg\].
+    pub oxidiser_mass: D,
+    /// Fuel mass left \[kg\].
+    pub fuel_mass: D,
+    /// Oxidiser mass flow [kg/s].
+    pub oxidiser_flow: D,
+    /// Fuel mass flow [kg/s].
+    pub fuel_flow: D,
+    /// N2O centre of mass \[m\] from the engine origin.
+    pub oxidiser_cg: D,
+    /// Its time derivative [m/s] (of the C1 interpolant; zero outside the burn).
+    pub oxidiser_cg_rate: D,
 }
 
 impl<D: Scalar> Propulsion<D> for EngineHistory<D> {

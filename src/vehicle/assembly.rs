@@ -166,23 +166,24 @@ impl<D: Scalar> AssembledVehicle<D> {
     /// Mass, CG, axial and transverse inertia at `t` (propellant held after burnout) and,
     /// within the burn, their time derivatives: the mass rate from the engine's flows, the
     /// inertia rates by differentiating the expressions below in time (the oxidiser's CG rate
-    /// by a central difference of the engine history, one-sided at the ends of the burn).
+    /// is the slope of the engine history's C1 interpolant).
     fn mass_properties(&self, t: D) -> Result<MassState<D>, EvalError> {
         let tb = self.engine.burn_time;
         let burning = t.val() >= 0.0 && t.val() < tb.val();
         let tc = if t.val() >= tb.val() { tb } else if t.val() < 0.0 { D::zero() } else { t };
         let l = &self.layout;
+        let ps = self.engine.propellant_state(tc);
         // oxidiser: distance of its CG from the tank's aft end, scaled to the airframe's tank
-        let m_ox = self.engine.oxidiser_mass(tc);
+        let m_ox = ps.oxidiser_mass;
         let scale = l.tank_equivalent_length / self.engine_tank_length;
-        let d_aft = (self.engine_tank_length - self.engine.oxidiser_cg(tc)) * scale;
+        let d_aft = (self.engine_tank_length - ps.oxidiser_cg) * scale;
         let x_ox = l.tank_aft_x - d_aft;
         let r2 = l.tank_inner_radius * l.tank_inner_radius;
         let len_ox = d_aft * 2.0;
         let ia_ox = m_ox * r2 * 0.5;
         let it_ox = m_ox * (r2 * 3.0 + len_ox * len_ox) / 12.0;
         // fuel: same burnt fraction of the airframe's grain
-        let phi = self.engine.fuel_mass(tc) / self.initial_fuel_mass;
+        let phi = ps.fuel_mass / self.initial_fuel_mass;
         let big_r2 = l.grain_outer_radius * l.grain_outer_radius;
         let r02 = self.initial_port_radius * self.initial_port_radius;
         let rp2 = big_r2 - (big_r2 - r02) * phi;
@@ -202,11 +203,9 @@ impl<D: Scalar> AssembledVehicle<D> {
             return Err(EvalError::non_finite(DISCIPLINE, "mass properties"));
         }
         let (mdot, iadot, itdot) = if burning {
-            let (mox, mf) = (self.engine.oxidiser_flow(t), self.engine.fuel_flow(t));
-            let lo = if t.val() - RATE_DT > 0.0 { t - RATE_DT } else { D::zero() };
-            let hi = if t.val() + RATE_DT < tb.val() { t + RATE_DT } else { tb };
-            let dcg_ox = (self.engine.oxidiser_cg(hi) - self.engine.oxidiser_cg(lo)) / (hi - lo);
-            let dd_aft = -dcg_ox * scale;
+            // within the burn tc = t
+            let (mox, mf) = (ps.oxidiser_flow, ps.fuel_flow);
+            let dd_aft = -ps.oxidiser_cg_rate * scale;
             let dm_ox = -mox;
             let drp2 = (big_r2 - r02) * mf / self.initial_fuel_mass;
             let dm_f = -drp2 * l.grain_length * PI * l.fuel_density;
