@@ -238,7 +238,7 @@ impl<D: Scalar> HermiteCurve<D> {
     }
 
     /// Where `x` falls on the knots: one search and one set of weights for every curve on the
-    /// same knots ([`HermiteCurve::value_at`], [`HermiteCurve::slope_at`]).
+    /// same knots ([`HermiteCurve::value_at`]).
     pub fn position(&self, x: D) -> KnotPosition<D> {
         let n = self.x.len();
         let xv = x.val();
@@ -262,7 +262,7 @@ impl<D: Scalar> HermiteCurve<D> {
         let t2 = t * t;
         let t3 = t2 * t;
         let w = [t3 * 2.0 - t2 * 3.0 + 1.0, (t3 - t2 * 2.0 + t) * h, t2 * 3.0 - t3 * 2.0, (t3 - t2) * h];
-        KnotPosition::Inside { i, t, h, w }
+        KnotPosition::Inside { i, w }
     }
 
     /// Value at a position found by [`HermiteCurve::position`] on a curve with the same knots.
@@ -271,19 +271,6 @@ impl<D: Scalar> HermiteCurve<D> {
             KnotPosition::Empty => D::zero(),
             KnotPosition::Held(k) => self.y[k],
             KnotPosition::Inside { i, w, .. } => w[0] * self.y[i] + w[1] * self.slope[i] + w[2] * self.y[i + 1] + w[3] * self.slope[i + 1],
-        }
-    }
-
-    /// Slope dy/dx of the interpolant at a position found by [`HermiteCurve::position`] on a
-    /// curve with the same knots (zero where an end value is held).
-    pub fn slope_at(&self, p: &KnotPosition<D>) -> D {
-        match *p {
-            KnotPosition::Empty | KnotPosition::Held(_) => D::zero(),
-            KnotPosition::Inside { i, t, h, .. } => {
-                let t2 = t * t;
-                let dy = (t2 - t) * 6.0 * (self.y[i] - self.y[i + 1]) / h;
-                dy + (t2 * 3.0 - t * 4.0 + 1.0) * self.slope[i] + (t2 * 3.0 - t * 2.0) * self.slope[i + 1]
-            }
         }
     }
 }
@@ -295,15 +282,11 @@ pub enum KnotPosition<D> {
     Empty,
     /// Outside the knots, or a single knot: the value of knot `k` is held.
     Held(usize),
-    /// Inside interval `i` at local coordinate `t` in [0, 1] of width `h`, with the Hermite
-    /// weights `w` of (y_i, m_i, y_i+1, m_i+1) (the slope weights include `h`).
+    /// Inside interval `i`, with the Hermite weights `w` of (y_i, m_i, y_i+1, m_i+1) (the
+    /// slope weights include the interval width).
     Inside {
         /// Interval index.
         i: usize,
-        /// Local coordinate.
-        t: D,
-        /// Interval width.
-        h: D,
         /// Weights of y_i, m_i, y_i+1, m_i+1.
         w: [D; 4],
     },
@@ -366,13 +349,10 @@ mod tests {
         }
         for x in [0.1, 0.7, 1.9] {
             assert!((c.eval(x) - f(x)).abs() < 1e-13);
-            // the shared position gives the same value, and the interpolant's exact slope
-            let at = c.position(x);
-            assert_eq!(c.value_at(&at), c.eval(x));
-            assert!((c.slope_at(&at) - df(x)).abs() < 1e-12, "slope at {x}");
+            // the shared position gives the same value
+            assert_eq!(c.value_at(&c.position(x)), c.eval(x));
         }
-        // slope zero where an end value is held
-        assert_eq!(c.slope_at(&c.position(3.0)), 0.0);
+        assert_eq!(c.value_at(&c.position(3.0)), c.eval(3.0));
         // a knot abscissa that moves with a parameter p: y(x) on [0, p] for x fixed
         let p = Dual64::new(2.0, 1.0);
         let mut c = HermiteCurve::<Dual64>::new();

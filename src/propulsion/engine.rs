@@ -302,9 +302,8 @@ impl<D: Scalar> EngineHistory<D> {
     pub fn oxidiser_cg(&self, t: D) -> D {
         self.at(OXCG, t)
     }
-    /// Propellant masses, flows and the N2O centre of mass and its rate at `t`, from one search
-    /// of the knots (every channel shares them): what a vehicle's mass model reads at each
-    /// right-hand side.
+    /// Propellant masses, flows and the N2O centre of mass at `t`, from one search of the knots
+    /// (every channel shares them): what a vehicle's mass model reads at each right-hand side.
     pub fn propellant_state(&self, t: D) -> PropellantState<D> {
         let at = self.curves[OXM].position(t);
         let c = &self.curves;
@@ -314,7 +313,6 @@ impl<D: Scalar> EngineHistory<D> {
             oxidiser_flow: c[MOX].value_at(&at),
             fuel_flow: c[MF].value_at(&at),
             oxidiser_cg: c[OXCG].value_at(&at),
-            oxidiser_cg_rate: c[OXCG].slope_at(&at),
         }
     }
 }
@@ -332,8 +330,6 @@ pub struct PropellantState<D> {
     pub fuel_flow: D,
     /// N2O centre of mass \[m\] from the engine origin.
     pub oxidiser_cg: D,
-    /// Its time derivative [m/s] (of the C1 interpolant; zero outside the burn).
-    pub oxidiser_cg_rate: D,
 }
 
 impl<D: Scalar> Propulsion<D> for EngineHistory<D> {

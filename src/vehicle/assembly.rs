@@ -166,7 +166,7 @@ impl<D: Scalar> AssembledVehicle<D> {
     /// Mass, CG, axial and transverse inertia at `t` (propellant held after burnout) and,
     /// within the burn, their time derivatives: the mass rate from the engine's flows, the
     /// inertia rates by differentiating the expressions below in time (the oxidiser's CG rate
-    /// is the slope of the engine history's C1 interpolant).
+    /// by a central difference of the engine history, one-sided at the ends of the burn).
     fn mass_properties(&self, t: D) -> Result<MassState<D>, EvalError> {
         let tb = self.engine.burn_time;
         let burning = t.val() >= 0.0 && t.val() < tb.val();
@@ -205,7 +205,10 @@ impl<D: Scalar> AssembledVehicle<D> {
         let (mdot, iadot, itdot) = if burning {
             // within the burn tc = t
             let (mox, mf) = (ps.oxidiser_flow, ps.fuel_flow);
-            let dd_aft = -ps.oxidiser_cg_rate * scale;
+            let lo = if t.val() - RATE_DT > 0.0 { t - RATE_DT } else { D::zero() };
+            let hi = if t.val() + RATE_DT < tb.val() { t + RATE_DT } else { tb };
+            let dcg_ox = (self.engine.oxidiser_cg(hi) - self.engine.oxidiser_cg(lo)) / (hi - lo);
+            let dd_aft = -dcg_ox * scale;
             let dm_ox = -mox;
             let drp2 = (big_r2 - r02) * mf / self.initial_fuel_mass;
             let dm_f = -drp2 * l.grain_length * PI * l.fuel_density;
