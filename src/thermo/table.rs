@@ -82,6 +82,10 @@ impl TableRanges {
 pub struct PerformanceTable {
     x: Vec<f64>,
     y: Vec<f64>,
+    /// For `Y_BINS_PER_INTERVAL (ny - 1)` uniform bins over the O/F range, the last node at or
+    /// below each bin's start: the lookup's O/F interval search starts there (the nodes are
+    /// refined adaptively, so not uniform).
+    y_bin_node: Vec<u32>,
     /// node (i, j) quantity q: [f, f_x, f_y, f_xy] at ((i * ny + j) * NQ + q) * 4.
     data: Vec<f64>,
     /// Ranges used.
@@ -97,6 +101,42 @@ pub struct PerformanceTable {
 }
 
 type D2 = DualSVec64<2>;
+
+/// Uniform O/F bins per node interval in [`PerformanceTable`]'s interval search.
+const Y_BINS_PER_INTERVAL: usize = 4;
+
+/// The interval of the nodes `y` holding `ov` (in range): the last node at or below it, at most
+/// the second last, found from the bins of [`bin_nodes`].
+fn node_interval(y: &[f64], bins: &[u32], ov: f64) -> usize {
+    let (o0, o1, ny) = (y[0], y[y.len() - 1], y.len());
+    let nb = bins.len();
+    let bin = (((ov - o0) / (o1 - o0) * nb as f64) as usize).min(nb - 1);
+    let mut j = (bins[bin] as usize).min(ny - 2);
+    // (a bin start rounded above ov)
+    while j > 0 && y[j] > ov {
+        j -= 1;
+    }
+    while j + 2 < ny && y[j + 1] <= ov {
+        j += 1;
+    }
+    j
+}
+
+/// For uniform bins over the nodes `y`, the last node at or below each bin's start.
+fn bin_nodes(y: &[f64]) -> Vec<u32> {
+    let (o0, o1) = (y[0], y[y.len() - 1]);
+    let nb = Y_BINS_PER_INTERVAL * (y.len() - 1);
+    let mut j = 0;
+    (0..nb)
+        .map(|k| {
+            let start = o0 + (o1 - o0) * k as f64 / nb as f64;
+            while j + 1 < y.len() && y[j + 1] <= start {
+                j += 1;
+            }
+            j as u32
+        })
+        .collect()
+}
 
 fn node_column(rocket: &Rocket, x: &[f64], of: f64) -> Result<Vec<[[f64; 3]; NQ]>, EvalError> {
     let mut rk = rocket.clone();
@@ -252,7 +292,7 @@ impl PerformanceTable {
                 }
             }
         }
-        PerformanceTable { x: x.to_vec(), y: y.to_vec(), data, ranges, max_check_error: 0.0, max_check_error_discontinuous: 0.0, solves: 0 }
+        PerformanceTable { x: x.to_vec(), y: y.to_vec(), y_bin_node: bin_nodes(y), data, ranges, max_check_error: 0.0, max_check_error_discontinuous: 0.0, solves: 0 }
     }
 
     /// O/F nodes of the (refined) grid.
@@ -292,10 +332,7 @@ impl PerformanceTable {
         let ny = self.y.len();
         let hx = self.x[1] - self.x[0];
         let i = (((xv - self.x[0]) / hx) as usize).min(nx - 2);
-        let j = match self.y.binary_search_by(|v| v.total_cmp(&ov)) {
-            Ok(k) => k.min(ny - 2),
-            Err(k) => k.saturating_sub(1).min(ny - 2),
-        };
+        let j = node_interval(&self.y, &self.y_bin_node, ov);
         let hy = self.y[j + 1] - self.y[j];
         let t = (pc.ln() - self.x[i]) / hx;
         let u = (of - self.y[j]) / hy;
@@ -318,3 +355,33 @@ impl PerformanceTable {
         Ok(ChamberProps::from_array(out))
     }
 }
+
+#[cfg(test)]
+mod interval_tests {
+    use super::*;
+
+    #[test]
+    fn binned_interval_search_matches_the_binary_search() {
+        // adaptively refined nodes: uniform, then midpoints inserted unevenly
+        let mut y: Vec<f64> = (0..11).map(|j| 0.5 + 1.5 * j as f64).collect();
+        for j in [3, 3, 3, 7] {
+            let m = 0.5 * (y[j] + y[j + 1]);
+            y.insert(j + 1, m);
+        }
+        let bins = bin_nodes(&y);
+        let ny = y.len();
+        let reference = |ov: f64| match y.binary_search_by(|v| v.total_cmp(&ov)) {
+            Ok(k) => k.min(ny - 2),
+            Err(k) => k.saturating_sub(1).min(ny - 2),
+        };
+        let (o0, o1) = (y[0], y[ny - 1]);
+        for k in 0..=20_000 {
+            let ov = o0 + (o1 - o0) * k as f64 / 20_000.0;
+            assert_eq!(node_interval(&y, &bins, ov), reference(ov), "O/F {ov}");
+        }
+        for &ov in &y {
+            assert_eq!(node_interval(&y, &bins, ov), reference(ov), "node {ov}");
+        }
+    }
+}
+
