@@ -270,7 +270,7 @@ impl<D: Scalar> HermiteCurve<D> {
         match *p {
             KnotPosition::Empty => D::zero(),
             KnotPosition::Held(k) => self.y[k],
-            KnotPosition::Inside { i, w, .. } => w[0] * self.y[i] + w[1] * self.slope[i] + w[2] * self.y[i + 1] + w[3] * self.slope[i + 1],
+            KnotPosition::Inside { i, w } => w[0] * self.y[i] + w[1] * self.slope[i] + w[2] * self.y[i + 1] + w[3] * self.slope[i + 1],
         }
     }
 }

@@ -602,12 +602,18 @@ fn nozzle_regimes_and_mass_flow() {
     let b = noz.mass_flow(1e6, 1e6 * rc * (1.0 + 1e-9), at, g, rt);
     assert!(rel(a, b) < 1e-7);
     assert_eq!(noz.mass_flow(1e6, 1.1e6, at, g, rt), 0.0);
+    // from c*: the same flow, choked (p_c A_t / c*) and unchoked
+    let cstar = rt.sqrt() / nozzle::vandenkerckhove(g);
+    for pa in [1e5, 1e6 * rc * (1.0 - 1e-9), 1e6 * rc * (1.0 + 1e-9), 8e5] {
+        assert!(rel(noz.mass_flow_from_cstar(1e6, pa, at, g, cstar), noz.mass_flow(1e6, pa, at, g, rt)) < 1e-13, "pa {pa}");
+    }
+    assert_eq!(noz.mass_flow_from_cstar(1e6, 1.1e6, at, g, cstar), 0.0);
 }
 
 function!(NozFn, 4, |x| {
     let noz = Nozzle { erosion_coefficient: 1e-12, ..Nozzle::default() };
     let p = noz.performance(x[0], x[1], x[2], x[3])?;
-    Ok(vec![p.thrust_coefficient, p.vacuum_thrust_coefficient, p.exit_pressure, p.exit_mach, noz.mass_flow(x[0], x[1], D::cst(1e-3), x[3], D::cst(3e6)), noz.throat_erosion_rate(x[0])])
+    Ok(vec![p.thrust_coefficient, p.vacuum_thrust_coefficient, p.exit_pressure, p.exit_mach, noz.mass_flow(x[0], x[1], D::cst(1e-3), x[3], D::cst(3e6)), noz.mass_flow_from_cstar(x[0], x[1], D::cst(1e-3), x[3], D::cst(1400.0)), noz.throat_erosion_rate(x[0])])
 });
 
 #[test]
