@@ -5,6 +5,7 @@ use karman::Scalar;
 use karman::ad::{Function, check_derivatives};
 use karman::thermo::{Exit, PerformanceTable, Rocket, RocketInputs, TableRanges};
 use std::cell::RefCell;
+use crate::common::rel;
 
 fn dbs() -> (ThermoDb, PropellantDb) {
     let t = ThermoDb::bundled().expect("thermo.inp");
@@ -438,4 +439,43 @@ fn thermo_matches_cea_over_a_grid() {
     for k in 0..8 {
         assert!(worst[k].0.abs() <= tol[k], "{}", report[k]);
     }
+}
+
+/// Cold starts (each solve from scratch: the linear-programme estimate of Eq. 14a, else the
+/// RP-1311 estimate) reach the same equilibria as warm-started chains, over Pc 0.5-8 MPa and
+/// each pair's O/F range, and the estimate keeps cold chamber solves short: the mean Newton
+/// iteration count was 18.3 from the RP-1311 estimate alone (which did not converge at
+/// N2O/HTPB-Al10 1.5 MPa O/F 2.3, where CEA 3.3.4 and now karman give Tc 2317.36 K) and is
+/// 6.0 from Eq. (14a).
+#[test]
+fn thermo_cold_starts_match_warm_chains() {
+    let (t, p) = dbs();
+    let (mut solves, mut iterations) = (0usize, 0usize);
+    for (ox, fu) in [("N2O", "paraffin"), ("N2O", "HTPB"), ("LOX", "HTPB"), ("H2O2-90", "HTPB"), ("N2O", "HTPB-Al10")] {
+        let [lo, hi] = p.of_range(ox, fu).unwrap();
+        let mut warm = Rocket::new(&t, p.get(ox).unwrap(), p.get(fu).unwrap()).unwrap();
+        let mut cold = Rocket::new(&t, p.get(ox).unwrap(), p.get(fu).unwrap()).unwrap();
+        for pc in [0.5e6, 1.5e6, 3.45e6, 8e6] {
+            for k in 0..=20 {
+                let of = lo + (hi - lo) * k as f64 / 20.0;
+                let (w, _) = warm.chamber(pc, of, 0.0, 0.0).unwrap();
+                cold.reset();
+                let before = cold.eq.counters.1;
+                let (c, _) = cold.chamber(pc, of, 0.0, 0.0).unwrap_or_else(|e| panic!("{ox}/{fu} pc {pc} of {of}: {e}"));
+                iterations += cold.eq.counters.1 - before;
+                solves += 1;
+                for (name, a, b) in [("T", c.t, w.t), ("M", c.m, w.m), ("gamma_s", c.gamma_s, w.gamma_s), ("cp_eq", c.cp_eq, w.cp_eq)] {
+                    assert!(rel(a, b) < 1e-8, "{ox}/{fu} pc {pc} of {of}: cold {name} {a} vs warm {b}");
+                }
+            }
+        }
+    }
+    // The point the RP-1311 estimate missed, against NASA CEA 3.3.4 (cea package, rocket
+    // problem, iac): Tc 2317.360 K, MW 20.16805.
+    let mut cold = Rocket::new(&t, p.get("N2O").unwrap(), p.get("HTPB-Al10").unwrap()).unwrap();
+    let (c, _) = cold.chamber(1.5e6, 2.3, 0.0, 0.0).unwrap();
+    assert!(rel(c.t, 2317.360) < 1e-5 && rel(c.mw, 20.16805) < 1e-5, "Tc {} MW {}", c.t, c.mw);
+    let mean = iterations as f64 / solves as f64;
+    println!("cold chamber solves: {solves}, mean Newton iterations {mean:.2}");
+    assert!(mean < 9.0, "mean Newton iterations per cold chamber solve {mean:.2}");
 }

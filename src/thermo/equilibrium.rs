@@ -8,6 +8,7 @@
 
 use crate::Scalar;
 use super::active::{ActiveGas, Coefficients, dot_rows, dots, exp};
+use super::estimate::estimate;
 use crate::db::species::{Interval, Phase, R_GAS, TPowers, ThermoDb, nasa9_pow};
 use crate::error::{Error, EvalError};
 
@@ -39,7 +40,8 @@ pub struct Product {
     intervals: Vec<Interval>,
     /// Temperature range of the data [K].
     pub range: (f64, f64),
-    small: bool,
+    /// At most four atoms, or CH4: the species of a cold start's first iteration.
+    pub(super) small: bool,
 }
 
 impl Product {
@@ -49,7 +51,7 @@ impl Product {
     }
 
     #[inline]
-    fn props_pow<D: Scalar>(&self, w: &TPowers<D>) -> crate::db::species::Props<D> {
+    pub(super) fn props_pow<D: Scalar>(&self, w: &TPowers<D>) -> crate::db::species::Props<D> {
         let tv = w.t.val();
         let mut k = 0;
         while k + 1 < self.intervals.len() && tv > self.intervals[k].t_hi {
@@ -510,6 +512,7 @@ impl Equilibrium {
     fn solve_from(&mut self, b0: &[f64], p: f64, c: Constraint<f64>, guess: Option<EqState>, reduced_start: bool) -> Result<EqState, EvalError> {
         let ne = self.products.elements.len();
         let warm = guess.is_some();
+        let mut estimated = false;
         let mut st = match guess {
             Some(mut g) => {
                 g.p = p;
@@ -523,18 +526,42 @@ impl Equilibrium {
                     Constraint::Temperature(t) => t,
                     _ => 3800.0,
                 };
-                self.initial_state(t0, p)
+                let h0 = match c {
+                    Constraint::Enthalpy(h) => Some(h),
+                    _ => None,
+                };
+                let est = if reduced_start && !matches!(c, Constraint::Entropy(_)) { estimate(&self.products.gas, &self.products.condensed, b0, p, t0, h0, self.products.valid_range) } else { None };
+                let mut st = self.initial_state(est.as_ref().map_or(t0, |e| e.t), p);
+                if let Some(e) = est {
+                    // Eq. (14a): the basis of the estimate, the other gases from its element
+                    // potentials (woken below).
+                    estimated = true;
+                    st.ln_n = e.n.ln();
+                    for (l, x) in st.ln_nj.iter_mut().zip(&e.lnx) {
+                        *l = st.ln_n + x.unwrap_or(-1500.0);
+                    }
+                    for &(c, v) in &e.condensed {
+                        st.active[c] = true;
+                        st.nc[c] = v;
+                    }
+                    st.pi[..ne].copy_from_slice(&e.pi[..ne]);
+                }
+                st
             }
         };
-        // Cold starts converge first on the small molecules, then on every species. Warm
-        // starts leave dormant the species that were negligible (mole fraction below 1e-43):
-        // after convergence their amounts follow from the element potentials, and any that
-        // became significant joins the iteration.
+        // Cold starts converge first on the small molecules, then on every species; from an
+        // estimate, on the small molecules and the others its potentials make significant.
+        // Warm starts leave dormant the species that were negligible (mole fraction below
+        // 4e-18): after convergence their amounts follow from the element potentials, and any
+        // that became significant joins the iteration.
         let reduced = reduced_start && !warm;
         for (j, g) in self.products.gas.iter().enumerate() {
-            self.gas_on[j] = if warm { st.ln_nj[j] - st.ln_n > DORMANT } else { !reduced || g.small };
+            self.gas_on[j] = if warm { st.ln_nj[j] - st.ln_n > DORMANT } else if estimated { st.ln_nj[j] > -1000.0 } else { !reduced || g.small };
         }
-        let mut first = reduced;
+        if estimated {
+            self.wake(&mut st, 0.0);
+        }
+        let mut first = reduced && !estimated;
         self.last_swap = None;
         self.continuation = None;
         let mut total_iter = 0;
@@ -542,24 +569,7 @@ impl Equilibrium {
         loop {
             total_iter += self.newton(&mut st, b0, c, warm)?;
             if self.gas_on.iter().any(|on| !on) {
-                // Wake the dormant species at the converged element potentials (Eq. 7 with
-                // zero corrections): those above the threshold join the iteration.
-                let asleep = ActiveGas::gather(&mut self.asleep, &self.gas_on, false, true, &self.products.gas, ne, &st.ln_nj);
-                asleep.eval_thermo(st.t, &self.coef, &self.tbrk);
-                asleep.from_potentials(&st.pi, (st.p / P_REF).ln());
-                let cap = if first { -2.3 } else { 0.0 };
-                let mut woke = false;
-                for (&j, &l) in self.asleep[0].idx.iter().zip(&self.asleep[0].lnx) {
-                    if self.gas_on[j] {
-                        continue;
-                    }
-                    let lnx = l.clamp(-1500.0, cap);
-                    st.ln_nj[j] = lnx + st.ln_n;
-                    if lnx > DORMANT {
-                        self.gas_on[j] = true;
-                        woke = true;
-                    }
-                }
+                let woke = self.wake(&mut st, if first { -2.3 } else { 0.0 });
                 first = false;
                 if woke {
                     continue;
@@ -581,6 +591,29 @@ impl Equilibrium {
             return Err(EvalError::out_of_validity(DISC, "equilibrium temperature [K]", st.t, lo, hi));
         }
         Ok(st)
+    }
+
+    /// Wake the dormant gases at the element potentials `st.pi` (Eq. 7 with zero
+    /// corrections): their log-moles are set, with ln(n_j/n) at most `cap`, and those above
+    /// the dormant threshold join the iteration. Returns whether any joined.
+    fn wake(&mut self, st: &mut EqState, cap: f64) -> bool {
+        let ne = self.products.elements.len();
+        let asleep = ActiveGas::gather(&mut self.asleep, &self.gas_on, false, true, &self.products.gas, ne, &st.ln_nj);
+        asleep.eval_thermo(st.t, &self.coef, &self.tbrk);
+        asleep.from_potentials(&st.pi, (st.p / P_REF).ln());
+        let mut woke = false;
+        for (&j, &l) in self.asleep[0].idx.iter().zip(&self.asleep[0].lnx) {
+            if self.gas_on[j] {
+                continue;
+            }
+            let lnx = l.clamp(-1500.0, cap);
+            st.ln_nj[j] = lnx + st.ln_n;
+            if lnx > DORMANT {
+                self.gas_on[j] = true;
+                woke = true;
+            }
+        }
+        woke
     }
 
     /// Remove condensed species with negative moles or outside their data range; add the

@@ -3,6 +3,7 @@
 //! engine loop. Equations: `docs/models/thermo.md`.
 
 mod active;
+mod estimate;
 pub mod equilibrium;
 pub mod rocket;
 pub mod table;

@@ -214,12 +214,11 @@ impl Rocket {
 
     /// Equilibrium at the chamber only (HP at pc): properties and the lifted state.
     pub fn chamber<D: Scalar>(&mut self, pc: D, of: D, dh_ox: D, dh_fuel: D) -> Result<(MixtureProps<D>, Lifted<D>), EvalError> {
-        let c = self.chamber_impl(pc, of, dh_ox, dh_fuel)?;
-        let active = self.warm[0].as_ref().map(|s| s.active.clone()).unwrap_or_default();
-        Ok((self.eq.properties(&c.lifted, &active), c.lifted))
+        let (c, props) = self.chamber_impl(pc, of, dh_ox, dh_fuel)?;
+        Ok((props, c.lifted))
     }
 
-    fn chamber_impl<D: Scalar>(&mut self, pc: D, of: D, dh_ox: D, dh_fuel: D) -> Result<Chamber<D>, EvalError> {
+    fn chamber_impl<D: Scalar>(&mut self, pc: D, of: D, dh_ox: D, dh_fuel: D) -> Result<(Chamber<D>, MixtureProps<D>), EvalError> {
         if !(of.val() > 0.0 && of.val().is_finite()) {
             return Err(EvalError::out_of_validity(DISC, "O/F", of.val(), 0.0, f64::INFINITY));
         }
@@ -238,9 +237,9 @@ impl Rocket {
             Err(e) => return Err(e),
         };
         let lifted = self.eq.lift(&st, &b0, pc, Constraint::Enthalpy(h))?;
-        let (_, s, _) = self.eq.h_s_cp(&lifted.nj, &lifted.nc, lifted.t, lifted.p);
+        let props = self.eq.properties(&lifted, &st.active);
         self.warm[0] = Some(st);
-        Ok(Chamber { b0, h, s, lifted })
+        Ok((Chamber { b0, h, s: props.s, lifted }, props))
     }
 
     /// State at pressure `p` on the chamber isentrope: equilibrium (shifting) or at the
@@ -560,9 +559,7 @@ impl Rocket {
         if !(inp.ambient.val() >= 0.0 && inp.ambient.val().is_finite()) {
             return Err(EvalError::out_of_validity(DISC, "ambient pressure [Pa]", inp.ambient.val(), 0.0, f64::INFINITY));
         }
-        let ch = self.chamber_impl(inp.pc, inp.of, inp.dh_ox, inp.dh_fuel)?;
-        let active = self.warm[0].as_ref().map(|s| s.active.clone()).unwrap_or_default();
-        let cham = self.eq.properties(&ch.lifted, &active);
+        let (ch, cham) = self.chamber_impl(inp.pc, inp.of, inp.dh_ox, inp.dh_fuel)?;
         let chamber = Station { props: cham, velocity: D::zero(), mach: D::zero(), area_ratio: D::zero(), composition: self.composition(&ch.lifted) };
         let shifting = self.expansion(Mode::Shifting, &ch, &cham, inp)?;
         self.frozen_t = None;
@@ -572,9 +569,7 @@ impl Rocket {
 
     /// Chamber and shifting-equilibrium throat only: chamber station, throat station and c*.
     pub fn chamber_throat<D: Scalar>(&mut self, pc: D, of: D, dh_ox: D, dh_fuel: D) -> Result<(Station<D>, Station<D>, D), EvalError> {
-        let ch = self.chamber_impl(pc, of, dh_ox, dh_fuel)?;
-        let active = self.warm[0].as_ref().map(|s| s.active.clone()).unwrap_or_default();
-        let cham = self.eq.properties(&ch.lifted, &active);
+        let (ch, cham) = self.chamber_impl(pc, of, dh_ox, dh_fuel)?;
         let chamber = Station { props: cham, velocity: D::zero(), mach: D::zero(), area_ratio: D::zero(), composition: self.composition(&ch.lifted) };
         let (tp, tl) = self.throat(Mode::Shifting, &ch, cham.gamma_s.val())?;
         let ut = ((ch.h - tp.h) * 2.0).sqrt();
@@ -588,9 +583,7 @@ impl Rocket {
 
     /// Shifting expansion only (chamber, throat, exit): the fast path for the engine loop.
     pub fn solve_shifting<D: Scalar>(&mut self, inp: &RocketInputs<D>) -> Result<(Station<D>, Expansion<D>), EvalError> {
-        let ch = self.chamber_impl(inp.pc, inp.of, inp.dh_ox, inp.dh_fuel)?;
-        let active = self.warm[0].as_ref().map(|s| s.active.clone()).unwrap_or_default();
-        let cham = self.eq.properties(&ch.lifted, &active);
+        let (ch, cham) = self.chamber_impl(inp.pc, inp.of, inp.dh_ox, inp.dh_fuel)?;
         let chamber = Station { props: cham, velocity: D::zero(), mach: D::zero(), area_ratio: D::zero(), composition: self.composition(&ch.lifted) };
         let shifting = self.expansion(Mode::Shifting, &ch, &cham, inp)?;
         Ok((chamber, shifting))
