@@ -52,12 +52,14 @@ impl ActiveGas {
         self.idx.len()
     }
 
-    /// Whether the columns are the species j with `on[j] == want` (`superset`: include them,
-    /// with fewer than 16 others).
-    fn holds(&self, on: &[bool], want: bool, superset: bool, ne: usize) -> bool {
-        let wanted = on.iter().filter(|o| **o == want).count();
+    /// Whether the columns are the species j with `on[j] == want`, of which there are `wanted`
+    /// (`superset`: include them, with fewer than 16 others).
+    fn holds(&self, on: &[bool], want: bool, wanted: usize, superset: bool, ne: usize) -> bool {
+        if self.a.len() != ne || self.idx.len() < wanted || self.idx.len() >= wanted + 16 {
+            return false;
+        }
         let held = self.idx.iter().filter(|&&j| on[j] == want).count();
-        self.a.len() == ne && held == wanted && (self.idx.len() == wanted || (superset && self.idx.len() < wanted + 16))
+        held == wanted && (self.idx.len() == wanted || superset)
     }
 
     /// The columns of the species j of `gas` with `on[j] == want` (their first `ne` element
@@ -65,7 +67,8 @@ impl ActiveGas {
     /// (see [`ActiveGas::holds`]), else rebuilt in the least recent; it becomes `sets[0]`.
     /// Rebuilt rows lack the products of the element rows until [`ActiveGas::build_pairs`].
     pub fn gather<'a>(sets: &'a mut [ActiveGas], on: &[bool], want: bool, superset: bool, gas: &[Product], ne: usize, ln_nj: &[f64]) -> &'a mut ActiveGas {
-        match sets.iter().position(|s| s.holds(on, want, superset, ne)) {
+        let wanted = on.iter().filter(|o| **o == want).count();
+        match sets.iter().position(|s| s.holds(on, want, wanted, superset, ne)) {
             Some(k) => {
                 sets[..=k].rotate_right(1);
                 for (l, &j) in sets[0].ln_nj.iter_mut().zip(&sets[0].idx) {

@@ -31,6 +31,8 @@ const OUT_OF_RANGE: f64 = 1e6;
 #[derive(Clone, Copy)]
 struct Column<'a> {
     product: &'a Product,
+    /// Atoms per element (copied: the pricing loop reads nothing else).
+    a: [f64; MAX_ELEMENTS],
     gas: usize,
     condensed: Option<usize>,
 }
@@ -45,8 +47,8 @@ pub(super) fn estimate(gas: &[Product], condensed: &[Product], b0: &[f64], p: f6
     if ne > MAX_ELEMENTS || b0.iter().any(|b| !(*b > 0.0)) {
         return None;
     }
-    let cols: Vec<Column> = gas.iter().enumerate().filter(|(_, g)| g.small).map(|(j, g)| Column { product: g, gas: j, condensed: None })
-        .chain(condensed.iter().enumerate().map(|(c, g)| Column { product: g, gas: usize::MAX, condensed: Some(c) }))
+    let cols: Vec<Column> = gas.iter().enumerate().filter(|(_, g)| g.small).map(|(j, g)| Column { product: g, a: g.a, gas: j, condensed: None })
+        .chain(condensed.iter().enumerate().map(|(c, g)| Column { product: g, a: g.a, gas: usize::MAX, condensed: Some(c) }))
         .collect();
     // Starting basis: one atom per element (B = I, so x = b0 is feasible).
     let mut basis = [0usize; MAX_ELEMENTS];
@@ -154,13 +156,14 @@ fn simplex(cols: &[Column], cost: &[f64], ne: usize, basis: &mut [usize; MAX_ELE
         }
         let mut enter: Option<(usize, f64)> = None;
         for (q, col) in cols.iter().enumerate() {
-            let r = cost[q] - (0..ne).map(|k| y[k] * col.product.a[k]).sum::<f64>();
+            // All MAX_ELEMENTS entries (zero beyond ne): a fixed-length dot product.
+            let r = cost[q] - (0..MAX_ELEMENTS).map(|k| y[k] * col.a[k]).sum::<f64>();
             if r < -1e-9 && enter.is_none_or(|(_, b)| r < b) {
                 enter = Some((q, r));
             }
         }
         let Some((q, _)) = enter else { return Some(pivots) };
-        let a = &cols[q].product.a;
+        let a = &cols[q].a;
         let d: [f64; MAX_ELEMENTS] = std::array::from_fn(|i| if i < ne { (0..ne).map(|k| binv[i][k] * a[k]).sum() } else { 0.0 });
         // Ratio test (the amounts are bounded by the element balances, so some d_i > 0).
         let mut leave: Option<(usize, f64)> = None;
