@@ -22,8 +22,8 @@ fn bench(c: &mut Criterion<CpuTime>) {
     let mut rk = rocket();
     let inp = |of: f64| RocketInputs::new(3.45e6, of, Exit::AreaRatio(6.0));
 
-    // Cold: no warm start (RP-1311 initial estimate). Warm: alternating between two
-    // neighbouring O/F values, as an engine loop does between time steps.
+    // Cold: no warm start (the linear-programme estimate, thermo.md Eq. 14a). Warm:
+    // alternating between two neighbouring O/F values, as an engine loop does between steps.
     c.bench_function("chamber equilibrium, cold start", |b| {
         b.iter(|| {
             rk.reset();

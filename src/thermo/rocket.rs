@@ -188,7 +188,8 @@ impl Rocket {
         Ok(Rocket { reactants, eq, warm: [None, None, None], frozen_t: None, throat_warm: [None; 2], exit_warm: [None; 2] })
     }
 
-    /// Forget the warm starts (next solve starts from the standard initial estimate).
+    /// Forget the warm starts (the next solve starts from the initial estimate, thermo.md
+    /// Eq. 14a).
     pub fn reset(&mut self) {
         self.warm = [None, None, None];
         self.frozen_t = None;
