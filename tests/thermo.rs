@@ -391,10 +391,12 @@ fn thermo_cli_table_json_and_sweeps() {
 
 #[test]
 fn thermo_cli_bad_input_exit_codes() {
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 8] = [
         (&["thermo", "--ox", "N2O", "--fuel", "unobtainium", "--pc", "3MPa", "--of", "7"], "unknown propellant"),
         (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc", "3 furlongs", "--of", "7"], "invalid pressure"),
-        (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc", "3MPa", "--of", "0"], "O/F"),
+        (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc", "3MPa", "--of", "0"], "O/F (must be > 0)"),
+        (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc", "3MPa", "--of", "-2"], "O/F (must be > 0)"),
+        (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc", "-3MPa", "--of", "7"], "chamber pressure [Pa] (must be > 0)"),
         (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc=-3MPa", "--of", "7"], "chamber pressure"),
         (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc", "3MPa", "--of", "7", "--eps", "0.5"], "area ratio"),
         (&["thermo", "--ox", "N2O", "--fuel", "paraffin", "--pc", "3MPa", "--of", "10:2:1"], "start:stop:step"),

@@ -30,10 +30,10 @@ pub struct ThermoArgs {
     pub fuel: String,
     /// Chamber pressure with unit (Pa, kPa, MPa, bar, psi; bare numbers are Pa), or a sweep
     /// `start:stop:step`, e.g. `1MPa:5MPa:0.5MPa`.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub pc: String,
     /// Oxidiser-to-fuel mass ratio, or a sweep `start:stop:step` (e.g. `2:10:0.5`).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub of: String,
     /// Exit-to-throat area ratio (default 6 unless --pressure-ratio is given).
     #[arg(long, conflicts_with = "pressure_ratio")]

@@ -376,7 +376,7 @@ fn check_problem(b0: &[f64], p: f64, c: &Constraint<f64>, ne: usize) -> Result<(
         return Err(EvalError::unphysical(DISC, format!("{} element amounts given for {ne} elements", b0.len())));
     }
     if !(p > 0.0 && p.is_finite()) {
-        return Err(EvalError::out_of_validity(DISC, "pressure [Pa]", p, f64::MIN_POSITIVE, f64::MAX));
+        return Err(EvalError::out_of_validity(DISC, "pressure [Pa] (must be > 0)", p, 0.0, f64::INFINITY));
     }
     if b0.iter().any(|b| !(b.is_finite() && *b >= 0.0)) || !b0.iter().any(|b| *b > 0.0) {
         return Err(EvalError::unphysical(DISC, "element amounts must be finite, non-negative and not all zero"));

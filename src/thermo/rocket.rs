@@ -221,10 +221,10 @@ impl Rocket {
 
     fn chamber_impl<D: Scalar>(&mut self, pc: D, of: D, dh_ox: D, dh_fuel: D) -> Result<(Chamber<D>, MixtureProps<D>), EvalError> {
         if !(of.val() > 0.0 && of.val().is_finite()) {
-            return Err(EvalError::out_of_validity(DISC, "O/F", of.val(), 0.0, f64::INFINITY));
+            return Err(EvalError::out_of_validity(DISC, "O/F (must be > 0)", of.val(), 0.0, f64::INFINITY));
         }
         if !(pc.val() > 0.0 && pc.val().is_finite()) {
-            return Err(EvalError::out_of_validity(DISC, "chamber pressure [Pa]", pc.val(), 0.0, f64::INFINITY));
+            return Err(EvalError::out_of_validity(DISC, "chamber pressure [Pa] (must be > 0)", pc.val(), 0.0, f64::INFINITY));
         }
         let (b0, h) = self.reactants.mixture(of, dh_ox, dh_fuel);
         let b0r: Vec<f64> = b0.iter().map(|x| x.val()).collect();
