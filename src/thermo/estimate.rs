@@ -8,8 +8,8 @@ use super::equilibrium::{MAX_ELEMENTS, P_REF, Product};
 use crate::db::species::{R_GAS, TPowers};
 
 /// The estimate: temperature [K], total gas moles [mol/kg], ln(n_j/n) of the gases in the
-/// basis (`None` for the others, which follow from the potentials), the moles of the condensed products in the basis
-/// [mol/kg] and the element potentials.
+/// basis (`None` for the others, which follow from the potentials), the moles of the
+/// condensed products in the basis [mol/kg] and the element potentials.
 #[derive(Debug, Clone)]
 pub(super) struct Estimate {
     pub t: f64,
@@ -27,14 +27,20 @@ const T_TOL: f64 = 25.0;
 /// Cost of a condensed column outside its data range (it leaves the basis).
 const OUT_OF_RANGE: f64 = 1e6;
 
-/// A column of the programme: a small gas (index `gas`) or a condensed product.
+/// Which product a column is: index into the gases or into the condensed products.
+#[derive(Clone, Copy)]
+enum Species {
+    Gas(usize),
+    Condensed(usize),
+}
+
+/// A column of the programme: a small gas or a condensed product.
 #[derive(Clone, Copy)]
 struct Column<'a> {
     product: &'a Product,
     /// Atoms per element (copied: the pricing loop reads nothing else).
     a: [f64; MAX_ELEMENTS],
-    gas: usize,
-    condensed: Option<usize>,
+    species: Species,
 }
 
 /// Estimate the equilibrium of the products (the small gases of `gas`, every condensed one)
@@ -47,13 +53,13 @@ pub(super) fn estimate(gas: &[Product], condensed: &[Product], b0: &[f64], p: f6
     if ne > MAX_ELEMENTS || b0.iter().any(|b| !(*b > 0.0)) {
         return None;
     }
-    let cols: Vec<Column> = gas.iter().enumerate().filter(|(_, g)| g.small).map(|(j, g)| Column { product: g, a: g.a, gas: j, condensed: None })
-        .chain(condensed.iter().enumerate().map(|(c, g)| Column { product: g, a: g.a, gas: usize::MAX, condensed: Some(c) }))
+    let cols: Vec<Column> = gas.iter().enumerate().filter(|(_, g)| g.small).map(|(j, g)| Column { product: g, a: g.a, species: Species::Gas(j) })
+        .chain(condensed.iter().enumerate().map(|(c, g)| Column { product: g, a: g.a, species: Species::Condensed(c) }))
         .collect();
     // Starting basis: one atom per element (B = I, so x = b0 is feasible).
     let mut basis = [0usize; MAX_ELEMENTS];
     for (k, slot) in basis.iter_mut().enumerate().take(ne) {
-        *slot = cols.iter().position(|c| c.condensed.is_none() && (0..ne).all(|i| c.product.a[i] == if i == k { 1.0 } else { 0.0 }))?;
+        *slot = cols.iter().position(|c| matches!(c.species, Species::Gas(_)) && (0..ne).all(|i| c.product.a[i] == if i == k { 1.0 } else { 0.0 }))?;
     }
     let mut binv = [[0.0; MAX_ELEMENTS]; MAX_ELEMENTS];
     for (k, row) in binv.iter_mut().enumerate() {
@@ -73,13 +79,13 @@ pub(super) fn estimate(gas: &[Product], condensed: &[Product], b0: &[f64], p: f6
         let w = TPowers::new(t);
         for (c, col) in cost.iter_mut().zip(&cols) {
             let g = col.product;
-            *c = match col.condensed {
-                Some(_) if !(t >= g.range.0 && t <= g.range.1) => OUT_OF_RANGE,
-                Some(_) => {
+            *c = match col.species {
+                Species::Condensed(_) if !(t >= g.range.0 && t <= g.range.1) => OUT_OF_RANGE,
+                Species::Condensed(_) => {
                     let pr = g.props_pow(&w);
                     pr.h - pr.s
                 }
-                None => {
+                Species::Gas(_) => {
                     let pr = g.props_pow(&w);
                     pr.h - pr.s + lnp
                 }
@@ -111,32 +117,30 @@ pub(super) fn estimate(gas: &[Product], condensed: &[Product], b0: &[f64], p: f6
         }
     }
     // Element potentials with the mixing term: mu_B = cost_B (+ ln(x_B / n) for gases) = B^T pi.
-    let n: f64 = (0..ne).filter(|&i| cols[basis[i]].condensed.is_none()).map(|i| x[i]).sum();
+    let n: f64 = (0..ne).filter(|&i| matches!(cols[basis[i]].species, Species::Gas(_))).map(|i| x[i]).sum();
     if !(n > 0.0) {
         return None;
     }
     let mut pi = [0.0; MAX_ELEMENTS];
     let mut cond = Vec::new();
+    let mut lnx = vec![None; gas.len()];
     for i in 0..ne {
-        let col = cols[basis[i]];
-        let mu = match col.condensed {
-            Some(c) => {
+        let mu = match cols[basis[i]].species {
+            Species::Condensed(c) => {
                 if cost[basis[i]] >= OUT_OF_RANGE {
                     return None;
                 }
                 cond.push((c, x[i]));
                 cost[basis[i]]
             }
-            None => cost[basis[i]] + (x[i].max(1e-8 * n) / n).ln(),
+            Species::Gas(j) => {
+                let l = (x[i].max(1e-8 * n) / n).ln();
+                lnx[j] = Some(l);
+                cost[basis[i]] + l
+            }
         };
         for k in 0..ne {
             pi[k] += mu * binv[i][k];
-        }
-    }
-    let mut lnx = vec![None; gas.len()];
-    for i in 0..ne {
-        if cols[basis[i]].condensed.is_none() {
-            lnx[cols[basis[i]].gas] = Some((x[i].max(1e-8 * n) / n).ln());
         }
     }
     Some(Estimate { t, n, lnx, condensed: cond, pi })
