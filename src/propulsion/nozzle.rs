@@ -256,22 +256,30 @@ impl Nozzle {
         } else if choked(r.val(), gamma.val()) {
             pc * throat_area * vandenkerckhove(gamma) / rt.sqrt() * cd
         } else {
-            let gm1 = gamma - 1.0;
-            let a = r.powd(gamma.recip() * 2.0) - r.powd((gamma + 1.0) / gamma);
-            pc * throat_area * (a * gamma * 2.0 / (gm1 * rt)).sqrt() * cd
+            self.unchoked_mass_flow(pc, r, throat_area, gamma, rt)
         }
+    }
+
+    /// Eq. 11 at back-pressure ratio `r` = p_a / p_c between the critical ratio and 1.
+    fn unchoked_mass_flow<D: Scalar>(&self, pc: D, r: D, throat_area: D, gamma: D, rt: D) -> D {
+        let gm1 = gamma - 1.0;
+        let a = r.powd(gamma.recip() * 2.0) - r.powd((gamma + 1.0) / gamma);
+        pc * throat_area * (a * gamma * 2.0 / (gm1 * rt)).sqrt() * self.discharge_coefficient
     }
 
     /// [`Nozzle::mass_flow`] from the delivered characteristic velocity `cstar` [m/s] of a
     /// chamber with R T_c = (c* Gamma)^2: choked, Eq. 5 reads p_c A_t C_d / c* (no power of
     /// gamma to evaluate); unchoked, Eq. 11.
     pub fn mass_flow_from_cstar<D: Scalar>(&self, pc: D, pa: D, throat_area: D, gamma: D, cstar: D) -> D {
-        let r = pa.val() / pc.val();
-        if r < 1.0 && choked(r, gamma.val()) {
-            return pc * throat_area / cstar * self.discharge_coefficient;
+        let r = pa / pc;
+        if r.val() >= 1.0 {
+            D::zero()
+        } else if choked(r.val(), gamma.val()) {
+            pc * throat_area / cstar * self.discharge_coefficient
+        } else {
+            let cg = cstar * vandenkerckhove(gamma);
+            self.unchoked_mass_flow(pc, r, throat_area, gamma, cg * cg)
         }
-        let cg = cstar * vandenkerckhove(gamma);
-        self.mass_flow(pc, pa, throat_area, gamma, cg * cg)
     }
 
     /// Thrust \[N\] = C_F p_c A_t.

@@ -550,13 +550,13 @@ impl Equilibrium {
             }
         };
         // Cold starts converge first on the small molecules, then on every species; from an
-        // estimate, on the small molecules and the others its potentials make significant.
-        // Warm starts leave dormant the species that were negligible (mole fraction below
-        // 4e-18): after convergence their amounts follow from the element potentials, and any
-        // that became significant joins the iteration.
+        // estimate, on its basis gases (the others start negligible) and those its potentials
+        // make significant. Warm starts leave dormant the species that were negligible (mole
+        // fraction below 4e-18): after convergence their amounts follow from the element
+        // potentials, and any that became significant joins the iteration.
         let reduced = reduced_start && !warm;
         for (j, g) in self.products.gas.iter().enumerate() {
-            self.gas_on[j] = if warm { st.ln_nj[j] - st.ln_n > DORMANT } else if estimated { st.ln_nj[j] > -1000.0 } else { !reduced || g.small };
+            self.gas_on[j] = if warm || estimated { st.ln_nj[j] - st.ln_n > DORMANT } else { !reduced || g.small };
         }
         if estimated {
             self.wake(&mut st, 0.0);
