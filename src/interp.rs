@@ -224,12 +224,17 @@ impl<D: Scalar> HermiteCurve<D> {
     /// Value at `x` of the piece whose right knot is the first at or after `end` (the left
     /// limit at a break at `end`; `x` may lie a rounding error beyond it).
     pub fn eval_before(&self, x: D, end: f64) -> D {
+        self.value_at(&self.position_before(x, end))
+    }
+
+    /// The position of [`HermiteCurve::eval_before`], for every curve on the same knots.
+    pub fn position_before(&self, x: D, end: f64) -> KnotPosition<D> {
         let n = self.x.len();
         let j = self.xr.partition_point(|&k| k < end);
         if n < 2 || j == 0 || j >= n {
-            return self.eval(x);
+            return self.position(x);
         }
-        self.value_at(&self.inside(j - 1, x))
+        self.inside(j - 1, x)
     }
 
     /// Value at `x`; beyond the ends the end values are held (zero when empty).

@@ -68,8 +68,12 @@ fn csv_columns(path: &std::path::Path, cols: &[usize]) -> Vec<Vec<f64>> {
     out
 }
 
+/// Kismet SF2 against the static fire: total impulse and action time within 10 % (issue 4),
+/// and the measured pressures where they are reliable: the tank over the liquid phase within
+/// 10 %, the chamber over 1.5-5 s (after the ignition spike, before the tap clogged) within 5 %.
+/// The calibrations (problem file): C_d to the liquid phase's end, eta_c* to that chamber
+/// pressure, eta_F to the reported 60 % Isp ratio.
 #[test]
-#[ignore = "acceptance not met: impulse -14 % and action time short (vapour tail-off under-predicted); run with --ignored"]
 fn kismet_sf2_static_fire() {
     let (p, table) = kismet();
     let design = p.design.unwrap();
@@ -90,6 +94,52 @@ fn kismet_sf2_static_fire() {
     // the integral of the sampled curve is the integrated impulse (curve and integral agree)
     let trap: f64 = t.windows(2).zip(f.windows(2)).map(|(x, y)| 0.5 * (x[1] - x[0]) * (y[0] + y[1])).sum();
     assert!(rel(trap, impulse) < 5e-3, "sampled curve {trap} vs integrated {impulse}");
+    // measured pressures (psig on the figure's time axis) against the simulation
+    let psig = |v: f64| (v + 14.696) * 6894.757;
+    let pressures = csv_columns(&p.relative(v.pressure_csv.as_ref().unwrap()), &[0, 1]);
+    let (mut tank_worst, mut chamber_worst) = (0.0f64, 0.0f64);
+    for (&tf, &pt) in pressures[0].iter().zip(&pressures[1]) {
+        let t = tf - v.pressure_time_offset;
+        if (1.0..=9.5).contains(&t) {
+            tank_worst = tank_worst.max(rel(h.tank_pressure(t), psig(pt)));
+        }
+    }
+    let chamber = csv_columns(&p.relative(v.pressure_csv.as_ref().unwrap()), &[0, 2]);
+    for (&tf, &pc) in chamber[0].iter().zip(&chamber[1]) {
+        let t = tf - v.pressure_time_offset;
+        if (1.5..=5.0).contains(&t) {
+            chamber_worst = chamber_worst.max(rel(h.chamber_pressure(t), psig(pc)));
+        }
+    }
+    eprintln!("Kismet SF2: worst tank pressure error {tank_worst:.3} (1-9.5 s), chamber {chamber_worst:.3} (1.5-5 s)");
+    assert!(tank_worst < 0.10, "tank pressure off by {tank_worst}");
+    assert!(chamber_worst < 0.05, "chamber pressure off by {chamber_worst}");
+}
+
+/// The ambient thrust of the history is the nozzle's (nozzle.md Eqs. 8-9) at every knot: full
+/// flowing in Kismet's liquid phase at sea level, separated (Summerfield) in its vapour phase,
+/// where the full-flowing formula would give far less.
+#[test]
+fn history_thrust_is_the_nozzles_with_separation() {
+    use karman::propulsion::nozzle::FlowRegime;
+    let (p, table) = kismet();
+    let design = p.design.unwrap();
+    let h = simulate(&p.params, table, &design, p.ambient_pressure, &mut StepSchedule::Adaptive).unwrap();
+    let (pa, noz) = (p.ambient_pressure, p.params.nozzle);
+    let mut regimes = Vec::new();
+    for t in h.times().into_iter().filter(|&t| t < h.burn_time) {
+        let (pc, gamma) = (h.chamber_pressure(t), h.gamma(t));
+        let perf = noz.performance(pc, pa, design.expansion_ratio, gamma).unwrap();
+        let f = perf.thrust_coefficient * pc * design.throat_area;
+        assert!(rel(h.thrust_at(t, pa), f.max(0.0)) < 1e-9, "t {t}: {} vs {f}", h.thrust_at(t, pa));
+        assert!(rel(h.exit_pressure(t), perf.exit_pressure) < 1e-9);
+        if perf.regime == FlowRegime::Separated {
+            let attached = h.vacuum_thrust(t) - pa * h.exit_area * noz.thrust_efficiency;
+            assert!(f > attached + 50.0, "t {t}: separated {f} vs full-flowing {attached}");
+        }
+        regimes.push(perf.regime);
+    }
+    assert!(regimes.contains(&FlowRegime::Overexpanded) && regimes.contains(&FlowRegime::Separated), "{regimes:?}");
 }
 
 #[test]

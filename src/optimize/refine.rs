@@ -249,9 +249,14 @@ impl Refiner {
             Ok(v) => v[..no].to_vec(),
             Err(e) => return kept(format!("refined point failed: {e}"), seed_obj, eps, Some(r)),
         };
-        let worse = spec.objectives.iter().zip(obj.iter().zip(&seed_obj)).any(|(o, (a, b))| match o.sense {
-            Sense::Minimise => a > b,
-            Sense::Maximise => a < b,
+        // (worse beyond the SQP's tolerance: a point on a bound at the seed value itself, as
+        // for a payload at its upper bound, may sit a rounding error on the wrong side)
+        let worse = spec.objectives.iter().zip(obj.iter().zip(&seed_obj)).any(|(o, (&a, &b))| {
+            let slack = self.sqp.tolerance * o.scale;
+            match o.sense {
+                Sense::Minimise => a > b + slack,
+                Sense::Maximise => a < b - slack,
+            }
         });
         // (an infeasible seed's objectives are no standard: its refined point is feasible)
         if worse && seed_feasible {

@@ -10,7 +10,7 @@ use super::injector::{Injector, InjectorModel, Upstream};
 use super::nozzle::Nozzle;
 use super::tank::{Tank, TankPhase, TankState, Wall};
 use crate::error::EvalError;
-use crate::interp::HermiteCurve;
+use crate::interp::{HermiteCurve, KnotPosition};
 use crate::scalar::Scalar;
 use crate::thermo::PerformanceTable;
 use crate::trajectory::integrator::{Dopri5, IntegratorOptions, OdeSystem, PhaseEnd, StepSchedule};
@@ -170,7 +170,7 @@ pub enum BurnEnd {
 }
 
 /// Output channels recorded at the knots (Eq. 10).
-const NOUT: usize = 11;
+const NOUT: usize = 13;
 const F_VAC: usize = 0;
 const PC: usize = 1;
 const MOX: usize = 2;
@@ -182,6 +182,8 @@ const OXM: usize = 7;
 const FUM: usize = 8;
 const OXCG: usize = 9;
 const TT: usize = 10;
+const GAMMA: usize = 11;
+const PE: usize = 12;
 
 /// The simulated burn: every channel a C1 Hermite curve against time since ignition, with dual
 /// knots (times, values, slopes), plus the events and integrals.
@@ -200,8 +202,10 @@ pub struct EngineHistory<D> {
     pub vacuum_impulse: D,
     /// Nozzle exit area \[m^2\].
     pub exit_area: D,
-    /// Nozzle thrust efficiency eta_F (the ambient term of Eq. 8 carries it).
-    pub thrust_efficiency: f64,
+    /// Nozzle throat area \[m^2\].
+    pub throat_area: D,
+    /// The nozzle (efficiency, contour and separation ratio of the ambient thrust, Eqs. 8-9).
+    pub nozzle: Nozzle,
     /// Fuel centre of mass \[m\] from the engine origin (fore end of the tank), constant.
     pub fuel_cg: D,
     /// Nozzle exit plane \[m\] from the engine origin.
@@ -233,25 +237,59 @@ impl<D: Scalar> EngineHistory<D> {
     pub fn vacuum_thrust(&self, t: D) -> D {
         self.at(F_VAC, t)
     }
-    /// Thrust \[N\] at `t` with ambient pressure `pa` \[Pa\]: F_vac - eta_F p_a A_e (Eq. 8), zero
-    /// outside the burn and where the ambient term exceeds the vacuum thrust.
+    /// Thrust \[N\] at `t` with ambient pressure `pa` \[Pa\]: F_vac - eta_F p_a A_e with the
+    /// full-flowing nozzle (nozzle.md Eq. 8), the nozzle cut at the Summerfield point when its
+    /// exit pressure is below k p_a (Eq. 9); zero outside the burn and where the ambient term
+    /// exceeds the vacuum thrust.
     pub fn thrust_at(&self, t: D, pa: D) -> D {
         if t.val() < 0.0 || t.val() > self.burn_time.val() {
             return D::zero();
         }
-        let f = self.at(F_VAC, t) - pa * self.exit_area * self.thrust_efficiency;
+        self.thrust_from(&self.curves[F_VAC].position(t), pa)
+    }
+    /// The ambient thrust of [`EngineHistory::thrust_at`] at a knot position.
+    fn thrust_from(&self, at: &KnotPosition<D>, pa: D) -> D {
+        let c = &self.curves;
+        let pe = c[PE].value_at(at);
+        let f = if pe.val() >= pa.val() * self.nozzle.separation_ratio {
+            c[F_VAC].value_at(at) - pa * self.exit_area * self.nozzle.thrust_efficiency
+        } else {
+            let pc = c[PC].value_at(at);
+            self.nozzle.separated_thrust_coefficient(pc, pa, c[GAMMA].value_at(at)) * pc * self.throat_area
+        };
         if f.val() > 0.0 { f } else { D::zero() }
     }
-    /// Total impulse \[N s\] at constant ambient pressure `pa` \[Pa\].
+    /// Total impulse \[N s\] at constant ambient pressure `pa` \[Pa\]: the ambient thrust
+    /// integrated over the knot intervals by 4-point Gauss-Legendre quadrature (exact for the
+    /// cubic pieces of a full-flowing nozzle).
     pub fn total_impulse(&self, pa: D) -> D {
-        self.vacuum_impulse - pa * self.exit_area * self.thrust_efficiency * (self.burn_time - self.ignition_time)
+        const NODES: [(f64, f64); 4] = [
+            (-0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
+            (-0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+            (0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+            (0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
+        ];
+        let knots: Vec<D> = self.curves[F_VAC].knots().map(|(t, _, _)| t).collect();
+        let mut impulse = D::zero();
+        for w in knots.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if b.val() <= a.val() {
+                continue; // a break (two knots at one time)
+            }
+            let (mid, half) = ((a + b) * 0.5, (b - a) * 0.5);
+            let end = b.val();
+            for (x, weight) in NODES {
+                let t = mid + half * x;
+                impulse += self.thrust_from(&self.curves[F_VAC].position_before(t, end), pa) * half * weight;
+            }
+        }
+        impulse
     }
     /// Peak thrust \[N\] at ambient `pa` over the knots.
     pub fn peak_thrust(&self, pa: D) -> D {
         let mut best = D::zero();
-        for (t, f, _) in self.curves[F_VAC].knots() {
-            let _ = t;
-            let v = f - pa * self.exit_area * self.thrust_efficiency;
+        for (t, _, _) in self.curves[F_VAC].knots() {
+            let v = self.thrust_from(&self.curves[F_VAC].position(t), pa);
             if v.val() > best.val() {
                 best = v;
             }
@@ -281,6 +319,14 @@ impl<D: Scalar> EngineHistory<D> {
     /// Instantaneous O/F.
     pub fn mixture_ratio(&self, t: D) -> D {
         self.at(OF, t)
+    }
+    /// Chamber gamma_s (the nozzle's isentropic exponent).
+    pub fn gamma(&self, t: D) -> D {
+        self.at(GAMMA, t)
+    }
+    /// Exit pressure of the full-flowing nozzle \[Pa\].
+    pub fn exit_pressure(&self, t: D) -> D {
+        self.at(PE, t)
     }
     /// Delivered c* = eta_c* c*_th [m/s].
     pub fn cstar(&self, t: D) -> D {
@@ -350,8 +396,7 @@ impl<D: Scalar> Propulsion<D> for EngineHistory<D> {
         self.liquid_depletion_time.into_iter().filter(|t| t.val() < self.burn_time.val()).collect()
     }
     fn thrust_before(&self, t: D, pa: D, end: f64) -> D {
-        let f = self.curves[F_VAC].eval_before(t, end) - pa * self.exit_area * self.thrust_efficiency;
-        if f.val() > 0.0 { f } else { D::zero() }
+        self.thrust_from(&self.curves[F_VAC].position_before(t, end), pa)
     }
 }
 
@@ -458,6 +503,8 @@ impl<D: Scalar> EngineOde<'_, D> {
         out[OF] = qs.mixture_ratio;
         out[CSTAR] = qs.props.cstar * p.chamber.cstar_efficiency;
         out[OXM] = ts.n2o_mass * v;
+        out[GAMMA] = qs.props.gamma;
+        out[PE] = perf.exit_pressure;
         out[FUM] = fuel_mass;
         out[OXCG] = ox_cg;
         out[TT] = ts.temperature;
@@ -721,7 +768,8 @@ pub fn simulate<D: Scalar>(
         end,
         vacuum_impulse: y[5] / IMPULSE_SCALE,
         exit_area: design.exit_area(),
-        thrust_efficiency: params.nozzle.thrust_efficiency,
+        throat_area: design.throat_area,
+        nozzle: params.nozzle,
         fuel_cg: grain_start + design.grain.length * 0.5,
         exit_position,
         mount_position: D::zero(),

@@ -112,6 +112,12 @@ pub fn mach_from_pressure_ratio<D: Scalar>(ratio: D, gamma: D) -> D {
     ((ratio.powd(-gm1 / gamma) - 1.0) * 2.0 / gm1).sqrt()
 }
 
+/// Momentum term C_F,m of the thrust coefficient at exit pressure ratio p_e/p_c = `ratio` (Eq. 3).
+fn momentum_term<D: Scalar>(ratio: D, gamma: D) -> D {
+    let gm1 = gamma - 1.0;
+    vandenkerckhove(gamma) * ((-(ratio.powd(gm1 / gamma)) + 1.0) * gamma * 2.0 / gm1).sqrt()
+}
+
 /// Vandenkerckhove function Gamma(gamma) (Eq. 4).
 pub fn vandenkerckhove<D: Scalar>(gamma: D) -> D {
     let gp1 = gamma + 1.0;
@@ -213,10 +219,7 @@ impl Nozzle {
         let lambda = self.divergence_factor();
         let eta = self.thrust_efficiency;
         let gm1 = gamma - 1.0;
-        let big_gamma = vandenkerckhove(gamma);
-        // momentum term of C_F at exit pressure ratio r (Eq. 3)
-        let momentum = |r: D| big_gamma * ((-(r.powd(gm1 / gamma)) + 1.0) * gamma * 2.0 / gm1).sqrt();
-        let cf_vac = (momentum(pe / pc) * lambda + pe / pc * area_ratio_) * eta;
+        let cf_vac = (momentum_term(pe / pc, gamma) * lambda + pe / pc * area_ratio_) * eta;
         let schmucker = pe / (pa * (me * 1.88 - 1.0).powf(-0.64));
         if !choked(par / pcr, gamma.val()) {
             // unchoked: subsonic isentropic expansion to ambient (Eq. 11), F = mdot v_e
@@ -236,13 +239,17 @@ impl Nozzle {
         } else if pe.val() >= psep.val() {
             (FlowRegime::Overexpanded, cf_vac - pa / pc * area_ratio_ * eta)
         } else {
-            // separated: the nozzle ends where p = k p_a (Eq. 9)
-            let rs = psep / pc;
-            let ms = mach_from_pressure_ratio(rs, gamma);
-            let eps_s = area_ratio(ms, gamma);
-            (FlowRegime::Separated, (momentum(rs) * lambda + (rs - pa / pc) * eps_s) * eta)
+            (FlowRegime::Separated, self.separated_thrust_coefficient(pc, pa, gamma))
         };
         Ok(NozzlePerformance { regime, exit_mach: me, exit_pressure: pe, thrust_coefficient: cf, vacuum_thrust_coefficient: cf_vac, schmucker_ratio: schmucker })
+    }
+
+    /// Thrust coefficient of a separated nozzle (Eq. 9): the nozzle cut where the expanding
+    /// flow reaches the separation pressure k p_a. For p_e < k p_a only.
+    pub fn separated_thrust_coefficient<D: Scalar>(&self, pc: D, pa: D, gamma: D) -> D {
+        let rs = pa * self.separation_ratio / pc;
+        let eps_s = area_ratio(mach_from_pressure_ratio(rs, gamma), gamma);
+        (momentum_term(rs, gamma) * self.divergence_factor() + (rs - pa / pc) * eps_s) * self.thrust_efficiency
     }
 
     /// Mass flow [kg/s] through throat area `throat_area` [m^2] from a chamber at `pc` \[Pa\] with

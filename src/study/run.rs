@@ -293,11 +293,13 @@ pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> Re
     RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs }
 }
 
-/// Refine payload targets in ascending order by continuation (`docs/study.md`, refinement):
-/// each target starts from its GA seed ([`payload_seeds`]), or, when that is infeasible, from
-/// the refined design of the target below with its payload set to this one if that violates
-/// the constraints less (a front that ends below a target leaves its GA seed far from
-/// feasible).
+/// Refine payload targets by continuation (`docs/study.md`, refinement). Ascending, each
+/// target starts from its GA seed ([`payload_seeds`]), or, when that is infeasible, from the
+/// refined design of the target below with its payload set to this one if that violates the
+/// constraints less (a front that ends below a target leaves its GA seed far from feasible);
+/// a target left uncertified is restarted from the other of the two seeds. Then, descending,
+/// a target still uncertified is restarted from the refined design above it. Each target keeps
+/// its best result: certified before improved before kept seed, then the lighter.
 pub fn refine_payloads(problem: &StudyProblem, front: &[DesignRecord], targets: &[f64], sqp: SqpOptions) -> Result<RefinedSet, Error> {
     let ga = payload_seeds(problem, front, targets)?;
     let ip = payload_index(problem)?;
@@ -305,25 +307,62 @@ pub fn refine_payloads(problem: &StudyProblem, front: &[DesignRecord], targets: 
     let refiner = Refiner { sqp, objective: k };
     let mut order: Vec<usize> = (0..targets.len()).collect();
     order.sort_by(|&a, &b| targets[a].total_cmp(&targets[b]));
-    let mut designs: Vec<Option<RefinedRecord>> = vec![None; targets.len()];
-    let mut below: Option<Vec<f64>> = None;
-    for i in order {
-        let mut seed = ga[i].clone();
-        if let Some(prev) = &below {
-            let mut c = prev.clone();
-            c[ip] = targets[i];
-            let v = violation(problem, &seed);
+    let moved = |x: &[f64], target: f64| {
+        let mut c = x.to_vec();
+        c[ip] = target;
+        c
+    };
+    let usable = |r: &RefinedRecord| matches!(r.status, RefineStatus::Refined | RefineStatus::Improved);
+    let mut designs: Vec<RefinedRecord> = Vec::with_capacity(targets.len());
+    for (n, &i) in order.iter().enumerate() {
+        let mut seeds = vec![ga[i].clone()];
+        if let Some(prev) = designs[..n].iter().rev().find(|r| usable(r)) {
+            let c = moved(&prev.x, targets[i]);
+            let v = violation(problem, &seeds[0]);
             if v > 0.0 && violation(problem, &c) < v {
-                seed = c;
+                seeds.insert(0, c);
+            } else {
+                seeds.push(c);
             }
         }
-        let rec = refine_record(problem, &refiner, &seed);
-        if matches!(rec.status, RefineStatus::Refined | RefineStatus::Improved) {
-            below = Some(rec.x.clone());
+        let mut rec = refine_record(problem, &refiner, &seeds[0]);
+        for alt in &seeds[1..] {
+            if rec.status == RefineStatus::Refined {
+                break;
+            }
+            let other = refine_record(problem, &refiner, alt);
+            if better(&other, &rec, k) {
+                rec = other;
+            }
         }
-        designs[i] = Some(rec);
+        designs.push(rec);
     }
-    Ok(RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs: designs.into_iter().flatten().collect() })
+    for n in (0..designs.len().saturating_sub(1)).rev() {
+        if designs[n].status == RefineStatus::Refined || !usable(&designs[n + 1]) {
+            continue;
+        }
+        let other = refine_record(problem, &refiner, &moved(&designs[n + 1].x, targets[order[n]]));
+        if better(&other, &designs[n], k) {
+            designs[n] = other;
+        }
+    }
+    let mut ordered: Vec<Option<RefinedRecord>> = vec![None; targets.len()];
+    for (rec, &i) in designs.into_iter().zip(&order) {
+        ordered[i] = Some(rec);
+    }
+    Ok(RefinedSet { objective: problem.spec().objectives[k].name.clone(), designs: ordered.into_iter().flatten().collect() })
+}
+
+/// Whether refinement `a` beats `b`: certified before improved before a kept feasible seed
+/// before a kept infeasible one, then the smaller refined (minimised) objective `k`.
+fn better(a: &RefinedRecord, b: &RefinedRecord, k: usize) -> bool {
+    let rank = |r: &RefinedRecord| match r.status {
+        RefineStatus::Refined => 0,
+        RefineStatus::Improved => 1,
+        RefineStatus::KeptSeed if r.seed_violation <= 0.0 => 2,
+        RefineStatus::KeptSeed => 3,
+    };
+    (rank(a), a.objectives[k]) < (rank(b), b.objectives[k])
 }
 
 /// Total scaled constraint violation of `x` (infinite when it cannot be evaluated).
