@@ -259,7 +259,7 @@ fn apogee_shadow_price_matches_re_refined_designs() {
     let mut x = model().study.design("ga_19kg").unwrap().to_vec();
     let ip = karman::study::VARIABLES.iter().position(|v| *v == "payload_mass").unwrap();
     x[ip] = 10.0;
-    let sqp = SqpOptions { tolerance: 1e-6, acceptable_tolerance: 1e-6, max_iterations: 100, ..SqpOptions::default() };
+    let sqp = SqpOptions { tolerance: 1e-6, acceptable_tolerance: 1e-6, ..SqpOptions::default() };
     let refined_at = |bound: f64| {
         let mut study = Study::load(&repo(PARAFFIN)).unwrap();
         for c in study.constraints.iter_mut().filter(|c| c.name == "apogee_lower") {

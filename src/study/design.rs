@@ -19,7 +19,7 @@ use std::sync::Mutex;
 use std::thread::ThreadId;
 use crate::thermo::PerformanceTable;
 use crate::trajectory::vehicle::StandardEarth;
-use crate::trajectory::{FlightResult, StepSchedule, Wind, fly_scheduled};
+use crate::trajectory::{FlightOptions, FlightResult, StepSchedule, Wind, fly_scheduled};
 use crate::vehicle::assembly::{Airframe, AssembledVehicle, FlutterCheck, engine_input};
 use std::f64::consts::PI;
 
@@ -242,7 +242,11 @@ impl StudyModel {
     pub fn anchor_at(&self, x: &[f64]) -> Result<(), EvalError> {
         self.clear_anchor();
         let (mut e, mut f) = (StepSchedule::Record(Vec::new()), StepSchedule::Record(Vec::new()));
-        self.evaluate_scheduled::<f64>(x, &mut e, &mut f)?;
+        let mut flight = self.study.flight.clone();
+        if let Some(h) = self.study.optimiser.refine_flight_max_step {
+            flight.integrator.max_step = flight.integrator.max_step.min(h);
+        }
+        self.evaluate_flying(&self.study.engine.params, &self.study.aero, &flight, x, &mut e, &mut f)?;
         let take = |s: StepSchedule| if let StepSchedule::Record(v) = s { v } else { Vec::new() };
         self.anchors()?.insert(std::thread::current().id(), (take(e), take(f)));
         Ok(())
@@ -267,6 +271,19 @@ impl StudyModel {
         &self,
         params: &EngineParams,
         aero: &AeroOptions,
+        x: &[D],
+        engine_steps: &mut StepSchedule,
+        flight_steps: &mut StepSchedule,
+    ) -> Result<Evaluation<D>, EvalError> {
+        self.evaluate_flying(params, aero, &self.study.flight, x, engine_steps, flight_steps)
+    }
+
+    /// [`Self::evaluate_with`] with other flight options (the anchor's).
+    fn evaluate_flying<D: Scalar>(
+        &self,
+        params: &EngineParams,
+        aero: &AeroOptions,
+        flight_options: &FlightOptions,
         x: &[D],
         engine_steps: &mut StepSchedule,
         flight_steps: &mut StepSchedule,
@@ -304,7 +321,7 @@ impl StudyModel {
         let flutter = Some(FlutterCheck { model: s.flutter_model, shear_modulus: self.fin_shear_modulus });
         let vehicle = AssembledVehicle::new(Airframe { geometry, mass, aero: *aero, flutter }, &engine.design, history)?;
         let earth = StandardEarth { gravity: Gravity::Wgs84 { latitude: s.launch.latitude_deg.to_radians() } };
-        let flight = fly_scheduled(&vehicle.as_vehicle(), &earth, &Wind::Calm, &s.launch, None, &s.flight, flight_steps)?;
+        let flight = fly_scheduled(&vehicle.as_vehicle(), &earth, &Wind::Calm, &s.launch, None, flight_options, flight_steps)?;
         let (history, geometry) = (vehicle.engine(), &vehicle.aero().geometry);
         let pa = D::cst(s.fixed.design_ambient_pressure);
         let mut r = vec![D::zero(); RESPONSES.len()];

@@ -150,11 +150,15 @@ pub struct OptimiserSettings {
     /// epsilon-constraint SQP (propellant minimised at payload >= target) from the front
     /// design nearest above it, its payload set to the target. Empty: `refine` spread designs.
     pub refine_payloads: Vec<f64>,
+    /// Longest flight step of the refinement's anchored model, s (docs/study.md, refinement):
+    /// the adaptive steps control the responses' values, not their derivatives, which a long
+    /// coast step leaves ~5e-5 (scaled) off, above the KKT tolerance. `None`: the flight's own.
+    pub refine_flight_max_step: Option<f64>,
 }
 
 impl Default for OptimiserSettings {
     fn default() -> Self {
-        OptimiserSettings { population: 100, generations: 100, seed: 1, refine: 6, refine_payloads: Vec::new() }
+        OptimiserSettings { population: 100, generations: 100, seed: 1, refine: 6, refine_payloads: Vec::new(), refine_flight_max_step: None }
     }
 }
 
@@ -384,6 +388,11 @@ impl Study {
         let q = f.flight.stability_min_dynamic_pressure;
         if !(q >= 0.0 && q.is_finite()) {
             return Err(Error::config(&fname, "flight.stability_min_dynamic_pressure", format!("{q} Pa outside [0, inf)")));
+        }
+        if let Some(h) = f.optimiser.refine_flight_max_step
+            && !(h > 0.0 && h.is_finite())
+        {
+            return Err(Error::config(&fname, "optimiser.refine_flight_max_step", format!("{h} s outside (0, inf)")));
         }
         if let Some(pv) = variables.iter().find(|v| v.name == "payload_mass") {
             for &t in &f.optimiser.refine_payloads {
