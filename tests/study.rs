@@ -213,6 +213,11 @@ fn payload_targets_seed_from_the_front_design_nearest_above() {
     let got: Vec<(f64, f64)> = seeds.iter().map(|s| (s[0], s[1])).collect();
     assert_eq!(got, vec![(5.0, 2.0e4), (15.0, 2.5e4), (25.0, 3.0e4)]);
     assert_eq!(&seeds[0][2..], &x[2..], "the other variables are the front design's");
+    // no feasible design (a population): the least violating at or above the target, else of all
+    let population = [record(24.0, 3.0e4, 0.3), record(12.0, 2.0e4, 0.2), record(10.0, 1.0e4, 0.1), record(18.0, 2.5e4, 0.4)];
+    let seeds = payload_seeds(problem(), &population, &[5.0, 15.0, 25.0]).unwrap();
+    let got: Vec<(f64, f64)> = seeds.iter().map(|s| (s[0], s[1])).collect();
+    assert_eq!(got, vec![(5.0, 1.0e4), (15.0, 3.0e4), (25.0, 1.0e4)]);
 }
 
 #[test]

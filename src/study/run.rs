@@ -252,21 +252,32 @@ pub enum Seeds {
 /// feasible front design with the smallest payload at or above it (else the largest), with its
 /// `payload_mass` set to the target. A lighter payload leaves the apogee feasible; the SQP then
 /// restores whatever else moved (the static margin, as the nose lightens) and minimises the
-/// propellant at `payload >= target`.
-pub fn payload_seeds(problem: &StudyProblem, front: &[DesignRecord], targets: &[f64]) -> Result<Vec<Vec<f64>>, Error> {
+/// propellant at `payload >= target`. Without a feasible design (`designs` is then the final
+/// population), the least violating evaluated design at or above the target (else of all)
+/// seeds it: the SQP starts from an infeasible point.
+pub fn payload_seeds(problem: &StudyProblem, designs: &[DesignRecord], targets: &[f64]) -> Result<Vec<Vec<f64>>, Error> {
     let ip = payload_index(problem)?;
-    let mut ok: Vec<&DesignRecord> = front.iter().filter(|d| d.failure.is_none() && d.violation <= 0.0).collect();
+    let evaluated: Vec<&DesignRecord> = designs.iter().filter(|d| d.failure.is_none()).collect();
+    let mut ok: Vec<&DesignRecord> = evaluated.iter().copied().filter(|d| d.violation <= 0.0).collect();
     ok.sort_by(|a, b| a.x[ip].total_cmp(&b.x[ip]));
-    let last = ok.last().ok_or_else(|| Error::invalid("front", "no feasible design", "at least one feasible GA design to refine"))?;
+    let any = least_violating(evaluated.iter().copied()).ok_or_else(|| Error::invalid("front", "no evaluated design", "at least one GA design that could be evaluated"))?;
     Ok(targets
         .iter()
         .map(|&t| {
-            let d = ok.iter().find(|d| d.x[ip] >= t).unwrap_or(last);
+            let d = match ok.last() {
+                Some(last) => ok.iter().find(|d| d.x[ip] >= t).unwrap_or(last),
+                None => least_violating(evaluated.iter().copied().filter(|d| d.x[ip] >= t)).unwrap_or(any),
+            };
             let mut x = d.x.clone();
             x[ip] = t;
             x
         })
         .collect())
+}
+
+/// The design of least constraint violation.
+fn least_violating<'a>(designs: impl Iterator<Item = &'a DesignRecord>) -> Option<&'a DesignRecord> {
+    designs.min_by(|a, b| a.violation.total_cmp(&b.violation))
 }
 
 /// Index of the `payload_mass` design variable (payload targets need one).
@@ -426,6 +437,7 @@ pub fn refine_run(problem: &StudyProblem, run: &Path, which: &Seeds, sqp: SqpOpt
         Seeds::Payloads(_) => Vec::new(),
     };
     let set = match which {
+        Seeds::Payloads(t) if front.designs.is_empty() => refine_payloads(problem, &read_json::<DesignSet>(&run.join("population.json"))?.designs, t, sqp)?,
         Seeds::Payloads(t) => refine_payloads(problem, &front.designs, t, sqp)?,
         _ => {
             let seeds: Vec<Vec<f64>> = chosen.iter().map(|&i| front.designs[i].x.clone()).collect();
