@@ -269,6 +269,10 @@ pub trait Problem: Sync {
     fn anchor(&self, _x: &[f64]) -> Result<(), EvalError> {
         Ok(())
     }
+    /// Record the anchors that follow on this thread with the model's finer discretisation
+    /// (`true`) or its own (`false`): the refiner's polish, whose certificate needs derivatives
+    /// converged beyond what adaptive steps chosen for the values give. Default: none.
+    fn fine_anchors(&self, _on: bool) {}
 }
 
 fn central(
@@ -303,6 +307,8 @@ pub trait Model: Sync {
     fn anchor(&self, _x: &[f64]) -> Result<(), EvalError> {
         Ok(())
     }
+    /// [`Problem::fine_anchors`]. Default: none.
+    fn fine_anchors(&self, _on: bool) {}
 }
 
 /// Adapter from a [`Model`] to a [`Problem`] with exact Jacobians by chunked forward mode
@@ -398,6 +404,9 @@ impl<M: Model> Problem for ModelProblem<M> {
     }
     fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
         self.model.anchor(x)
+    }
+    fn fine_anchors(&self, on: bool) {
+        self.model.fine_anchors(on)
     }
 }
 

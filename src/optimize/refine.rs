@@ -71,6 +71,9 @@ impl<P: Problem + ?Sized> Problem for EpsilonProblem<'_, P> {
     fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
         self.inner.anchor(x)
     }
+    fn fine_anchors(&self, on: bool) {
+        self.inner.fine_anchors(on)
+    }
 }
 
 /// A problem on the discretisation it is anchored at now: [`Problem::anchor`] does nothing,
@@ -150,6 +153,14 @@ impl Refiner {
     /// there, no step). `None` when that certificate is no better than `r`'s
     /// (docs/optimisation.md Eq. 4.2).
     fn polish<P: Problem + ?Sized>(&self, eps: &EpsilonProblem<'_, P>, r: &SqpResult) -> Option<SqpResult> {
+        eps.fine_anchors(true);
+        let polished = self.polish_fine(eps, r);
+        eps.fine_anchors(false);
+        polished
+    }
+
+    /// [`Refiner::polish`] with the model's fine anchors set.
+    fn polish_fine<P: Problem + ?Sized>(&self, eps: &EpsilonProblem<'_, P>, r: &SqpResult) -> Option<SqpResult> {
         eps.anchor(&r.x).ok()?;
         let tight = SqpOptions { tolerance: self.sqp.tolerance * 1e-2, max_iterations: POLISH_ITERATIONS, ..self.sqp.clone() };
         let frozen = Sqp::new(tight).solve(&Frozen(eps), &r.x);

@@ -39,6 +39,11 @@ impl Default for SqpOptions {
     }
 }
 
+/// Iterations without feasible progress of the objective after which a solve ends as
+/// [`SqpStatus::Stalled`] (oscillation at the level of the derivatives' accuracy; the refiner
+/// then polishes).
+pub const STALL_ITERATIONS: usize = 50;
+
 /// How a solve ended (graded like clarabel's statuses).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SqpStatus {
@@ -50,6 +55,9 @@ pub enum SqpStatus {
     MaxIterations,
     /// No acceptable step was found along the search direction.
     LineSearchFailure,
+    /// The objective stopped improving ([`STALL_ITERATIONS`] iterations without a feasible
+    /// iterate better by the tolerance), short of the KKT tolerance.
+    Stalled,
     /// The QP subproblem could not be solved.
     QpFailure,
     /// Restoration converged to a point that minimises the violation locally without
@@ -319,6 +327,7 @@ impl Sqp {
         // the best iterate feasible to the acceptable tolerance, returned when the run stops
         // short of convergence at a worse or infeasible one
         let mut best: Option<(Point, Mult, Kkt)> = None;
+        let mut since_progress = 0;
         for k in 0..=o.max_iterations {
             iterations = k;
             let (slo, shi) = ctx.step_limits(&pt.z);
@@ -359,7 +368,13 @@ impl Sqp {
                     }
                 }
             }
-            if kkt.feasibility <= o.acceptable_tolerance && best.as_ref().is_none_or(|(b, _, _)| pt.f < b.f) {
+            let feasible = kkt.feasibility <= o.acceptable_tolerance;
+            match &best {
+                Some((b, _, _)) if !(feasible && pt.f < b.f - o.tolerance * b.f.abs().max(1.0)) => since_progress += 1,
+                _ if feasible => since_progress = 0,
+                _ => {}
+            }
+            if feasible && best.as_ref().is_none_or(|(b, _, _)| pt.f < b.f) {
                 best = Some((pt.clone(), cert.clone(), kkt));
             }
             let mut row = Iteration {
@@ -377,6 +392,12 @@ impl Sqp {
                 break;
             }
             if k == o.max_iterations {
+                log.push(row);
+                break;
+            }
+            if since_progress >= STALL_ITERATIONS {
+                status = SqpStatus::Stalled;
+                message = format!("no feasible progress of the objective in {STALL_ITERATIONS} iterations");
                 log.push(row);
                 break;
             }

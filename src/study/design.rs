@@ -14,7 +14,7 @@ use crate::propulsion::engine::EngineParams;
 use crate::propulsion::sizing::{SizedEngine, SizingInputs, SizingOptions, size_and_simulate};
 use crate::scalar::Scalar;
 use crate::structures::{AirframeDesign, MaterialDb, build_vehicle};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::Mutex;
 use std::thread::ThreadId;
 use crate::thermo::PerformanceTable;
@@ -186,6 +186,9 @@ pub struct StudyModel {
     /// that thread's evaluations replay them (one smooth discrete map around the anchor, for
     /// the refinement); other threads (an NSGA-II run sharing the model) stay adaptive.
     anchor: Mutex<HashMap<ThreadId, Schedules>>,
+    /// Threads whose anchors are recorded with the refinement's flight step limit
+    /// ([`crate::optimize::Problem::fine_anchors`]).
+    fine: Mutex<HashSet<ThreadId>>,
 }
 
 /// Recorded engine and flight step schedules.
@@ -219,7 +222,7 @@ impl StudyModel {
         }
         let spec = study.spec();
         let fin_shear_modulus = materials.material(&c.fin_material).map_err(|e| Error::config(&fname, "construction.fin_material", e.to_string()))?.shear_modulus;
-        Ok(StudyModel { study, thermo, materials, fin_shear_modulus, spec, anchor: Mutex::new(HashMap::new()) })
+        Ok(StudyModel { study, thermo, materials, fin_shear_modulus, spec, anchor: Mutex::new(HashMap::new()), fine: Mutex::new(HashSet::new()) })
     }
 
     /// Evaluate design `x` ([`VARIABLES`] order): adaptive steps, or the schedules of this
@@ -243,7 +246,8 @@ impl StudyModel {
         self.clear_anchor();
         let (mut e, mut f) = (StepSchedule::Record(Vec::new()), StepSchedule::Record(Vec::new()));
         let mut flight = self.study.flight.clone();
-        if let Some(h) = self.study.optimiser.refine_flight_max_step {
+        let fine = self.fine.lock().map_err(|_| EvalError::unphysical(DISCIPLINE, "anchor lock poisoned"))?.contains(&std::thread::current().id());
+        if let Some(h) = self.study.optimiser.refine_flight_max_step.filter(|_| fine) {
             flight.integrator.max_step = flight.integrator.max_step.min(h);
         }
         self.evaluate_flying(&self.study.engine.params, &self.study.aero, &flight, x, &mut e, &mut f)?;
@@ -385,6 +389,16 @@ impl Model for StudyModel {
     }
     fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
         self.anchor_at(x)
+    }
+    fn fine_anchors(&self, on: bool) {
+        if let Ok(mut f) = self.fine.lock() {
+            let id = std::thread::current().id();
+            if on {
+                f.insert(id);
+            } else {
+                f.remove(&id);
+            }
+        }
     }
 }
 

@@ -150,9 +150,10 @@ pub struct OptimiserSettings {
     /// epsilon-constraint SQP (propellant minimised at payload >= target) from the front
     /// design nearest above it, its payload set to the target. Empty: `refine` spread designs.
     pub refine_payloads: Vec<f64>,
-    /// Longest flight step of the refinement's anchored model, s (docs/study.md, refinement):
-    /// the adaptive steps control the responses' values, not their derivatives, which a long
-    /// coast step leaves ~5e-5 (scaled) off, above the KKT tolerance. `None`: the flight's own.
+    /// Longest flight step of the anchors of the refinement's polish, s (docs/study.md,
+    /// refinement): the adaptive steps control the responses' values, not their derivatives,
+    /// which a long coast step leaves ~5e-5 (scaled) off, above the KKT tolerance. `None`: the
+    /// flight's own.
     pub refine_flight_max_step: Option<f64>,
 }
 
