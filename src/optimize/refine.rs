@@ -162,7 +162,7 @@ impl Refiner {
     /// [`Refiner::polish`] with the model's fine anchors set.
     fn polish_fine<P: Problem + ?Sized>(&self, eps: &EpsilonProblem<'_, P>, r: &SqpResult) -> Option<SqpResult> {
         eps.anchor(&r.x).ok()?;
-        let tight = SqpOptions { tolerance: self.sqp.tolerance * 1e-2, max_iterations: POLISH_ITERATIONS, ..self.sqp.clone() };
+        let tight = SqpOptions { tolerance: self.sqp.tolerance * 1e-1, max_iterations: POLISH_ITERATIONS, ..self.sqp.clone() };
         let frozen = Sqp::new(tight).solve(&Frozen(eps), &r.x);
         if !(frozen.kkt.feasibility <= self.sqp.acceptable_tolerance) {
             return None;

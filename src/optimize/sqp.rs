@@ -55,8 +55,9 @@ pub enum SqpStatus {
     MaxIterations,
     /// No acceptable step was found along the search direction.
     LineSearchFailure,
-    /// The objective stopped improving ([`STALL_ITERATIONS`] iterations without a feasible
-    /// iterate better by the tolerance), short of the KKT tolerance.
+    /// The iteration stopped progressing ([`STALL_ITERATIONS`] iterations without a feasible
+    /// iterate better by the tolerance or KKT residuals half the best so far), short of the
+    /// KKT tolerance.
     Stalled,
     /// The QP subproblem could not be solved.
     QpFailure,
@@ -327,7 +328,7 @@ impl Sqp {
         // the best iterate feasible to the acceptable tolerance, returned when the run stops
         // short of convergence at a worse or infeasible one
         let mut best: Option<(Point, Mult, Kkt)> = None;
-        let mut since_progress = 0;
+        let (mut since_progress, mut best_residual) = (0, f64::INFINITY);
         for k in 0..=o.max_iterations {
             iterations = k;
             let (slo, shi) = ctx.step_limits(&pt.z);
@@ -369,8 +370,10 @@ impl Sqp {
                 }
             }
             let feasible = kkt.feasibility <= o.acceptable_tolerance;
+            let residuals_halved = kkt.max() < 0.5 * best_residual;
+            best_residual = best_residual.min(kkt.max());
             match &best {
-                Some((b, _, _)) if !(feasible && pt.f < b.f - o.tolerance * b.f.abs().max(1.0)) => since_progress += 1,
+                Some((b, _, _)) if !(feasible && pt.f < b.f - o.tolerance * b.f.abs().max(1.0)) && !residuals_halved => since_progress += 1,
                 _ if feasible => since_progress = 0,
                 _ => {}
             }
@@ -397,7 +400,7 @@ impl Sqp {
             }
             if since_progress >= STALL_ITERATIONS {
                 status = SqpStatus::Stalled;
-                message = format!("no feasible progress of the objective in {STALL_ITERATIONS} iterations");
+                message = format!("no progress of the objective or the KKT residuals in {STALL_ITERATIONS} iterations");
                 log.push(row);
                 break;
             }
