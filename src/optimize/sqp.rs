@@ -43,6 +43,9 @@ impl Default for SqpOptions {
 /// [`SqpStatus::Stalled`] (oscillation at the level of the derivatives' accuracy; the refiner
 /// then polishes).
 pub const STALL_ITERATIONS: usize = 50;
+/// A stall is declared only once the KKT residuals have come within this factor of
+/// `acceptable_tolerance` (far from a solution slow progress is still progress).
+pub const STALL_RESIDUALS: f64 = 100.0;
 
 /// How a solve ended (graded like clarabel's statuses).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -55,8 +58,9 @@ pub enum SqpStatus {
     MaxIterations,
     /// No acceptable step was found along the search direction.
     LineSearchFailure,
-    /// The iteration stopped progressing ([`STALL_ITERATIONS`] iterations without a feasible
-    /// iterate better by the tolerance or KKT residuals half the best so far), short of the
+    /// The iteration stopped progressing near a solution ([`STALL_ITERATIONS`] iterations
+    /// without a feasible iterate better by the tolerance or KKT residuals half the best so
+    /// far, the best within [`STALL_RESIDUALS`] of the acceptable tolerance), short of the
     /// KKT tolerance.
     Stalled,
     /// The QP subproblem could not be solved.
@@ -398,7 +402,7 @@ impl Sqp {
                 log.push(row);
                 break;
             }
-            if since_progress >= STALL_ITERATIONS {
+            if since_progress >= STALL_ITERATIONS && best_residual <= STALL_RESIDUALS * o.acceptable_tolerance {
                 status = SqpStatus::Stalled;
                 message = format!("no progress of the objective or the KKT residuals in {STALL_ITERATIONS} iterations");
                 log.push(row);
