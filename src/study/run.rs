@@ -373,7 +373,9 @@ fn better(a: &RefinedRecord, b: &RefinedRecord, k: usize) -> bool {
         RefineStatus::KeptSeed if r.seed_violation <= 0.0 => 2,
         RefineStatus::KeptSeed => 3,
     };
-    (rank(a), a.objectives[k]) < (rank(b), b.objectives[k])
+    // (a seed that could not be evaluated has no objectives)
+    let objective = |r: &RefinedRecord| r.objectives.get(k).copied().unwrap_or(f64::INFINITY);
+    (rank(a), objective(a)) < (rank(b), objective(b))
 }
 
 /// Total scaled constraint violation of `x` (infinite when it cannot be evaluated).
