@@ -269,10 +269,9 @@ impl<D: Scalar> EngineHistory<D> {
             (0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
             (0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
         ];
-        let knots: Vec<D> = self.curves[F_VAC].knots().map(|(t, _, _)| t).collect();
+        let knots = || self.curves[F_VAC].knots().map(|(t, _, _)| t);
         let mut impulse = D::zero();
-        for w in knots.windows(2) {
-            let (a, b) = (w[0], w[1]);
+        for (a, b) in knots().zip(knots().skip(1)) {
             if b.val() <= a.val() {
                 continue; // a break (two knots at one time)
             }

@@ -342,7 +342,7 @@ pub fn refine_payloads(problem: &StudyProblem, front: &[DesignRecord], targets: 
                 break;
             }
             let other = refine_record(problem, &refiner, alt);
-            if better(&other, &rec, k) {
+            if better(&other, &rec, k, refiner.sqp.acceptable_tolerance) {
                 rec = other;
             }
         }
@@ -353,7 +353,7 @@ pub fn refine_payloads(problem: &StudyProblem, front: &[DesignRecord], targets: 
             continue;
         }
         let other = refine_record(problem, &refiner, &moved(&designs[n + 1].x, targets[order[n]]));
-        if better(&other, &designs[n], k) {
+        if better(&other, &designs[n], k, refiner.sqp.acceptable_tolerance) {
             designs[n] = other;
         }
     }
@@ -365,12 +365,13 @@ pub fn refine_payloads(problem: &StudyProblem, front: &[DesignRecord], targets: 
 }
 
 /// Whether refinement `a` beats `b`: certified before improved before a kept feasible seed
-/// before a kept infeasible one, then the smaller refined (minimised) objective `k`.
-fn better(a: &RefinedRecord, b: &RefinedRecord, k: usize) -> bool {
+/// (violation within `tolerance`, as the refiner judges seeds) before a kept infeasible one,
+/// then the smaller refined (minimised) objective `k`.
+fn better(a: &RefinedRecord, b: &RefinedRecord, k: usize, tolerance: f64) -> bool {
     let rank = |r: &RefinedRecord| match r.status {
         RefineStatus::Refined => 0,
         RefineStatus::Improved => 1,
-        RefineStatus::KeptSeed if r.seed_violation <= 0.0 => 2,
+        RefineStatus::KeptSeed if r.seed_violation <= tolerance => 2,
         RefineStatus::KeptSeed => 3,
     };
     // (a seed that could not be evaluated has no objectives)
