@@ -95,6 +95,8 @@ fn study_file_errors_name_file_line_and_key() {
     assert!(e.contains("flight.stability_min_dynamic_pressure"), "{e}");
     let e = error_of(&good.replace("stability_min_dynamic_pressure = 100.0", "stability_min_dynamic_pressure = -5.0"));
     assert!(e.contains("flight.stability_min_dynamic_pressure") && e.contains("-5 Pa outside [0, inf)"), "{e}");
+    let e = error_of(&good.replace("refine_flight_max_step = 0.05", "refine_flight_max_step = 0.0"));
+    assert!(e.contains("optimiser.refine_flight_max_step") && e.contains("0 s outside (0, inf)"), "{e}");
 }
 
 fn problem() -> &'static StudyProblem {
