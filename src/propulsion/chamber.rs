@@ -11,6 +11,8 @@ use crate::scalar::Scalar;
 const DISCIPLINE: &str = "chamber";
 /// Half-width of the bracket tried around a guessed chamber pressure (relative).
 const GUESS_BRACKET: f64 = 0.02;
+/// Doublings of that half-width tried on the side of the root before the full bracket.
+const GUESS_EXPANSIONS: usize = 4;
 /// Universal gas constant [J/(mol K)].
 pub const UNIVERSAL_GAS_CONSTANT: f64 = 8.314_462_618;
 
@@ -35,6 +37,12 @@ pub struct ChamberProps<D> {
 pub trait ChamberThermo {
     /// Properties at chamber pressure `pc` \[Pa\] and mixture ratio `of`.
     fn props<D: Scalar>(&self, pc: D, of: D) -> Result<ChamberProps<D>, EvalError>;
+    /// gamma and c* only, all the quasi-steady balance needs ([`ChamberThermo::props`]'s by
+    /// default; a table may evaluate fewer quantities).
+    fn gamma_cstar<D: Scalar>(&self, pc: D, of: D) -> Result<(D, D), EvalError> {
+        let p = self.props(pc, of)?;
+        Ok((p.gamma, p.cstar))
+    }
     /// Chamber pressures \[Pa\] where [`ChamberThermo::props`] is valid (a table's range).
     fn pressure_range(&self) -> (f64, f64) {
         (0.0, f64::INFINITY)
@@ -274,18 +282,25 @@ impl Chamber {
         if throat_area.val().is_nan() || throat_area.val() <= 0.0 {
             return Err(EvalError::unphysical(DISCIPLINE, format!("throat area {} m^2 must be positive", throat_area.val())));
         }
-        let residual = |p: D| -> Result<(D, D, D, D, ChamberProps<D>), EvalError> {
+        let flows = |p: D| -> Result<(D, D, D), EvalError> {
             let (mox, mf) = feed(p)?;
             if !(mox.val() > 0.0 && mf.val() > 0.0) {
                 return Err(EvalError::unphysical(DISCIPLINE, "quasi-steady chamber: no oxidiser or fuel flow"));
             }
-            let of = mox / mf;
-            let props = thermo.props(p, of)?;
-            let cstar = props.cstar * self.cstar_efficiency;
-            let mnoz = nozzle.mass_flow_from_cstar(p, ambient_pressure, throat_area, props.gamma, cstar);
-            Ok((mox + mf - mnoz, mox, mf, of, props))
+            Ok((mox, mf, mox / mf))
         };
-        let r = |p: f64| residual(D::cst(p)).map(|v| v.0.val());
+        let residual = |p: D| -> Result<D, EvalError> {
+            let (mox, mf, of) = flows(p)?;
+            let (gamma, cstar) = thermo.gamma_cstar(p, of)?;
+            let mnoz = nozzle.mass_flow_from_cstar(p, ambient_pressure, throat_area, gamma, cstar * self.cstar_efficiency);
+            Ok(mox + mf - mnoz)
+        };
+        let at = |pressure: D| -> Result<QuasiSteady<D>, EvalError> {
+            let (oxidiser_flow, fuel_flow, mixture_ratio) = flows(pressure)?;
+            let props = thermo.props(pressure, mixture_ratio)?;
+            Ok(QuasiSteady { pressure, oxidiser_flow, fuel_flow, mixture_ratio, props })
+        };
+        let r = |p: f64| residual(D::cst(p)).map(|v| v.val());
         // The balance lies above the back pressure and inside the thermochemistry's range: a
         // chamber that cannot hold the range's lower end is reported, not clamped.
         let (lo, hi) = thermo.pressure_range();
@@ -293,11 +308,7 @@ impl Chamber {
         if !(b > a) {
             return Err(EvalError::unphysical(DISCIPLINE, format!("quasi-steady chamber: feed pressure {upper:.4e} Pa is not above the back pressure / thermochemistry lower limit {a:.4e} Pa")));
         }
-        let near = guess.filter(|g| g.is_finite()).map(|g| (a.max(g * (1.0 - GUESS_BRACKET)), b.min(g * (1.0 + GUESS_BRACKET)))).filter(|(x, y)| y > x);
-        let tight = near.and_then(|(x, y)| match (r(x), r(y)) {
-            (Ok(fx), Ok(fy)) if fx > 0.0 && fy < 0.0 => Some((x, y, fx, fy)),
-            _ => None,
-        });
+        let tight = guess.filter(|g| g.is_finite()).and_then(|g| guess_bracket(&r, g, a, b));
         let (a, b, fa, fb) = match tight {
             Some(t) => t,
             None => self.full_bracket(&r, a, b, upper, ambient_pressure.val(), (lo, hi))?,
@@ -308,18 +319,48 @@ impl Chamber {
             // No derivatives to carry: a secant step through the last two iterates polishes the
             // root (converged to 1e-13, so the slope's accuracy hardly matters).
             let pn = if fp == 0.0 || fq == fp { p } else { p - fp * (q - p) / (fq - fp) };
-            let (_, oxidiser_flow, fuel_flow, mixture_ratio, props) = residual(D::cst(pn))?;
-            return Ok(QuasiSteady { pressure: D::cst(pn), oxidiser_flow, fuel_flow, mixture_ratio, props });
+            return at(D::cst(pn));
         }
         // One Newton step with a centred-difference slope at the root polishes it; in D the
         // same step carries the implicit derivatives, so the slope must be accurate there.
         let h = 1e-6 * p;
         let drdp = (r(p + h)? - r(p - h)?) / (2.0 * h);
-        let (res, _, _, _, _) = residual(D::cst(p))?;
-        let pd = crate::ad::newton_lift_scalar(p, res, drdp);
-        let (_, oxidiser_flow, fuel_flow, mixture_ratio, props) = residual(pd)?;
-        Ok(QuasiSteady { pressure: pd, oxidiser_flow, fuel_flow, mixture_ratio, props })
+        let pd = crate::ad::newton_lift_scalar(p, residual(D::cst(p))?, drdp);
+        at(pd)
     }
+}
+
+/// The bracket around a guessed root `g` of the decreasing residual `r` inside (`a`, `b`):
+/// g (1 -+ GUESS_BRACKET), widened on the side the root lies (the half-width doubled up to
+/// GUESS_EXPANSIONS times, the nearer end kept as the other end). `None` if that fails or a
+/// residual does not evaluate: the caller falls back to the full bracket.
+fn guess_bracket(r: &dyn Fn(f64) -> Result<f64, EvalError>, g: f64, a: f64, b: f64) -> Option<(f64, f64, f64, f64)> {
+    let (mut x, mut y) = (a.max(g * (1.0 - GUESS_BRACKET)), b.min(g * (1.0 + GUESS_BRACKET)));
+    if !(y > x) {
+        return None;
+    }
+    let (mut fx, mut fy) = (r(x).ok()?, r(y).ok()?);
+    let mut width = GUESS_BRACKET;
+    for _ in 0..GUESS_EXPANSIONS {
+        if fx > 0.0 && fy < 0.0 {
+            break;
+        }
+        width *= 2.0;
+        if fx > 0.0 && y < b {
+            // both positive: the root is above y
+            (x, fx) = (y, fy);
+            y = b.min(g * (1.0 + width));
+            fy = r(y).ok()?;
+        } else if fy < 0.0 && x > a {
+            // both negative: the root is below x
+            (y, fy) = (x, fx);
+            x = a.max(g * (1.0 - width).max(0.0));
+            fx = r(x).ok()?;
+        } else {
+            return None;
+        }
+    }
+    (fx > 0.0 && fy < 0.0).then_some((x, y, fx, fy))
 }
 
 /// Brent's method (inverse quadratic interpolation, secant and bisection; Brent 1973, ch. 4)

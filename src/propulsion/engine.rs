@@ -22,7 +22,10 @@ const DISCIPLINE: &str = "engine";
 pub const G0: f64 = 9.806_65;
 /// Impulse state scale: the integrator carries impulse in kN s (Eq. 9).
 const IMPULSE_SCALE: f64 = 1e-3;
-/// Time offset for the slopes of algebraic outputs at the knots \[s\] (Eq. 10).
+/// Time offset for the slopes of algebraic outputs at the knots \[s\] (Eq. 10): the forward
+/// difference's truncation error h/2 f'' is 5e-4/tau of the slope of a transient with time
+/// scale tau \[s\]. A shorter offset amplifies the operating points' 1e-13 round-off enough
+/// to show in finite differences of the map (1e-5 s: derivative checks at 1e-4).
 const SLOPE_DT: f64 = 1e-3;
 
 impl ChamberThermo for PerformanceTable {
@@ -32,6 +35,10 @@ impl ChamberThermo for PerformanceTable {
     fn props<D: Scalar>(&self, pc: D, of: D) -> Result<ChamberProps<D>, EvalError> {
         let p = self.eval_chamber(pc, of)?;
         Ok(ChamberProps { t_chamber: p.tc, molar_mass: p.m * 1e-3, gamma: p.gamma_s, cstar: p.cstar, dgamma_dpressure: D::zero(), dgamma_dmixture: D::zero() })
+    }
+    fn gamma_cstar<D: Scalar>(&self, pc: D, of: D) -> Result<(D, D), EvalError> {
+        let p = self.eval_gamma_cstar(pc, of)?;
+        Ok((p.gamma_s, p.cstar))
     }
     fn pressure_range(&self) -> (f64, f64) {
         self.ranges.pc
@@ -412,6 +419,8 @@ struct EngineOde<'a, D> {
     tank_length: D,
     /// Chamber pressure of the last operating point [Pa]: the next one's first bracket.
     last_pressure: std::cell::Cell<f64>,
+    /// Exit Mach number of the last operating point: the next one's Newton start.
+    last_exit_mach: std::cell::Cell<f64>,
     /// The last operating point and the phase and state it belongs to: a step's end state is
     /// asked for by its last stage, its event functions and its knot.
     memo: std::cell::RefCell<Option<(TankPhase, [D; 6], Point<D>)>>,
@@ -481,8 +490,9 @@ impl<D: Scalar> EngineOde<'_, D> {
         let qs = p.chamber.quasi_steady(self.thermo, &p.nozzle, d.throat_area, self.ambient, p1.val() * (1.0 - 1e-7), guess, feed)?;
         let pc = qs.pressure;
         self.last_pressure.set(pc.val());
-        let perf = p.nozzle.performance(pc, D::zero(), d.expansion_ratio, qs.props.gamma)?;
-        let f_vac = perf.vacuum_thrust_coefficient * pc * d.throat_area;
+        let nozzle = p.nozzle.vacuum(pc, d.expansion_ratio, qs.props.gamma, self.last_exit_mach.get())?;
+        self.last_exit_mach.set(nozzle.exit_mach.val());
+        let f_vac = nozzle.thrust_coefficient * pc * d.throat_area;
         let (_, rate) = fuel_per_flux(qs.oxidiser_flow)?;
         let v = d.tank_volume;
         // oxidiser centre of mass: liquid settled aft, vapour above (Eq. 11)
@@ -503,7 +513,7 @@ impl<D: Scalar> EngineOde<'_, D> {
         out[CSTAR] = qs.props.cstar * p.chamber.cstar_efficiency;
         out[OXM] = ts.n2o_mass * v;
         out[GAMMA] = qs.props.gamma;
-        out[PE] = perf.exit_pressure;
+        out[PE] = nozzle.exit_pressure;
         out[FUM] = fuel_mass;
         out[OXCG] = ox_cg;
         out[TT] = ts.temperature;
@@ -564,39 +574,40 @@ fn is_mixture_range_exit(e: &EvalError) -> bool {
     e.discipline == "thermo-table" && matches!(&e.kind, crate::error::EvalErrorKind::OutOfValidity { what, .. } if what == "O/F")
 }
 
-/// Outputs and their time slopes at a state with rate `dy` (Eq. 10), both sides in the
-/// current phase (the slopes never straddle liquid depletion).
+/// Outputs and their time slopes at a state with rate `dy` (Eq. 10): a forward difference
+/// along the rate, backward where the forward side leaves the model's domain (past burnout).
+/// Both sides are in the current phase (the slopes never straddle liquid depletion).
 fn knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
     stencil_knot(ode, y, dy, true)
 }
 
-/// The knot at the start of a phase (the right limit at a break): a forward difference, since
-/// the phase's model does not extend back across the break (the backward side of the vapour
-/// phase at liquid depletion is superheated vapour, not the two-phase contents it holds).
+/// The knot at the start of a phase (the right limit at a break): forward only, since the
+/// phase's model does not extend back across the break (the backward side of the vapour phase
+/// at liquid depletion is superheated vapour, not the two-phase contents it holds).
 fn knot_forward<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
     stencil_knot(ode, y, dy, false)
 }
 
 fn stencil_knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D], backward: bool) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
     let p0 = ode.point(y)?;
-    let mut yp = [D::zero(); 6];
-    let mut ym = [D::zero(); 6];
-    for i in 0..6 {
-        yp[i] = y[i] + dy[i] * SLOPE_DT;
-        ym[i] = y[i] - dy[i] * SLOPE_DT;
-    }
-    // Centred difference; one-sided where a side leaves the model's domain (at ignition the
-    // web burned is zero and cannot step back).
-    let back = if backward { ode.point(&ym).ok() } else { None };
-    let (a, b, width) = match (ode.point(&yp), back) {
-        (Ok(a), Some(b)) => (a.out, b.out, 2.0 * SLOPE_DT),
-        (Ok(a), None) => (a.out, p0.out, SLOPE_DT),
-        (Err(_), Some(b)) => (p0.out, b.out, SLOPE_DT),
-        (Err(e), None) => return Err(e),
+    let along = |h: f64| {
+        let mut z = [D::zero(); 6];
+        for i in 0..6 {
+            z[i] = y[i] + dy[i] * h;
+        }
+        z
+    };
+    let (a, b) = match ode.point(&along(SLOPE_DT)) {
+        Ok(a) => (a.out, p0.out),
+        Err(e) if backward => match ode.point(&along(-SLOPE_DT)) {
+            Ok(b) => (p0.out, b.out),
+            Err(_) => return Err(e),
+        },
+        Err(e) => return Err(e),
     };
     let mut s = [D::zero(); NOUT];
     for k in 0..NOUT {
-        s[k] = (a[k] - b[k]) / width;
+        s[k] = (a[k] - b[k]) / SLOPE_DT;
     }
     Ok((p0.out, s))
 }
@@ -612,11 +623,89 @@ pub fn simulate<D: Scalar>(
     ambient: D,
     schedule: &mut StepSchedule,
 ) -> Result<EngineHistory<D>, EvalError> {
+    let b = burn(params, thermo, design, ambient, schedule, true)?;
+    let (v0, t) = (b.ignition, b.t);
+    let end = b.end.ok_or_else(|| EvalError::unphysical(DISCIPLINE, "the recorded burn did not end"))?;
+    let mut warnings = Vec::new();
+    let perf0 = params.nozzle.performance(v0[PC], ambient, design.expansion_ratio, D::cst(1.2));
+    if let Ok(p) = perf0
+        && p.regime == super::nozzle::FlowRegime::Separated
+    {
+        warnings.push("nozzle flow separates at ignition at the simulated back pressure (Summerfield)".into());
+    }
+    if end == BurnEnd::ThermoRangeExit {
+        warnings.push(format!("vapour tail-off ended at {:.3} s where O/F left the thermochemistry table", t.val()));
+    }
+    if end == BurnEnd::TimeLimit {
+        warnings.push(format!("burn still running at the time limit {} s", params.max_time));
+    }
+    let grain_start = design.tank_length() + params.feed_length;
+    let exit_position = grain_start + design.grain.length + params.aft_length;
+    Ok(EngineHistory {
+        curves: b.curves,
+        ignition_time: D::zero(),
+        liquid_depletion_time: b.depletion,
+        burn_time: t,
+        end,
+        vacuum_impulse: b.y[5] / IMPULSE_SCALE,
+        exit_area: design.exit_area(),
+        throat_area: design.throat_area,
+        nozzle: params.nozzle,
+        fuel_cg: grain_start + design.grain.length * 0.5,
+        exit_position,
+        mount_position: D::zero(),
+        initial_oxidiser_mass: v0[OXM],
+        initial_fuel_mass: v0[FUM],
+        pressurant_mass: b.pressurant_mass,
+        steps: b.steps,
+        warnings,
+    })
+}
+
+/// The liquid phase's duration: the time of liquid depletion, or of the burn's end if it ends
+/// before the liquid does (the sizing's transient correction, engine.md Eq. S10). The same
+/// integration as [`simulate`], stopped at its first event and without recording the curves.
+pub fn liquid_phase_time<D: Scalar>(
+    params: &EngineParams,
+    thermo: &PerformanceTable,
+    design: &EngineDesign<D>,
+    ambient: D,
+    schedule: &mut StepSchedule,
+) -> Result<D, EvalError> {
+    let b = burn(params, thermo, design, ambient, schedule, false)?;
+    Ok(b.depletion.unwrap_or(b.t))
+}
+
+/// An integrated burn before it is packaged as a history.
+struct Burn<D> {
+    /// End time and state.
+    t: D,
+    y: Vec<D>,
+    /// Why the burn ended (`None`: stopped at liquid depletion, not recording).
+    end: Option<BurnEnd>,
+    depletion: Option<D>,
+    /// The outputs at ignition.
+    ignition: [D; NOUT],
+    /// The recorded curves (empty when not recording).
+    curves: Vec<HermiteCurve<D>>,
+    pressurant_mass: D,
+    steps: usize,
+}
+
+/// Integrate the burn; with `record` false, stop at the first event (liquid depletion or an
+/// earlier end) and skip the knots.
+fn burn<D: Scalar>(
+    params: &EngineParams,
+    thermo: &PerformanceTable,
+    design: &EngineDesign<D>,
+    ambient: D,
+    schedule: &mut StepSchedule,
+    record: bool,
+) -> Result<Burn<D>, EvalError> {
     design.validate()?;
     let tank = Tank { volume: 1.0, wall: params.wall };
     let ts0 = tank.initial_state(design.tank_temperature, design.fill_fraction, design.tank_pressure)?;
     let tank_length = design.tank_length();
-    let grain_start = tank_length + params.feed_length;
     let mut ode = EngineOde {
         params,
         thermo,
@@ -628,6 +717,7 @@ pub fn simulate<D: Scalar>(
         vapour_orifice: Injector { model: InjectorModel::Spi, discharge_coefficient: 1.0, orifice_count: 1, orifice_diameter: (4.0 / PI).sqrt() },
         tank_length,
         last_pressure: std::cell::Cell::new(f64::NAN),
+        last_exit_mach: std::cell::Cell::new(f64::NAN),
         memo: std::cell::RefCell::new(None),
     };
     let mut y = vec![ts0.n2o_mass, ts0.n2_mass, ts0.temperature, ts0.wall_temperature, D::zero(), D::zero()];
@@ -639,9 +729,13 @@ pub fn simulate<D: Scalar>(
             curves[k].push(t, v[k], s[k]);
         }
     };
-    let (v0, s0) = knot(&ode, &y, &dy)?;
-    push(&mut curves, D::zero(), &v0, &s0);
-    let initial_fuel_mass = v0[FUM];
+    let ignition = if record {
+        let (v0, s0) = knot(&ode, &y, &dy)?;
+        push(&mut curves, D::zero(), &v0, &s0);
+        v0
+    } else {
+        ode.point(&y)?.out
+    };
     let mut integ = Dopri5::new(params.integrator);
     integ.schedule = std::mem::take(schedule);
     let mut t = D::zero();
@@ -658,7 +752,7 @@ pub fn simulate<D: Scalar>(
             let o = &ode;
             let curves_ref = &mut curves;
             integ.integrate(o, t, &y, D::from(params.max_time), first_step, |step| {
-                if step.theta_end < 1.0 || err.is_some() {
+                if !record || step.theta_end < 1.0 || err.is_some() {
                     return;
                 }
                 // the step's end state itself (its last stage's operating point is kept)
@@ -681,7 +775,7 @@ pub fn simulate<D: Scalar>(
                 t = tl;
                 y = yl.to_vec();
                 steps += 1;
-                end = BurnEnd::ThermoRangeExit;
+                end = Some(BurnEnd::ThermoRangeExit);
                 break;
             }
             Err(e) => {
@@ -698,6 +792,20 @@ pub fn simulate<D: Scalar>(
         y = res.y;
         first_step = res.last_step;
         let depleted = res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid;
+        let stop = match res.end {
+            PhaseEnd::Event(0) => None,
+            PhaseEnd::Event(1) => Some(BurnEnd::FuelBurnout),
+            PhaseEnd::Event(2) => Some(BurnEnd::ChamberPressureShutoff),
+            PhaseEnd::Event(_) => Some(BurnEnd::TankPressureShutoff),
+            PhaseEnd::EndTime => Some(BurnEnd::TimeLimit),
+        };
+        if depleted {
+            depletion = Some(t);
+        }
+        if !record && (depleted || stop.is_some()) {
+            end = stop;
+            break;
+        }
         if res.end != PhaseEnd::EndTime {
             // the event knot, with the event's dual time and state
             ode.rate(&y, &mut dy).or_else(|_| {
@@ -720,62 +828,11 @@ pub fn simulate<D: Scalar>(
                 curves[k].push_break(v[k], s[k]);
             }
         }
-        match res.end {
-            PhaseEnd::Event(0) => {
-                if depleted {
-                    depletion = Some(t);
-                }
-            }
-            PhaseEnd::Event(1) => {
-                end = BurnEnd::FuelBurnout;
-                break;
-            }
-            PhaseEnd::Event(2) => {
-                end = BurnEnd::ChamberPressureShutoff;
-                break;
-            }
-            PhaseEnd::Event(_) => {
-                end = BurnEnd::TankPressureShutoff;
-                break;
-            }
-            PhaseEnd::EndTime => {
-                end = BurnEnd::TimeLimit;
-                break;
-            }
+        if stop.is_some() {
+            end = stop;
+            break;
         }
     }
     *schedule = std::mem::take(&mut integ.schedule);
-    let mut warnings = Vec::new();
-    let perf0 = params.nozzle.performance(v0[PC], ambient, design.expansion_ratio, D::cst(1.2));
-    if let Ok(p) = perf0
-        && p.regime == super::nozzle::FlowRegime::Separated
-    {
-        warnings.push("nozzle flow separates at ignition at the simulated back pressure (Summerfield)".into());
-    }
-    if end == BurnEnd::ThermoRangeExit {
-        warnings.push(format!("vapour tail-off ended at {:.3} s where O/F left the thermochemistry table", t.val()));
-    }
-    if end == BurnEnd::TimeLimit {
-        warnings.push(format!("burn still running at the time limit {} s", params.max_time));
-    }
-    let exit_position = grain_start + design.grain.length + params.aft_length;
-    Ok(EngineHistory {
-        curves,
-        ignition_time: D::zero(),
-        liquid_depletion_time: depletion,
-        burn_time: t,
-        end,
-        vacuum_impulse: y[5] / IMPULSE_SCALE,
-        exit_area: design.exit_area(),
-        throat_area: design.throat_area,
-        nozzle: params.nozzle,
-        fuel_cg: grain_start + design.grain.length * 0.5,
-        exit_position,
-        mount_position: D::zero(),
-        initial_oxidiser_mass: v0[OXM],
-        initial_fuel_mass,
-        pressurant_mass: ts0.n2_mass * design.tank_volume,
-        steps,
-        warnings,
-    })
+    Ok(Burn { t, y, end, depletion, ignition, curves, pressurant_mass: ts0.n2_mass * design.tank_volume, steps })
 }

@@ -86,6 +86,17 @@ pub struct NozzlePerformance<D> {
     pub schmucker_ratio: D,
 }
 
+/// The full-flowing nozzle in vacuum ([`Nozzle::vacuum`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VacuumFlow<D> {
+    /// Exit Mach number.
+    pub exit_mach: D,
+    /// Exit static pressure \[Pa\].
+    pub exit_pressure: D,
+    /// Vacuum thrust coefficient (divergence and efficiency included).
+    pub thrust_coefficient: D,
+}
+
 fn check_gamma(g: f64) -> Result<(), EvalError> {
     if !(g.is_finite() && g > 1.0 && g < 2.0) {
         return Err(EvalError::out_of_validity(DISCIPLINE, "ratio of specific heats", g, 1.0, 2.0));
@@ -136,38 +147,51 @@ fn choked(r: f64, gamma: f64) -> bool {
     (r <= 0.48 && gamma <= 5.0 / 3.0) || r <= critical_pressure_ratio(gamma)
 }
 
+/// ln(A/A*) at Mach `mach` (Eq. 1 in logarithms: two logarithms instead of a power).
+fn ln_area_ratio<D: Scalar>(mach: D, gamma: D) -> D {
+    let gm1 = gamma - 1.0;
+    let gp1 = gamma + 1.0;
+    ((mach * mach * gm1 * 0.5 + 1.0) * 2.0 / gp1).ln() * gp1 / (gm1 * 2.0) - mach.ln()
+}
+
 /// Supersonic Mach number at area ratio `area_ratio` >= 1 (inverse of Eq. 1): Newton in f64 on
 /// ln(A/A*), then one Newton step in `D` (exact derivatives in area ratio and gamma).
 pub fn supersonic_mach<D: Scalar>(area_ratio_: D, gamma: D) -> Result<D, EvalError> {
+    supersonic_mach_from(area_ratio_, gamma, f64::NAN)
+}
+
+/// [`supersonic_mach`] with the Newton iteration started from `guess` (a nearby supersonic
+/// solution, e.g. the previous operating point's; NaN or <= 1 for the cold start). The root is
+/// the same to round-off whatever the start.
+pub fn supersonic_mach_from<D: Scalar>(area_ratio_: D, gamma: D, guess: f64) -> Result<D, EvalError> {
     let (eps, g) = (area_ratio_.val(), gamma.val());
     check_gamma(g)?;
     if !(eps.is_finite() && (1.0..=1.0e4).contains(&eps)) {
         return Err(EvalError::out_of_validity(DISCIPLINE, "expansion ratio", eps, 1.0, 1.0e4));
     }
     let dlog = |m: f64| (m * m - 1.0) / (m * (1.0 + 0.5 * (g - 1.0) * m * m));
-    // start from the large-ratio asymptote, above Mach 1
-    let mut m = if eps < 1.0 + 1e-12 { 1.0 } else { 1.0 + (eps - 1.0).sqrt().min(1.0) + (eps.ln()).max(0.0) };
-    if eps > 1.0 + 1e-12 {
-        for it in 0..100 {
-            let f = area_ratio(m, g).ln() - eps.ln();
-            let mn = (m - f / dlog(m)).max(0.5 * (m + 1.0));
-            if (mn - m).abs() < 1e-14 * m {
-                m = mn;
-                break;
-            }
-            m = mn;
-            if it == 99 {
-                return Err(EvalError::not_converged(DISCIPLINE, "area-Mach inversion", 100, f));
-            }
-        }
-    }
-    let r = area_ratio(D::cst(m), gamma).ln() - area_ratio_.ln();
-    let d = dlog(m);
-    if d == 0.0 {
-        // exactly sonic: derivative of M w.r.t. eps is infinite; return the value only
+    if eps < 1.0 + 1e-12 {
         return Ok(D::cst(1.0));
     }
-    Ok(newton_lift_scalar(m, r, d))
+    let ln_eps = eps.ln();
+    // a warm start, or the large-ratio asymptote above Mach 1
+    let mut m = if guess > 1.0 { guess } else { 1.0 + (eps - 1.0).sqrt().min(1.0) + ln_eps.max(0.0) };
+    for it in 0.. {
+        let f = ln_area_ratio(m, g) - ln_eps;
+        let dm = f / dlog(m);
+        let mn = (m - dm).max(0.5 * (m + 1.0));
+        // quadratic convergence: after a step below 1e-9 m the error is below round-off
+        if (mn - m).abs() < 1e-9 * m {
+            m = mn;
+            break;
+        }
+        m = mn;
+        if it == 99 {
+            return Err(EvalError::not_converged(DISCIPLINE, "area-Mach inversion", 100, f));
+        }
+    }
+    let r = ln_area_ratio(D::cst(m), gamma) - area_ratio_.ln();
+    Ok(newton_lift_scalar(m, r, dlog(m)))
 }
 
 impl Nozzle {
@@ -214,12 +238,10 @@ impl Nozzle {
         if !(par.is_finite() && par >= 0.0) {
             return Err(EvalError::out_of_validity(DISCIPLINE, "ambient pressure [Pa]", par, 0.0, f64::INFINITY));
         }
-        let me = supersonic_mach(area_ratio_, gamma)?;
-        let pe = pressure_ratio(me, gamma) * pc;
+        let VacuumFlow { exit_mach: me, exit_pressure: pe, thrust_coefficient: cf_vac } = self.vacuum(pc, area_ratio_, gamma, f64::NAN)?;
         let lambda = self.divergence_factor();
         let eta = self.thrust_efficiency;
         let gm1 = gamma - 1.0;
-        let cf_vac = (momentum_term(pe / pc, gamma) * lambda + pe / pc * area_ratio_) * eta;
         let schmucker = pe / (pa * (me * 1.88 - 1.0).powf(-0.64));
         if !choked(par / pcr, gamma.val()) {
             // unchoked: subsonic isentropic expansion to ambient (Eq. 11), F = mdot v_e
@@ -242,6 +264,16 @@ impl Nozzle {
             (FlowRegime::Separated, self.separated_thrust_coefficient(pc, pa, gamma))
         };
         Ok(NozzlePerformance { regime, exit_mach: me, exit_pressure: pe, thrust_coefficient: cf, vacuum_thrust_coefficient: cf_vac, schmucker_ratio: schmucker })
+    }
+
+    /// The full-flowing nozzle in vacuum (Eqs. 1-3): exit Mach, exit pressure and vacuum thrust
+    /// coefficient, the exit Mach's Newton iteration started from `mach_guess` (NaN: cold start;
+    /// [`supersonic_mach_from`]).
+    pub fn vacuum<D: Scalar>(&self, pc: D, area_ratio_: D, gamma: D, mach_guess: f64) -> Result<VacuumFlow<D>, EvalError> {
+        let me = supersonic_mach_from(area_ratio_, gamma, mach_guess)?;
+        let ratio = pressure_ratio(me, gamma);
+        let cf = (momentum_term(ratio, gamma) * self.divergence_factor() + ratio * area_ratio_) * self.thrust_efficiency;
+        Ok(VacuumFlow { exit_mach: me, exit_pressure: ratio * pc, thrust_coefficient: cf })
     }
 
     /// Thrust coefficient of a separated nozzle (Eq. 9): the nozzle cut where the expanding

@@ -4,7 +4,7 @@
 //! derivatives with respect to the targets; then a transient correction of the oxidiser load
 //! so the simulated liquid burn lasts the target time. Equations: `docs/models/engine.md` (Eqs. S1-S10).
 
-use super::engine::{simulate, EngineDesign, EngineHistory, EngineParams};
+use super::engine::{liquid_phase_time, simulate, EngineDesign, EngineHistory, EngineParams};
 use super::grain::{GrainGeometry, Port};
 use super::nitrous::saturation;
 use super::nozzle::{area_ratio, critical_pressure_ratio, mach_from_pressure_ratio};
@@ -316,13 +316,12 @@ pub fn size_and_simulate<D: Scalar>(
     schedule: &mut StepSchedule,
 ) -> Result<(SizedEngine<D>, EngineHistory<D>), EvalError> {
     let mut sized = size(params, thermo, inp, opts)?;
-    let mut history = simulate(params, thermo, &sized.design, inp.ambient_pressure, schedule)?;
     for _ in 0..opts.transient_corrections {
-        let t_liquid = history.liquid_depletion_time.unwrap_or(history.burn_time);
+        let t_liquid = liquid_phase_time(params, thermo, &sized.design, inp.ambient_pressure, schedule)?;
         let factor = inp.burn_time / t_liquid;
         sized.design.tank_volume *= factor;
         sized.oxidiser_mass *= factor;
-        history = simulate(params, thermo, &sized.design, inp.ambient_pressure, schedule)?;
     }
+    let history = simulate(params, thermo, &sized.design, inp.ambient_pressure, schedule)?;
     Ok((sized, history))
 }

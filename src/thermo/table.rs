@@ -316,6 +316,12 @@ impl PerformanceTable {
         self.eval_quantities(pc, of, &[0, 1, 2, 6])
     }
 
+    /// [`PerformanceTable::eval`] of gamma_s and c* only (the other fields are zero): the
+    /// quasi-steady chamber balance's residual.
+    pub fn eval_gamma_cstar<D: Scalar>(&self, pc: D, of: D) -> Result<ChamberProps<D>, EvalError> {
+        self.eval_quantities(pc, of, &[2, 6])
+    }
+
     fn eval_quantities<D: Scalar>(&self, pc: D, of: D, quantities: &[usize]) -> Result<ChamberProps<D>, EvalError> {
         let (p0, p1) = self.ranges.pc;
         let pv = pc.val();
