@@ -9,10 +9,11 @@ use crate::error::EvalError;
 use crate::scalar::Scalar;
 
 const DISCIPLINE: &str = "chamber";
-/// Half-width of the bracket tried around a guessed chamber pressure (relative).
-const GUESS_BRACKET: f64 = 0.02;
+/// Half-width of the bracket tried around a guessed chamber pressure (relative): 0.5 % gave
+/// the fewest instructions per burn of the tried 0.1-2 %.
+const GUESS_BRACKET: f64 = 0.005;
 /// Doublings of that half-width tried on the side of the root before the full bracket.
-const GUESS_EXPANSIONS: usize = 4;
+const GUESS_EXPANSIONS: usize = 8;
 /// Universal gas constant [J/(mol K)].
 pub const UNIVERSAL_GAS_CONSTANT: f64 = 8.314_462_618;
 

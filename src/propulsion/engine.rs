@@ -8,7 +8,7 @@ use super::chamber::{Chamber, ChamberProps, ChamberThermo};
 use super::grain::{GrainGeometry, RegressionLaw};
 use super::injector::{Injector, InjectorModel, Upstream};
 use super::nozzle::Nozzle;
-use super::tank::{Tank, TankPhase, TankState, Wall};
+use super::tank::{Tank, TankEvaluation, TankPhase, TankState, Wall};
 use crate::error::EvalError;
 use crate::interp::{HermiteCurve, KnotPosition};
 use crate::scalar::Scalar;
@@ -432,6 +432,8 @@ struct Point<D> {
     out: [D; NOUT],
     regression_rate: D,
     liquid_mass: D,
+    /// The tank contents (for the state rate).
+    tank: TankEvaluation<D>,
 }
 
 impl<D: Scalar> EngineOde<'_, D> {
@@ -462,7 +464,8 @@ impl<D: Scalar> EngineOde<'_, D> {
         let d = self.design;
         let p = &self.params;
         let ts = Self::tank_state(y);
-        let tp = self.tank.properties_in(self.phase, &ts)?;
+        let contents = self.tank.evaluate(self.phase, &ts)?;
+        let tp = &contents.properties;
         let port = d.grain.burn(y[4])?;
         let area_cd = d.injector_area * p.injector_discharge_coefficient;
         let p1 = tp.pressure;
@@ -517,7 +520,7 @@ impl<D: Scalar> EngineOde<'_, D> {
         out[FUM] = fuel_mass;
         out[OXCG] = ox_cg;
         out[TT] = ts.temperature;
-        Ok(Point { out, regression_rate: rate, liquid_mass: tp.liquid_mass })
+        Ok(Point { out, regression_rate: rate, liquid_mass: tp.liquid_mass, tank: contents })
     }
 
     /// The state rate (Eqs. 1-9).
@@ -525,7 +528,7 @@ impl<D: Scalar> EngineOde<'_, D> {
         let pt = self.point(y)?;
         let ts = Self::tank_state(y);
         // Eq. 2: unit-volume tank, masses per m^3 of tank
-        let r = self.tank.derivatives(self.phase, &ts, pt.out[MOX] / self.design.tank_volume)?;
+        let r = self.tank.derivatives_of(self.phase, &ts, &pt.tank, pt.out[MOX] / self.design.tank_volume)?;
         dy[0] = r.n2o_mass;
         dy[1] = r.n2_mass;
         dy[2] = r.temperature;

@@ -51,8 +51,15 @@ pub enum TankPhase {
 /// tail-off; the two-phase formulas extend continuously over this sliver.
 const DEW_MARGIN: f64 = 1e-9;
 
-/// Properties, saturation slopes and (past the dew line) the superheated vapour state.
-type Evaluated<D> = (TankProperties<D>, Saturation<D>, Option<FluidState<D>>);
+/// The contents at one state ([`Tank::evaluate`]): properties, saturation slopes and (past
+/// the dew line) the superheated vapour state, what [`Tank::derivatives_of`] needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TankEvaluation<D> {
+    /// The properties ([`Tank::properties_in`]).
+    pub properties: TankProperties<D>,
+    slopes: Saturation<D>,
+    superheated: Option<FluidState<D>>,
+}
 
 /// Tank parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -145,7 +152,7 @@ impl Tank {
 
     /// Tank quantities at a state (Eqs. 1-5; superheated vapour past the dew line, Eq. 11).
     pub fn properties<D: Scalar>(&self, state: &TankState<D>) -> Result<TankProperties<D>, EvalError> {
-        Ok(self.evaluate(TankPhase::Vapour, state)?.0)
+        Ok(self.evaluate(TankPhase::Vapour, state)?.properties)
     }
 
     /// Tank quantities at a state while `phase` drains: in the liquid phase the saturated
@@ -153,10 +160,12 @@ impl Tank {
     /// vapour), so that the engine's outputs and their slopes near the event belong to one
     /// smooth model (engine.md Eq. 10).
     pub fn properties_in<D: Scalar>(&self, phase: TankPhase, state: &TankState<D>) -> Result<TankProperties<D>, EvalError> {
-        Ok(self.evaluate(phase, state)?.0)
+        Ok(self.evaluate(phase, state)?.properties)
     }
 
-    fn evaluate<D: Scalar>(&self, phase: TankPhase, state: &TankState<D>) -> Result<Evaluated<D>, EvalError> {
+    /// The contents at `state` in `phase`, for [`Tank::properties_in`] and
+    /// [`Tank::derivatives_of`] at once.
+    pub fn evaluate<D: Scalar>(&self, phase: TankPhase, state: &TankState<D>) -> Result<TankEvaluation<D>, EvalError> {
         let m = state.n2o_mass;
         if !(m.val() > 0.0 && state.n2_mass.val() >= 0.0) {
             return Err(EvalError::unphysical(DISCIPLINE, format!("tank masses N2O {} kg, N2 {} kg", m.val(), state.n2_mass.val())));
@@ -179,7 +188,7 @@ impl Tank {
                 fill_fraction: liquid_mass * vl / self.volume,
                 saturation: s,
             };
-            return Ok((props, ds, Some(st)));
+            return Ok(TankEvaluation { properties: props, slopes: ds, superheated: Some(st) });
         }
         let vapour_mass = quality * m;
         let ullage_volume = -(liquid_mass * vl) + self.volume;
@@ -194,7 +203,7 @@ impl Tank {
             fill_fraction: liquid_mass * vl / self.volume,
             saturation: s,
         };
-        Ok((props, ds, None))
+        Ok(TankEvaluation { properties: props, slopes: ds, superheated: None })
     }
 
     /// Liquid-depletion event function: the liquid N2O mass \[kg\] (Eq. 2), zero at depletion.
@@ -208,13 +217,18 @@ impl Tank {
     /// a wet fluid, so expanding vapour stays in the dome) or, if heated past the dew line,
     /// superheated single-phase vapour (Eq. 11, a kink at the dew line).
     pub fn derivatives<D: Scalar>(&self, phase: TankPhase, state: &TankState<D>, outflow: D) -> Result<TankState<D>, EvalError> {
+        self.derivatives_of(phase, state, &self.evaluate(phase, state)?, outflow)
+    }
+
+    /// [`Tank::derivatives`] with the contents already evaluated at `state` in `phase`.
+    pub fn derivatives_of<D: Scalar>(&self, phase: TankPhase, state: &TankState<D>, contents: &TankEvaluation<D>, outflow: D) -> Result<TankState<D>, EvalError> {
         if !(outflow.val().is_finite() && outflow.val() >= 0.0) {
             return Err(EvalError::out_of_validity(DISCIPLINE, "tank outflow [kg/s]", outflow.val(), 0.0, f64::INFINITY));
         }
         if !state.wall_temperature.val().is_finite() {
             return Err(EvalError::non_finite(DISCIPLINE, "wall temperature"));
         }
-        let (p, ds, superheated) = self.evaluate(phase, state)?;
+        let TankEvaluation { properties: p, slopes: ds, superheated } = *contents;
         let s = &p.saturation;
         let t = state.temperature;
         let m = state.n2o_mass;
