@@ -307,22 +307,22 @@ impl PerformanceTable {
 
     /// Interpolated properties at chamber pressure `pc` [Pa] and `of`, C1 in both, generic over `D`.
     pub fn eval<D: Scalar>(&self, pc: D, of: D) -> Result<ChamberProps<D>, EvalError> {
-        self.eval_quantities(pc, of, &[0, 1, 2, 3, 4, 5, 6, 7])
+        self.eval_quantities(pc, of, [0, 1, 2, 3, 4, 5, 6, 7])
     }
 
     /// [`PerformanceTable::eval`] of the chamber-loop subset: T_c, M, gamma_s and c* (the
     /// other fields are zero). About half the cost.
     pub fn eval_chamber<D: Scalar>(&self, pc: D, of: D) -> Result<ChamberProps<D>, EvalError> {
-        self.eval_quantities(pc, of, &[0, 1, 2, 6])
+        self.eval_quantities(pc, of, [0, 1, 2, 6])
     }
 
     /// [`PerformanceTable::eval`] of gamma_s and c* only (the other fields are zero): the
     /// quasi-steady chamber balance's residual.
     pub fn eval_gamma_cstar<D: Scalar>(&self, pc: D, of: D) -> Result<ChamberProps<D>, EvalError> {
-        self.eval_quantities(pc, of, &[2, 6])
+        self.eval_quantities(pc, of, [2, 6])
     }
 
-    fn eval_quantities<D: Scalar>(&self, pc: D, of: D, quantities: &[usize]) -> Result<ChamberProps<D>, EvalError> {
+    fn eval_quantities<D: Scalar, const N: usize>(&self, pc: D, of: D, quantities: [usize; N]) -> Result<ChamberProps<D>, EvalError> {
         let (p0, p1) = self.ranges.pc;
         let pv = pc.val();
         if !(pv >= p0 * (1.0 - 1e-12) && pv <= p1 * (1.0 + 1e-12)) {
@@ -333,14 +333,15 @@ impl PerformanceTable {
         if !(ov >= o0 && ov <= o1) {
             return Err(EvalError::out_of_validity(DISC, "O/F", ov, o0, o1));
         }
-        let xv = pv.ln();
+        let lnp = pc.ln();
+        let xv = lnp.val();
         let nx = self.x.len();
         let ny = self.y.len();
         let hx = self.x[1] - self.x[0];
         let i = (((xv - self.x[0]) / hx) as usize).min(nx - 2);
         let j = node_interval(&self.y, &self.y_bin_node, ov);
         let hy = self.y[j + 1] - self.y[j];
-        let t = (pc.ln() - self.x[i]) / hx;
+        let t = (lnp - self.x[i]) / hx;
         let u = (of - self.y[j]) / hy;
         let bt = hermite(t);
         let bu = hermite(u);
@@ -352,7 +353,7 @@ impl PerformanceTable {
                 let w1 = ta1 * ub0 * hx;
                 let w2 = ta0 * ub1 * hy;
                 let w3 = ta1 * ub1 * (hx * hy);
-                for &q in quantities {
+                for q in quantities {
                     let d = &self.data[base + q * 4..base + q * 4 + 4];
                     out[q] += w0 * d[0] + w1 * d[1] + w2 * d[2] + w3 * d[3];
                 }
