@@ -271,8 +271,12 @@ impl Nozzle {
     /// [`supersonic_mach_from`]).
     pub fn vacuum<D: Scalar>(&self, pc: D, area_ratio_: D, gamma: D, mach_guess: f64) -> Result<VacuumFlow<D>, EvalError> {
         let me = supersonic_mach_from(area_ratio_, gamma, mach_guess)?;
-        let ratio = pressure_ratio(me, gamma);
-        let cf = (momentum_term(ratio, gamma) * self.divergence_factor() + ratio * area_ratio_) * self.thrust_efficiency;
+        // T_0/T at the exit; Eq. 3's (p_e/p_c)^((gamma-1)/gamma) is its reciprocal
+        let gm1 = gamma - 1.0;
+        let temperature_ratio = me * me * gm1 * 0.5 + 1.0;
+        let ratio = temperature_ratio.powd(-gamma / gm1);
+        let momentum = vandenkerckhove(gamma) * ((-temperature_ratio.recip() + 1.0) * gamma * 2.0 / gm1).sqrt();
+        let cf = (momentum * self.divergence_factor() + ratio * area_ratio_) * self.thrust_efficiency;
         Ok(VacuumFlow { exit_mach: me, exit_pressure: ratio * pc, thrust_coefficient: cf })
     }
 
