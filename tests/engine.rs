@@ -5,7 +5,7 @@
 use crate::common::{rel, repo};
 use karman::ad::{central_differences, check_derivatives, Function};
 use karman::error::EvalError;
-use karman::propulsion::engine::{simulate, EngineHistory};
+use karman::propulsion::engine::{liquid_phase_time, simulate, EngineHistory};
 use karman::propulsion::problem::EngineProblem;
 use karman::propulsion::engine::BurnEnd;
 use karman::propulsion::grain::Port;
@@ -158,6 +158,36 @@ fn sized_paper_engine_matches_table_6_and_its_targets() {
     assert!(rel(m, 240.11) < 0.15, "propellant mass {m} kg vs the paper's 240.11 kg");
     assert!(rel(peak, inp.thrust) < 0.05, "peak thrust {peak} vs target {}", inp.thrust);
     assert!(rel(t_liq, inp.burn_time) < 0.05, "liquid burn time {t_liq} vs target {}", inp.burn_time);
+}
+
+#[test]
+fn liquid_phase_pass_ends_where_the_recorded_burn_depletes() {
+    // The sizing's transient correction integrates only the liquid phase, without knots: the
+    // same depletion time as the full recorded burn (to the integrator's round-off, the warm
+    // starts of the inner searches differ), in value and in its derivatives.
+    let (p, table) = sounding();
+    let (inp, opts) = p.sizing.unwrap();
+    let design = size(&p.params, table, &inp, &opts).unwrap().design;
+    let full = simulate(&p.params, table, &design, inp.ambient_pressure, &mut StepSchedule::Adaptive).unwrap();
+    let t_full = full.liquid_depletion_time.unwrap();
+    let t_pass = liquid_phase_time(&p.params, table, &design, inp.ambient_pressure, &mut StepSchedule::Adaptive).unwrap();
+    assert!(rel(t_pass, t_full) < 1e-9, "liquid phase {t_pass} s vs recorded {t_full} s");
+    // derivatives with respect to the target burn time, dual against the full burn's
+    let mut xd: Vec<num_dual::Dual64> = inp.to_vec().into_iter().map(num_dual::Dual64::from).collect();
+    xd[1].eps = 1.0;
+    let inp_d = SizingInputs::from_slice(&xd);
+    let dd = size(&p.params, table, &inp_d, &opts).unwrap().design;
+    let amb = inp_d.ambient_pressure;
+    let d_pass = liquid_phase_time(&p.params, table, &dd, amb, &mut StepSchedule::Adaptive).unwrap();
+    let d_full = simulate(&p.params, table, &dd, amb, &mut StepSchedule::Adaptive).unwrap().liquid_depletion_time.unwrap();
+    assert!(rel(d_pass.eps, d_full.eps) < 1e-6, "d t_liquid / dV: {} vs {}", d_pass.eps, d_full.eps);
+    // a burn that ends before the liquid does (here at a 10 s time limit) reports its end
+    let mut short = p.params.clone();
+    short.max_time = 10.0;
+    let h = simulate(&short, table, &design, inp.ambient_pressure, &mut StepSchedule::Adaptive).unwrap();
+    assert!(h.liquid_depletion_time.is_none() && h.end == BurnEnd::TimeLimit, "{:?} at {} s", h.end, h.burn_time);
+    let t = liquid_phase_time(&short, table, &design, inp.ambient_pressure, &mut StepSchedule::Adaptive).unwrap();
+    assert!(rel(t, h.burn_time) < 1e-9, "{t} s vs the burn's end at {} s", h.burn_time);
 }
 
 /// Sizing + transient as a function of the sizing inputs, on a recorded step schedule. Inputs

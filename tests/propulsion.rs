@@ -568,6 +568,15 @@ fn isentropic_closed_forms() {
     assert!((nozzle::supersonic_mach(25.0, 1.2).unwrap() - 4.0).abs() < 1.0);
     let m = nozzle::supersonic_mach(25.0, 1.2).unwrap();
     assert!(rel(nozzle::area_ratio(m, 1.2), 25.0) < 1e-12);
+    // warm starts (the engine's previous operating point) find the same root
+    for eps in [1.01, 1.5, 4.7, 25.0, 400.0] {
+        let cold = nozzle::supersonic_mach(eps, 1.22).unwrap();
+        assert!(rel(nozzle::area_ratio(cold, 1.22), eps) < 1e-13, "eps {eps}");
+        for guess in [1.0 + 1e-6, 0.9 * cold, cold * (1.0 + 1e-4), 2.0 * cold, 30.0] {
+            let warm = nozzle::supersonic_mach_from(eps, 1.22, guess).unwrap();
+            assert!(rel(warm, cold) < 1e-14, "eps {eps}, guess {guess}: {warm} vs {cold}");
+        }
+    }
     assert!((nozzle::critical_pressure_ratio(1.4) - 0.528_281_8).abs() < 1e-7);
     let noz = Nozzle { contour: Contour::Conical { half_angle: 15f64.to_radians() }, ..Nozzle::default() };
     assert!((noz.divergence_factor() - 0.982_963).abs() < 1e-6);
