@@ -5,7 +5,7 @@
 use crate::common::{rel, repo};
 use karman::ad::{central_differences, check_derivatives, Function};
 use karman::error::EvalError;
-use karman::propulsion::engine::{liquid_phase_time, simulate, EngineHistory};
+use karman::propulsion::engine::{liquid_phase_time, simulate, ChamberModel, EngineDesign, EngineHistory, EngineParams};
 use karman::propulsion::problem::EngineProblem;
 use karman::propulsion::engine::BurnEnd;
 use karman::propulsion::grain::Port;
@@ -188,6 +188,131 @@ fn liquid_phase_pass_ends_where_the_recorded_burn_depletes() {
     assert!(h.liquid_depletion_time.is_none() && h.end == BurnEnd::TimeLimit, "{:?} at {} s", h.end, h.burn_time);
     let t = liquid_phase_time(&short, table, &design, inp.ambient_pressure, &mut StepSchedule::Adaptive).unwrap();
     assert!(rel(t, h.burn_time) < 1e-9, "{t} s vs the burn's end at {} s", h.burn_time);
+}
+
+/// The 100-km engine's parameters with the filling chamber (4 L of pre- and post-chamber).
+fn filling_params() -> EngineParams {
+    let mut params = sounding().0.params.clone();
+    params.chamber_model = ChamberModel::Filling { free_volume: 0.004 };
+    params
+}
+
+fn sized_design() -> EngineDesign<f64> {
+    let (p, table) = sounding();
+    let (inp, opts) = p.sizing.unwrap();
+    size_and_simulate(&p.params, table, &inp, &opts, &mut StepSchedule::Adaptive).unwrap().0.design
+}
+
+#[test]
+fn filling_chamber_follows_the_quasi_steady_burn_and_empties_at_depletion() {
+    let (p, table) = sounding();
+    let pa = p.sizing.unwrap().0.ambient_pressure;
+    let design = sized_design();
+    let qs = simulate(&p.params, table, &design, pa, &mut StepSchedule::Adaptive).unwrap();
+    let fill = simulate(&filling_params(), table, &design, pa, &mut StepSchedule::Adaptive).unwrap();
+    let (t_q, t_f) = (qs.liquid_depletion_time.unwrap(), fill.liquid_depletion_time.unwrap());
+    eprintln!(
+        "filling chamber: impulse {:.0} vs quasi-steady {:.0} N s, burn {:.3} vs {:.3} s, depletion {t_f:.4} vs {t_q:.4} s, {} vs {} steps",
+        fill.total_impulse(pa), qs.total_impulse(pa), fill.burn_time, qs.burn_time, fill.steps, qs.steps
+    );
+    // The chamber's filling time (~10 ms) is far below the burn's time scales: the same burn.
+    assert!(rel(fill.total_impulse(pa), qs.total_impulse(pa)) < 2e-3);
+    assert!(rel(fill.burn_time, qs.burn_time) < 2e-3);
+    assert!(rel(t_f, t_q) < 1e-3);
+    for t in [2.0, 10.0, 20.0] {
+        assert!(rel(fill.chamber_pressure(t), qs.chamber_pressure(t)) < 2e-3, "p_c at {t} s");
+    }
+    // At liquid depletion the quasi-steady pressure jumps with the feed; the filling chamber's
+    // is continuous and empties toward the vapour-fed balance within ~0.1 s.
+    let (before, after) = (fill.chamber_pressure(t_f - 1e-6), fill.chamber_pressure(t_f + 1e-6));
+    assert!(rel(after, before) < 1e-3, "filling p_c across depletion {before} -> {after} Pa");
+    let (qb, qa) = (qs.chamber_pressure(t_q - 1e-6), qs.chamber_pressure(t_q + 1e-6));
+    assert!(qa < 0.5 * qb, "quasi-steady p_c jumps {qb} -> {qa} Pa");
+    assert!(fill.chamber_pressure(t_f + 0.02) > 1.1 * qs.chamber_pressure(t_q + 0.02));
+    assert!(rel(fill.chamber_pressure(t_f + 0.3), qs.chamber_pressure(t_q + 0.3)) < 0.02);
+}
+
+#[test]
+fn chamber_model_keys_are_read_and_checked() {
+    let text = std::fs::read_to_string(repo("problems/engines/sounding-100km.toml")).unwrap();
+    let dir = std::env::temp_dir().join(format!("karman-chamber-keys-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let load = |extra: &str| {
+        let path = dir.join("engine.toml");
+        std::fs::write(&path, text.replace("[models]\n", &format!("[models]\n{extra}\n"))).unwrap();
+        EngineProblem::load(&path)
+    };
+    let p = load("chamber = \"filling\"\nchamber_free_volume = 0.004").unwrap();
+    assert_eq!(p.params.chamber_model, ChamberModel::Filling { free_volume: 0.004 });
+    assert_eq!(load("chamber = \"quasi-steady\"").unwrap().params.chamber_model, ChamberModel::QuasiSteady);
+    for (extra, key) in [
+        ("chamber = \"filling\"", "models.chamber_free_volume"),
+        ("chamber = \"filling\"\nchamber_free_volume = -1.0", "models.chamber_free_volume"),
+        ("chamber_free_volume = 0.004", "models.chamber_free_volume"),
+        ("chamber = \"dynamic\"", "models.chamber"),
+    ] {
+        let e = load(extra).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("engine.toml"), "{extra}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The sized filling-chamber burn as a function of relative (burn time, chamber pressure, tank
+/// temperature) sizing inputs, on a recorded step schedule: impulse, burn time, p_c at 5 s,
+/// thrust 0.2 s after liquid depletion.
+struct FillingBurn {
+    steps: Vec<f64>,
+    t_sample: f64,
+}
+
+const FILLING_INPUTS: [usize; 3] = [1, 2, 6];
+
+impl FillingBurn {
+    fn run<D: Scalar>(&self, x: &[D], sched: &mut StepSchedule) -> Result<Vec<D>, EvalError> {
+        let (p, table) = sounding();
+        let (inp, opts) = p.sizing.unwrap();
+        let mut xs: Vec<D> = inp.to_vec().into_iter().map(D::cst).collect();
+        for (k, &i) in FILLING_INPUTS.iter().enumerate() {
+            xs[i] *= x[k];
+        }
+        let inp = SizingInputs::from_slice(&xs);
+        let (_, h) = size_and_simulate(&filling_params(), table, &inp, &opts, sched)?;
+        let pa = inp.ambient_pressure;
+        Ok(vec![h.total_impulse(pa) / 4e5, h.burn_time / 20.0, h.chamber_pressure(D::cst(5.0)) / 3e6, h.thrust(D::cst(self.t_sample), pa) / 2e4])
+    }
+}
+
+impl Function for FillingBurn {
+    type Error = EvalError;
+    fn n_inputs(&self) -> usize {
+        FILLING_INPUTS.len()
+    }
+    fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
+        self.run(x, &mut StepSchedule::Replay { steps: self.steps.clone(), next: 0 })
+    }
+}
+
+/// Known defect (18 Dec 2026): closer to liquid depletion the thrust's derivative disagrees
+/// with converged differences (Richardson, the same at h = 3e-6 to 1e-4) by 2e-4 at 5 ms,
+/// 5e-5 at 20 ms, 1e-5 at 50 ms after it, decaying with the chamber's emptying time; the
+/// quasi-steady chamber agrees there to 1e-7. Cause not found (docs/models/engine.md, Limits).
+#[test]
+fn filling_chamber_derivatives_match_central_differences() {
+    let mut f = FillingBurn { steps: Vec::new(), t_sample: 0.0 };
+    let mut rec = StepSchedule::Record(Vec::new());
+    let (p, table) = sounding();
+    let (inp, opts) = p.sizing.unwrap();
+    let (_, h) = size_and_simulate(&filling_params(), table, &inp, &opts, &mut rec).unwrap();
+    f.t_sample = h.liquid_depletion_time.unwrap() + 0.2;
+    let StepSchedule::Record(steps) = rec else { unreachable!() };
+    f.steps = steps;
+    let x = [1.0; 3];
+    let c = check_derivatives(&f, &x, 3e-5, 1e-3).unwrap();
+    let d2 = central_differences(&f, &x, 6e-5).unwrap();
+    let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
+    let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
+    eprintln!("filling chamber derivatives: {:.2e} at {at:?} (Richardson), {:.2e} plain", worst, c.max_rel_error);
+    assert!(worst < 1e-5, "{worst:.3e} at {at:?}: {c:?}");
 }
 
 /// Sizing + transient as a function of the sizing inputs, on a recorded step schedule. Inputs

@@ -1,10 +1,10 @@
-//! The coupled hybrid engine: tank -> injector -> grain -> quasi-steady chamber -> nozzle,
+//! The coupled hybrid engine: tank -> injector -> grain -> chamber (quasi-steady or filling) -> nozzle,
 //! integrated with the crate's DOPRI5 ([`crate::trajectory::integrator`]) through the liquid
 //! and vapour phases to an [`EngineHistory`], whose curves are [`HermiteCurve`]s with dual knots
 //! so the flight (it implements [`Propulsion`]) and the mass model read exact derivatives at
 //! any time. Equations: `docs/models/engine.md`.
 
-use super::chamber::{Chamber, ChamberProps, ChamberThermo};
+use super::chamber::{Chamber, ChamberInputs, ChamberProps, ChamberState, ChamberThermo, UNIVERSAL_GAS_CONSTANT};
 use super::grain::{GrainGeometry, RegressionLaw};
 use super::injector::{Injector, InjectorModel, Upstream};
 use super::nozzle::Nozzle;
@@ -22,6 +22,8 @@ const DISCIPLINE: &str = "engine";
 pub const G0: f64 = 9.806_65;
 /// Impulse state scale: the integrator carries impulse in kN s (Eq. 9).
 const IMPULSE_SCALE: f64 = 1e-3;
+/// Largest state dimension: tank (4), web, impulse, and the filling chamber's p_c, M_o, M_f.
+const NY: usize = 9;
 /// Time offset for the slopes of algebraic outputs at the knots \[s\] (Eq. 10): the forward
 /// difference's truncation error h/2 f'' is 5e-4/tau of the slope of a transient with time
 /// scale tau \[s\]. A shorter offset amplifies the operating points' 1e-13 round-off enough
@@ -76,6 +78,22 @@ pub struct EngineParams {
     pub aft_length: f64,
     /// Integrator tolerances.
     pub integrator: IntegratorOptions,
+    /// How the chamber pressure follows the feed.
+    pub chamber_model: ChamberModel,
+}
+
+/// How the chamber pressure follows the feed (`chamber.md`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ChamberModel {
+    /// The quasi-steady balance at every instant (chamber.md Eq. 8; the default).
+    QuasiSteady,
+    /// The filling/emptying ODE (chamber.md Eqs. 1-3, engine.md Eq. 12) with `free_volume`
+    /// \[m^3\] of pre- and post-combustion chamber besides the port, started from the
+    /// quasi-steady state at ignition.
+    Filling {
+        /// Chamber gas volume outside the port \[m^3\], > 0.
+        free_volume: f64,
+    },
 }
 
 impl EngineParams {
@@ -102,6 +120,11 @@ impl EngineParams {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(crate::Error::invalid(name, v, ">= 0"));
             }
+        }
+        if let ChamberModel::Filling { free_volume } = self.chamber_model
+            && !(free_volume > 0.0 && free_volume.is_finite())
+        {
+            return Err(crate::Error::invalid("chamber free volume [m^3]", free_volume, "> 0"));
         }
         Ok(())
     }
@@ -423,7 +446,10 @@ struct EngineOde<'a, D> {
     last_exit_mach: std::cell::Cell<f64>,
     /// The last operating point and the phase and state it belongs to: a step's end state is
     /// asked for by its last stage, its event functions and its knot.
-    memo: std::cell::RefCell<Option<(TankPhase, [D; 6], Point<D>)>>,
+    memo: std::cell::RefCell<Option<(TankPhase, [D; NY], Point<D>)>>,
+    /// The filling chamber's free volume \[m^3\] once its states (y\[6..9\]) are integrated;
+    /// `None`: quasi-steady chamber.
+    filling: Option<f64>,
 }
 
 /// Operating point at one state.
@@ -434,6 +460,8 @@ struct Point<D> {
     liquid_mass: D,
     /// The tank contents (for the state rate).
     tank: TankEvaluation<D>,
+    /// d/dt of the filling chamber's (p_c, M_o, M_f) (zero when quasi-steady).
+    chamber_rate: [D; 3],
 }
 
 impl<D: Scalar> EngineOde<'_, D> {
@@ -446,13 +474,13 @@ impl<D: Scalar> EngineOde<'_, D> {
     fn point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
         if let Some((phase, ym, p)) = &*self.memo.borrow()
             && *phase == self.phase
-            && ym[..] == *y
+            && ym[..y.len()] == *y
         {
             return Ok(*p);
         }
         let p = self.operating_point(y)?;
-        let mut key = [D::zero(); 6];
-        key.copy_from_slice(y);
+        let mut key = [D::zero(); NY];
+        key[..y.len()].copy_from_slice(y);
         *self.memo.borrow_mut() = Some((self.phase, key, p));
         Ok(p)
     }
@@ -489,14 +517,36 @@ impl<D: Scalar> EngineOde<'_, D> {
             };
             Ok((mox, fuel_per_flux(mox)?.0))
         };
-        let guess = Some(self.last_pressure.get());
-        let qs = p.chamber.quasi_steady(self.thermo, &p.nozzle, d.throat_area, self.ambient, p1.val() * (1.0 - 1e-7), guess, feed)?;
-        let pc = qs.pressure;
-        self.last_pressure.set(pc.val());
-        let nozzle = p.nozzle.vacuum(pc, d.expansion_ratio, qs.props.gamma, self.last_exit_mach.get())?;
+        let (pc, oxidiser_flow, fuel_flow, mixture_ratio, gamma, cstar, chamber_rate) = match self.filling {
+            None => {
+                let guess = Some(self.last_pressure.get());
+                let qs = p.chamber.quasi_steady(self.thermo, &p.nozzle, d.throat_area, self.ambient, p1.val() * (1.0 - 1e-7), guess, feed)?;
+                self.last_pressure.set(qs.pressure.val());
+                (qs.pressure, qs.oxidiser_flow, qs.fuel_flow, qs.mixture_ratio, qs.props.gamma, qs.props.cstar, [D::zero(); 3])
+            }
+            Some(free_volume) => {
+                // Eq. 12: the chamber's own state, fed at its pressure
+                let pc = y[6];
+                let (mox, mf) = feed(pc)?;
+                let (_, rate) = fuel_per_flux(mox)?;
+                let inputs = ChamberInputs {
+                    oxidiser_flow: mox,
+                    fuel_flow: mf,
+                    volume: port.port_area * d.grain.length + free_volume,
+                    volume_rate: port.burning_area * rate,
+                    ambient_pressure: self.ambient,
+                    throat_area: d.throat_area,
+                };
+                let state = ChamberState { pressure: pc, oxidiser_mass: y[7], fuel_mass: y[8] };
+                let r = p.chamber.derivatives(self.thermo, &p.nozzle, &state, &inputs)?;
+                let dr = r.derivative;
+                (pc, mox, mf, r.mixture_ratio, r.props.gamma, r.props.cstar, [dr.pressure, dr.oxidiser_mass, dr.fuel_mass])
+            }
+        };
+        let nozzle = p.nozzle.vacuum(pc, d.expansion_ratio, gamma, self.last_exit_mach.get())?;
         self.last_exit_mach.set(nozzle.exit_mach.val());
         let f_vac = nozzle.thrust_coefficient * pc * d.throat_area;
-        let (_, rate) = fuel_per_flux(qs.oxidiser_flow)?;
+        let (_, rate) = fuel_per_flux(oxidiser_flow)?;
         let v = d.tank_volume;
         // oxidiser centre of mass: liquid settled aft, vapour above (Eq. 11)
         let liquid_mass = if liquid { tp.liquid_mass } else { D::zero() };
@@ -509,18 +559,18 @@ impl<D: Scalar> EngineOde<'_, D> {
         let mut out = [D::zero(); NOUT];
         out[F_VAC] = f_vac;
         out[PC] = pc;
-        out[MOX] = qs.oxidiser_flow;
-        out[MF] = qs.fuel_flow;
+        out[MOX] = oxidiser_flow;
+        out[MF] = fuel_flow;
         out[PT] = p1;
-        out[OF] = qs.mixture_ratio;
-        out[CSTAR] = qs.props.cstar * p.chamber.cstar_efficiency;
+        out[OF] = mixture_ratio;
+        out[CSTAR] = cstar * p.chamber.cstar_efficiency;
         out[OXM] = ts.n2o_mass * v;
-        out[GAMMA] = qs.props.gamma;
+        out[GAMMA] = gamma;
         out[PE] = nozzle.exit_pressure;
         out[FUM] = fuel_mass;
         out[OXCG] = ox_cg;
         out[TT] = ts.temperature;
-        Ok(Point { out, regression_rate: rate, liquid_mass: tp.liquid_mass, tank: contents })
+        Ok(Point { out, regression_rate: rate, liquid_mass: tp.liquid_mass, tank: contents, chamber_rate })
     }
 
     /// The state rate (Eqs. 1-9).
@@ -535,13 +585,16 @@ impl<D: Scalar> EngineOde<'_, D> {
         dy[3] = r.wall_temperature;
         dy[4] = pt.regression_rate;
         dy[5] = pt.out[F_VAC] * IMPULSE_SCALE;
+        if self.filling.is_some() {
+            dy[6..9].copy_from_slice(&pt.chamber_rate);
+        }
         Ok(())
     }
 }
 
 impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
     fn dimension(&self) -> usize {
-        6
+        if self.filling.is_some() { NY } else { 6 }
     }
     fn rhs(&self, _t: D, y: &[D], dy: &mut [D]) -> Result<(), EvalError> {
         self.rate(y, dy)
@@ -594,15 +647,16 @@ fn knot_forward<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D]) -> Result<
 fn stencil_knot<D: Scalar>(ode: &EngineOde<'_, D>, y: &[D], dy: &[D], backward: bool) -> Result<([D; NOUT], [D; NOUT]), EvalError> {
     let p0 = ode.point(y)?;
     let along = |h: f64| {
-        let mut z = [D::zero(); 6];
-        for i in 0..6 {
+        let mut z = [D::zero(); NY];
+        for i in 0..y.len() {
             z[i] = y[i] + dy[i] * h;
         }
         z
     };
-    let (a, b) = match ode.point(&along(SLOPE_DT)) {
+    let n = y.len();
+    let (a, b) = match ode.point(&along(SLOPE_DT)[..n]) {
         Ok(a) => (a.out, p0.out),
-        Err(e) if backward => match ode.point(&along(-SLOPE_DT)) {
+        Err(e) if backward => match ode.point(&along(-SLOPE_DT)[..n]) {
             Ok(b) => (p0.out, b.out),
             Err(_) => return Err(e),
         },
@@ -722,10 +776,26 @@ fn burn<D: Scalar>(
         last_pressure: std::cell::Cell::new(f64::NAN),
         last_exit_mach: std::cell::Cell::new(f64::NAN),
         memo: std::cell::RefCell::new(None),
+        filling: None,
     };
     let mut y = vec![ts0.n2o_mass, ts0.n2_mass, ts0.temperature, ts0.wall_temperature, D::zero(), D::zero()];
     let mut dy = vec![D::zero(); 6];
     ode.rhs(D::zero(), &y, &mut dy).map_err(|e| EvalError::unphysical(DISCIPLINE, format!("engine does not ignite: {e}")))?;
+    if let ChamberModel::Filling { free_volume } = params.chamber_model {
+        // Eq. 12: the chamber gas at the quasi-steady ignition point, split by its O/F
+        let pt = ode.point(&y)?;
+        let (pc, of) = (pt.out[PC], pt.out[OF]);
+        let props = thermo.props(pc, of)?;
+        let volume = design.grain.burn(D::zero())?.port_area * design.grain.length + free_volume;
+        let gas = pc * volume * props.molar_mass / (props.t_chamber * UNIVERSAL_GAS_CONSTANT);
+        let fuel = gas / (of + 1.0);
+        y.extend([pc, gas - fuel, fuel]);
+        dy = vec![D::zero(); NY];
+        ode.filling = Some(free_volume);
+        *ode.memo.borrow_mut() = None;
+        ode.rhs(D::zero(), &y, &mut dy)?;
+    }
+    let dim = y.len();
     let mut curves: Vec<HermiteCurve<D>> = (0..NOUT).map(|_| HermiteCurve::new()).collect();
     let push = |curves: &mut Vec<HermiteCurve<D>>, t: D, v: &[D; NOUT], s: &[D; NOUT]| {
         for k in 0..NOUT {
@@ -748,9 +818,9 @@ fn burn<D: Scalar>(
     let end;
     loop {
         let mut err = None;
-        let mut tmp_y = [D::zero(); 6];
-        let mut tmp_dy = [D::zero(); 6];
-        let mut last_accepted: Option<(D, [D; 6])> = None;
+        let mut tmp_y = [D::zero(); NY];
+        let mut tmp_dy = [D::zero(); NY];
+        let mut last_accepted: Option<(D, [D; NY])> = None;
         let res = {
             let o = &ode;
             let curves_ref = &mut curves;
@@ -759,9 +829,9 @@ fn burn<D: Scalar>(
                     return;
                 }
                 // the step's end state itself (its last stage's operating point is kept)
-                tmp_y.copy_from_slice(step.end_state());
-                step.rate_at(1.0, &mut tmp_dy);
-                match knot(o, &tmp_y, &tmp_dy) {
+                tmp_y[..dim].copy_from_slice(step.end_state());
+                step.rate_at(1.0, &mut tmp_dy[..dim]);
+                match knot(o, &tmp_y[..dim], &tmp_dy[..dim]) {
                     Ok((v, s)) => {
                         push(curves_ref, step.t1(), &v, &s);
                         last_accepted = Some((step.t1(), tmp_y));
@@ -774,9 +844,9 @@ fn burn<D: Scalar>(
             Ok(r) => r,
             Err(e) if is_mixture_range_exit(&e) && ode.phase == TankPhase::Vapour && last_accepted.is_some() => {
                 // Vapour tail-off past the table's O/F range: end at the last accepted step.
-                let (tl, yl) = last_accepted.take().unwrap_or((t, [D::zero(); 6]));
+                let (tl, yl) = last_accepted.take().unwrap_or((t, [D::zero(); NY]));
                 t = tl;
-                y = yl.to_vec();
+                y = yl[..dim].to_vec();
                 steps += 1;
                 end = Some(BurnEnd::ThermoRangeExit);
                 break;

@@ -2,7 +2,7 @@
 //! targets or a fixed geometry. The format is described in `docs/models/engine.md`.
 
 use super::chamber::Chamber;
-use super::engine::{EngineDesign, EngineParams};
+use super::engine::{ChamberModel, EngineDesign, EngineParams};
 use super::grain::{GrainGeometry, Port, RegressionDatabase};
 use super::injector::InjectorModel;
 use super::nozzle::{Contour, Nozzle};
@@ -56,6 +56,12 @@ struct Models {
     ambient_pressure: f64,
     #[serde(default = "rtol")]
     rtol: f64,
+    /// "quasi-steady" (default) or "filling".
+    #[serde(default)]
+    chamber: Option<String>,
+    /// Pre- and post-combustion chamber volume [m^3] (the filling chamber).
+    #[serde(default)]
+    chamber_free_volume: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -170,6 +176,14 @@ impl EngineProblem {
             "dyer" => InjectorModel::Dyer,
             other => return Err(Error::config(&fname, "models.injector", format!("unknown injector model '{other}' (spi, hem, dyer)"))),
         };
+        let chamber_model = match (m.chamber.as_deref(), m.chamber_free_volume) {
+            (None | Some("quasi-steady"), None) => ChamberModel::QuasiSteady,
+            (None | Some("quasi-steady"), Some(_)) => return Err(Error::config(&fname, "models.chamber_free_volume", "only for chamber = \"filling\"")),
+            (Some("filling"), Some(v)) if v > 0.0 && v.is_finite() => ChamberModel::Filling { free_volume: v },
+            (Some("filling"), Some(v)) => return Err(Error::config(&fname, "models.chamber_free_volume", format!("{v} m^3 must be > 0"))),
+            (Some("filling"), None) => return Err(Error::config(&fname, "models.chamber_free_volume", "needed for chamber = \"filling\" (pre- and post-chamber volume, m^3, > 0)")),
+            (Some(other), _) => return Err(Error::config(&fname, "models.chamber", format!("unknown chamber model '{other}' (quasi-steady, filling)"))),
+        };
         let params = EngineParams {
             nozzle: Nozzle { contour: Contour::Conical { half_angle: m.nozzle_half_angle_deg.to_radians() }, thrust_efficiency: m.nozzle_thrust_efficiency, ..Nozzle::default() },
             chamber: Chamber { cstar_efficiency: m.cstar_efficiency },
@@ -184,6 +198,7 @@ impl EngineProblem {
             feed_length: m.feed_length,
             aft_length: m.aft_length,
             integrator: IntegratorOptions { rtol: m.rtol, atol: m.rtol, ..IntegratorOptions::default() },
+            chamber_model,
         };
         params.validate()?;
         let sizing = f.sizing.as_ref().map(|s| {
