@@ -296,7 +296,8 @@ impl Function for FillingBurn {
 /// with converged differences (Richardson, the same at h = 3e-6 to 1e-4) by 2e-4 at 5 ms,
 /// 5e-5 at 20 ms, 1e-5 at 50 ms after it. The depletion time's own derivative is off by
 /// 4e-7 to 1.4e-5 s (on a 22 s event; p_c at a time relative to the event agrees to 1e-8),
-/// and the steep emptying transient multiplies that (docs/models/engine.md, Limits).
+/// and the steep emptying transient multiplies that: the event lift's finite-difference dg/dt
+/// over a short step (docs/models/engine.md, Limits).
 #[test]
 fn filling_chamber_derivatives_match_central_differences() {
     let mut f = FillingBurn { steps: Vec::new(), t_sample: 0.0 };
