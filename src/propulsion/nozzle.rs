@@ -125,8 +125,12 @@ pub fn mach_from_pressure_ratio<D: Scalar>(ratio: D, gamma: D) -> D {
 
 /// Momentum term C_F,m of the thrust coefficient at exit pressure ratio p_e/p_c = `ratio` (Eq. 3).
 fn momentum_term<D: Scalar>(ratio: D, gamma: D) -> D {
-    let gm1 = gamma - 1.0;
-    vandenkerckhove(gamma) * ((-(ratio.powd(gm1 / gamma)) + 1.0) * gamma * 2.0 / gm1).sqrt()
+    momentum_term_from(ratio.powd((gamma - 1.0) / gamma), gamma)
+}
+
+/// [`momentum_term`] from `expansion` = (p_e/p_c)^((gamma-1)/gamma) = T_e/T_0.
+fn momentum_term_from<D: Scalar>(expansion: D, gamma: D) -> D {
+    vandenkerckhove(gamma) * ((-expansion + 1.0) * gamma * 2.0 / (gamma - 1.0)).sqrt()
 }
 
 /// Vandenkerckhove function Gamma(gamma) (Eq. 4).
@@ -275,7 +279,7 @@ impl Nozzle {
         let gm1 = gamma - 1.0;
         let temperature_ratio = me * me * gm1 * 0.5 + 1.0;
         let ratio = temperature_ratio.powd(-gamma / gm1);
-        let momentum = vandenkerckhove(gamma) * ((-temperature_ratio.recip() + 1.0) * gamma * 2.0 / gm1).sqrt();
+        let momentum = momentum_term_from(temperature_ratio.recip(), gamma);
         let cf = (momentum * self.divergence_factor() + ratio * area_ratio_) * self.thrust_efficiency;
         Ok(VacuumFlow { exit_mach: me, exit_pressure: ratio * pc, thrust_coefficient: cf })
     }
