@@ -505,8 +505,8 @@ impl<D: Scalar> EngineOde<'_, D> {
         let liquid = self.phase == TankPhase::Liquid;
         let injector = Injector { model: p.injector_model, discharge_coefficient: 1.0, orifice_count: 1, orifice_diameter: (4.0 / PI).sqrt() };
         let vapour = if liquid { None } else { Some(self.vapour_orifice.vapour_upstream(ts.temperature, ts.n2o_mass)?) };
-        let feed = |pc: D| -> Result<(D, D), EvalError> {
-            let mox = if let Some(v) = &vapour {
+        let oxidiser = |pc: D| -> Result<D, EvalError> {
+            Ok(if let Some(v) = &vapour {
                 v.mass_flow(p1, pc) * area_cd
             } else if pc.val() >= p1.val() {
                 D::zero()
@@ -514,21 +514,25 @@ impl<D: Scalar> EngineOde<'_, D> {
                 ((p1 - pc) * rho_l * 2.0).sqrt() * area_cd
             } else {
                 injector.liquid_mass_flux(Upstream { temperature: ts.temperature, pressure: p1 }, pc)? * area_cd
-            };
+            })
+        };
+        let feed = |pc: D| -> Result<(D, D), EvalError> {
+            let mox = oxidiser(pc)?;
             Ok((mox, fuel_per_flux(mox)?.0))
         };
-        let (pc, oxidiser_flow, fuel_flow, mixture_ratio, gamma, cstar, chamber_rate) = match self.filling {
+        let (pc, oxidiser_flow, fuel_flow, rate, mixture_ratio, gamma, cstar, chamber_rate) = match self.filling {
             None => {
                 let guess = Some(self.last_pressure.get());
                 let qs = p.chamber.quasi_steady(self.thermo, &p.nozzle, d.throat_area, self.ambient, p1.val() * (1.0 - 1e-7), guess, feed)?;
                 self.last_pressure.set(qs.pressure.val());
-                (qs.pressure, qs.oxidiser_flow, qs.fuel_flow, qs.mixture_ratio, qs.props.gamma, qs.props.cstar, [D::zero(); 3])
+                let (_, rate) = fuel_per_flux(qs.oxidiser_flow)?;
+                (qs.pressure, qs.oxidiser_flow, qs.fuel_flow, rate, qs.mixture_ratio, qs.props.gamma, qs.props.cstar, [D::zero(); 3])
             }
             Some(free_volume) => {
                 // Eq. 12: the chamber's own state, fed at its pressure
                 let pc = y[6];
-                let (mox, mf) = feed(pc)?;
-                let (_, rate) = fuel_per_flux(mox)?;
+                let mox = oxidiser(pc)?;
+                let (mf, rate) = fuel_per_flux(mox)?;
                 let inputs = ChamberInputs {
                     oxidiser_flow: mox,
                     fuel_flow: mf,
@@ -540,13 +544,12 @@ impl<D: Scalar> EngineOde<'_, D> {
                 let state = ChamberState { pressure: pc, oxidiser_mass: y[7], fuel_mass: y[8] };
                 let r = p.chamber.derivatives(self.thermo, &p.nozzle, &state, &inputs)?;
                 let dr = r.derivative;
-                (pc, mox, mf, r.mixture_ratio, r.props.gamma, r.props.cstar, [dr.pressure, dr.oxidiser_mass, dr.fuel_mass])
+                (pc, mox, mf, rate, r.mixture_ratio, r.props.gamma, r.props.cstar, [dr.pressure, dr.oxidiser_mass, dr.fuel_mass])
             }
         };
         let nozzle = p.nozzle.vacuum(pc, d.expansion_ratio, gamma, self.last_exit_mach.get())?;
         self.last_exit_mach.set(nozzle.exit_mach.val());
         let f_vac = nozzle.thrust_coefficient * pc * d.throat_area;
-        let (_, rate) = fuel_per_flux(oxidiser_flow)?;
         let v = d.tank_volume;
         // oxidiser centre of mass: liquid settled aft, vapour above (Eq. 11)
         let liquid_mass = if liquid { tp.liquid_mass } else { D::zero() };
