@@ -791,8 +791,8 @@ fn burn<D: Scalar>(
         let props = thermo.props(pc, of)?;
         let volume = design.grain.burn(D::zero())?.port_area * design.grain.length + free_volume;
         let gas = pc * volume * props.molar_mass / (props.t_chamber * UNIVERSAL_GAS_CONSTANT);
-        let fuel = gas / (of + 1.0);
-        y.extend([pc, gas - fuel, fuel]);
+        let c = params.chamber.initial_state(pc, gas, of);
+        y.extend([c.pressure, c.oxidiser_mass, c.fuel_mass]);
         dy = vec![D::zero(); NY];
         ode.filling = Some(free_volume);
         *ode.memo.borrow_mut() = None;
