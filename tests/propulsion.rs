@@ -640,6 +640,9 @@ fn nozzle_bad_input_is_a_named_error() {
     assert!(noz.performance(3e6, 1e5, 5.0, 0.9).is_err());
     assert!(noz.performance(-3e6, 1e5, 5.0, 1.2).is_err());
     assert!(noz.performance(3e6, f64::NAN, 5.0, 1.2).is_err());
+    for (pc, eps, gamma) in [(-3e6, 5.0, 1.2), (f64::NAN, 5.0, 1.2), (3e6, 0.5, 1.2), (3e6, 5.0, 2.5)] {
+        assert_eq!(noz.vacuum(pc, eps, gamma, 2.5).unwrap_err().discipline, "nozzle", "pc {pc}, eps {eps}, gamma {gamma}");
+    }
     assert!(Nozzle { contour: Contour::Conical { half_angle: 2.0 }, ..noz }.validate().is_err());
     assert!(Nozzle { thrust_efficiency: 0.0, ..noz }.validate().is_err());
 }

@@ -236,13 +236,11 @@ impl Nozzle {
     /// `area_ratio` and ratio of specific heats `gamma` (Eqs. 3-10).
     pub fn performance<D: Scalar>(&self, pc: D, pa: D, area_ratio_: D, gamma: D) -> Result<NozzlePerformance<D>, EvalError> {
         let (pcr, par) = (pc.val(), pa.val());
-        if !(pcr.is_finite() && pcr > 0.0) {
-            return Err(EvalError::out_of_validity(DISCIPLINE, "chamber pressure [Pa]", pcr, 0.0, f64::INFINITY));
-        }
+        // (the chamber pressure is checked by `vacuum`)
+        let VacuumFlow { exit_mach: me, exit_pressure: pe, thrust_coefficient: cf_vac } = self.vacuum(pc, area_ratio_, gamma, f64::NAN)?;
         if !(par.is_finite() && par >= 0.0) {
             return Err(EvalError::out_of_validity(DISCIPLINE, "ambient pressure [Pa]", par, 0.0, f64::INFINITY));
         }
-        let VacuumFlow { exit_mach: me, exit_pressure: pe, thrust_coefficient: cf_vac } = self.vacuum(pc, area_ratio_, gamma, f64::NAN)?;
         let lambda = self.divergence_factor();
         let eta = self.thrust_efficiency;
         let gm1 = gamma - 1.0;
@@ -274,6 +272,10 @@ impl Nozzle {
     /// coefficient, the exit Mach's Newton iteration started from `mach_guess` (NaN: cold start;
     /// [`supersonic_mach_from`]).
     pub fn vacuum<D: Scalar>(&self, pc: D, area_ratio_: D, gamma: D, mach_guess: f64) -> Result<VacuumFlow<D>, EvalError> {
+        let pcr = pc.val();
+        if !(pcr.is_finite() && pcr > 0.0) {
+            return Err(EvalError::out_of_validity(DISCIPLINE, "chamber pressure [Pa]", pcr, 0.0, f64::INFINITY));
+        }
         let me = supersonic_mach_from(area_ratio_, gamma, mach_guess)?;
         // T_0/T at the exit; Eq. 3's (p_e/p_c)^((gamma-1)/gamma) is its reciprocal
         let gm1 = gamma - 1.0;
