@@ -22,12 +22,26 @@ pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync + 'static {
     }
     /// `true` when the real part and every derivative component are finite.
     fn is_finite_all(&self) -> bool;
+    /// `true` when the real part and every derivative component are equal. `==` compares
+    /// real parts only (num-dual's choice, so branches follow the f64 path); a cache keyed by
+    /// state must use this instead, or it returns stale derivatives for a state that differs
+    /// only in them.
+    fn identical(&self, other: &Self) -> bool;
+}
+
+/// [`Scalar::identical`] element by element.
+pub fn identical_slices<D: Scalar>(a: &[D], b: &[D]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.identical(y))
 }
 
 impl Scalar for f64 {
     #[inline]
     fn is_finite_all(&self) -> bool {
         self.is_finite()
+    }
+    #[inline]
+    fn identical(&self, other: &Self) -> bool {
+        self == other
     }
 }
 
@@ -36,12 +50,25 @@ impl Scalar for Dual64 {
     fn is_finite_all(&self) -> bool {
         self.re.is_finite() && self.eps.is_finite()
     }
+    #[inline]
+    fn identical(&self, other: &Self) -> bool {
+        self.re == other.re && self.eps == other.eps
+    }
 }
 
 impl<const N: usize> Scalar for DualSVec64<N> {
     #[inline]
     fn is_finite_all(&self) -> bool {
         self.re.is_finite() && self.eps.0.as_ref().is_none_or(|v| v.iter().all(|e| e.is_finite()))
+    }
+    #[inline]
+    fn identical(&self, other: &Self) -> bool {
+        let zero = |v: &Option<_>| v.as_ref().is_none_or(|v: &nalgebra::SVector<f64, N>| v.iter().all(|e| *e == 0.0));
+        self.re == other.re
+            && match (&self.eps.0, &other.eps.0) {
+                (Some(a), Some(b)) => a == b,
+                (a, b) => zero(a) && zero(b),
+            }
     }
 }
 
@@ -101,6 +128,17 @@ pub fn smoothstep<D: Scalar>(x: D, lo: f64, hi: f64) -> D {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn identical_sees_derivatives_where_equality_does_not() {
+        let (a, b) = (Dual64::new(1.0, 2.0), Dual64::new(1.0, 3.0));
+        assert!(a == b && !a.identical(&b) && a.identical(&a));
+        let v = |e: [f64; 2]| DualSVec64::<2>::new(1.0, num_dual::Derivative::some(nalgebra::SVector::from(e)));
+        let none = DualSVec64::<2>::from(1.0);
+        assert!(!v([0.0, 1.0]).identical(&v([0.0, 2.0])) && v([0.0, 1.0]).identical(&v([0.0, 1.0])));
+        assert!(none.identical(&v([0.0, 0.0])) && !none.identical(&v([1.0, 0.0])));
+        assert!(identical_slices(&[a, a], &[a, a]) && !identical_slices(&[a, a], &[a, b]) && !identical_slices(&[a], &[a, a]));
+    }
 
     #[test]
     fn smooth_max_is_close_and_differentiable() {

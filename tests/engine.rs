@@ -257,84 +257,27 @@ fn chamber_model_keys_are_read_and_checked() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The sized filling-chamber burn as a function of relative (burn time, chamber pressure, tank
-/// temperature) sizing inputs, on a recorded step schedule: impulse, burn time, p_c at 5 s,
-/// thrust 0.2 s after liquid depletion.
-struct FillingBurn {
-    steps: Vec<f64>,
-    t_sample: f64,
-}
-
-const FILLING_INPUTS: [usize; 3] = [1, 2, 6];
-
-impl FillingBurn {
-    fn run<D: Scalar>(&self, x: &[D], sched: &mut StepSchedule) -> Result<Vec<D>, EvalError> {
-        let (p, table) = sounding();
-        let (inp, opts) = p.sizing.unwrap();
-        let mut xs: Vec<D> = inp.to_vec().into_iter().map(D::cst).collect();
-        for (k, &i) in FILLING_INPUTS.iter().enumerate() {
-            xs[i] *= x[k];
-        }
-        let inp = SizingInputs::from_slice(&xs);
-        let (_, h) = size_and_simulate(&filling_params(), table, &inp, &opts, sched)?;
-        let pa = inp.ambient_pressure;
-        Ok(vec![h.total_impulse(pa) / 4e5, h.burn_time / 20.0, h.chamber_pressure(D::cst(5.0)) / 3e6, h.thrust(D::cst(self.t_sample), pa) / 2e4])
-    }
-}
-
-impl Function for FillingBurn {
-    type Error = EvalError;
-    fn n_inputs(&self) -> usize {
-        FILLING_INPUTS.len()
-    }
-    fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
-        self.run(x, &mut StepSchedule::Replay { steps: self.steps.clone(), next: 0 })
-    }
-}
-
-/// Known defect (18 Dec 2026): closer to liquid depletion the thrust's derivative disagrees
-/// with converged differences (Richardson, the same at h = 3e-6 to 1e-4) by 2e-4 at 5 ms,
-/// 5e-5 at 20 ms, 1e-5 at 50 ms after it. The depletion time's own derivative is off by
-/// 4e-7 to 1.4e-5 s (on a 22 s event; p_c at a time relative to the event agrees to 1e-8),
-/// and the steep emptying transient multiplies that: the event lift's finite-difference dg/dt
-/// over a short step (docs/models/engine.md, Limits).
-#[test]
-fn filling_chamber_derivatives_match_central_differences() {
-    let mut f = FillingBurn { steps: Vec::new(), t_sample: 0.0 };
-    let mut rec = StepSchedule::Record(Vec::new());
-    let (p, table) = sounding();
-    let (inp, opts) = p.sizing.unwrap();
-    let (_, h) = size_and_simulate(&filling_params(), table, &inp, &opts, &mut rec).unwrap();
-    f.t_sample = h.liquid_depletion_time.unwrap() + 0.2;
-    let StepSchedule::Record(steps) = rec else { unreachable!() };
-    f.steps = steps;
-    let x = [1.0; 3];
-    let c = check_derivatives(&f, &x, 3e-5, 1e-3).unwrap();
-    let d2 = central_differences(&f, &x, 6e-5).unwrap();
-    let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
-    let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
-    eprintln!("filling chamber derivatives: {:.2e} at {at:?} (Richardson), {:.2e} plain", worst, c.max_rel_error);
-    assert!(worst < 1e-5, "{worst:.3e} at {at:?}: {c:?}");
-}
-
 /// Sizing + transient as a function of the sizing inputs, on a recorded step schedule. Inputs
 /// are relative to the problem's (x = x0 * s) and outputs in O(1) units, so the check's
 /// absolute floor means the same for every entry.
 struct SizedBurn {
+    params: EngineParams,
     steps: Option<Vec<f64>>,
     x0: Vec<f64>,
+    /// Thrust samples this long [s] after liquid depletion (besides those at [`SAMPLE_TIMES`]).
+    after_depletion: Vec<f64>,
 }
 
-/// Output scales: impulse [N s], burn time, liquid burn [s], peak thrust [N], masses [kg],
-/// thrust at the sample times [N].
-const OUT_SCALE: [f64; 9] = [4e5, 20.0, 20.0, 2e4, 200.0, 40.0, 2e4, 2e4, 2e4];
+/// Output scales: impulse [N s], burn time, liquid burn [s], peak thrust [N], masses [kg];
+/// thrust samples are scaled by 2e4 N.
+const OUT_SCALE: [f64; 6] = [4e5, 20.0, 20.0, 2e4, 200.0, 40.0];
 
 const SAMPLE_TIMES: [f64; 3] = [1.0, 12.0, 30.0];
 
 impl SizedBurn {
-    /// The sized burn around relative inputs 1, on the schedule recorded there.
-    fn recorded(x0: Vec<f64>) -> Self {
-        let mut f = SizedBurn { steps: None, x0 };
+    /// The sized burn of `params` around relative inputs 1, on the schedule recorded there.
+    fn recorded(params: EngineParams, x0: Vec<f64>, after_depletion: &[f64]) -> Self {
+        let mut f = SizedBurn { params, steps: None, x0, after_depletion: after_depletion.to_vec() };
         let mut sched = StepSchedule::Record(Vec::new());
         f.run::<f64>(&vec![1.0; f.x0.len()], &mut sched).unwrap();
         if let StepSchedule::Record(log) = sched {
@@ -348,11 +291,27 @@ impl SizedBurn {
         let (_, opts) = p.sizing.unwrap();
         let xs: Vec<D> = x.iter().zip(&self.x0).map(|(v, x0)| *v * *x0).collect();
         let inp = SizingInputs::from_slice(&xs);
-        let (sized, h) = size_and_simulate(&p.params, table, &inp, &opts, sched)?;
+        let (sized, h) = size_and_simulate(&self.params, table, &inp, &opts, sched)?;
         let pa = inp.ambient_pressure;
-        let mut out = vec![h.total_impulse(pa), h.burn_time, h.liquid_depletion_time.unwrap(), h.peak_thrust(pa), sized.oxidiser_mass, sized.fuel_mass];
-        out.extend(SAMPLE_TIMES.iter().map(|&t| h.thrust(D::cst(t), pa)));
-        Ok(out.into_iter().zip(OUT_SCALE).map(|(v, s)| v / s).collect())
+        let t_dep = h.liquid_depletion_time.unwrap();
+        let out = [h.total_impulse(pa), h.burn_time, t_dep, h.peak_thrust(pa), sized.oxidiser_mass, sized.fuel_mass];
+        let mut out: Vec<D> = out.into_iter().zip(OUT_SCALE).map(|(v, s)| v / s).collect();
+        let times = SAMPLE_TIMES.iter().map(|&t| D::cst(t)).chain(self.after_depletion.iter().map(|&dt| t_dep + dt));
+        out.extend(times.map(|t| h.thrust(t, pa) / 2e4));
+        Ok(out)
+    }
+
+    /// Worst relative error of the duals against Richardson-extrapolated central differences,
+    /// (4 D(h) - D(2h))/3 (inputs relative), and where it is, with the plain check. Entries below 5e-2 (outputs O(1), inputs relative: an elasticity below 5 %) are
+    /// compared absolutely (e.g. d F(12 s)/d G_0, exactly zero because a circular port with
+    /// n = 0.5 gives a fuel flow independent of its radius).
+    fn derivative_error(&self, h: f64) -> (f64, (usize, usize), karman::ad::DerivativeCheck) {
+        let x = vec![1.0; self.x0.len()];
+        let c = check_derivatives(self, &x, h, 1e-3).unwrap();
+        let d2 = central_differences(self, &x, 2.0 * h).unwrap();
+        let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
+        let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
+        (worst, at, c)
     }
 }
 
@@ -388,23 +347,31 @@ fn worst_relative(a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>, floor:
 
 #[test]
 fn sizing_and_transient_derivatives_match_central_differences() {
+    // The Richardson reference at h = 3e-5 is accurate to O(h^4), and far enough above the
+    // map's round-off noise (~1e-12 relative, from the inner chamber and event solves) that
+    // the differences do not amplify it. Worst entry against the duals, by step (18 Dec
+    // 2026): h = 1e-6 1.1e-5, 3e-6 2.6e-6, 1e-5 1.2e-6, 3e-5 1.8e-7, 1e-4 2.4e-6 (truncation).
     let (p, _) = sounding();
-    let f = SizedBurn::recorded(p.sizing.unwrap().0.to_vec());
-    let x = vec![1.0; f.x0.len()];
-    // The reference is Richardson-extrapolated central differences, (4 D(h) - D(2h))/3, at
-    // h = 3e-5 (inputs relative): accurate to O(h^4), and far enough above the map's round-off
-    // noise (~1e-12 relative, from the inner chamber and event solves) that the differences do
-    // not amplify it. Worst entry against the duals, by step (18 Dec 2026): h = 1e-6 1.1e-5,
-    // 3e-6 2.6e-6, 1e-5 1.2e-6, 3e-5 1.8e-7, 1e-4 2.4e-6 (truncation).
-    let c = check_derivatives(&f, &x, 3e-5, 1e-3).unwrap();
-    let d2 = central_differences(&f, &x, 6e-5).unwrap();
-    let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
-    // Entries below 5e-2 (outputs O(1), inputs relative: an elasticity below 5 %) are compared
-    // absolutely (e.g. d F(12 s)/d G_0, exactly zero because a circular port with n = 0.5
-    // gives a fuel flow independent of its radius).
-    let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
+    let f = SizedBurn::recorded(p.params.clone(), p.sizing.unwrap().0.to_vec(), &[]);
+    let (worst, at, c) = f.derivative_error(1e-5);
     eprintln!("sizing + transient derivatives: max relative error {:.2e} at {:?} (plain central differences), {worst:.2e} at {at:?} (Richardson)", c.max_rel_error, c.worst);
     assert!(worst < 1e-5, "Richardson reference: {worst:.3e} at {at:?}; {c:?}");
+}
+
+/// The filling chamber's burn, with thrust samples 5, 20 and 200 ms after liquid depletion,
+/// where the emptying transient (~2-5e5 N/s) multiplies any error of the depletion time's
+/// derivative. That derivative is exact because the depletion event's slope is the liquid
+/// mass's exact rate (`Tank::liquid_mass_rate`), not a difference over a ~20 ms step (which
+/// put it off by up to 1.4e-5 s and these samples' derivatives by 2e-4). The samples sit at
+/// times relative to the event: the history's knots there move with it, while at a fixed time
+/// the differences would cross C1 knots of a steep transient (a reference good to ~1e-4 only).
+#[test]
+fn filling_chamber_derivatives_match_central_differences() {
+    let (p, _) = sounding();
+    let f = SizedBurn::recorded(filling_params(), p.sizing.unwrap().0.to_vec(), &[0.005, 0.02, 0.2]);
+    let (worst, at, c) = f.derivative_error(1e-5);
+    eprintln!("filling chamber derivatives: {worst:.2e} at {at:?} (Richardson), {:.2e} plain", c.max_rel_error);
+    assert!(worst < 1e-5, "{worst:.3e} at {at:?}: {c:?}");
 }
 
 #[test]
@@ -423,7 +390,7 @@ fn curves_are_smooth_up_to_liquid_depletion_and_the_map_at_optimiser_scales() {
     // The replayed sized burn is one smooth map at the scales an optimiser steps: central
     // differences at 1e-6 and 1e-4 (relative inputs) agree (a branch picked by rounding at
     // the dew line moved the burn end by a step before, a jump at any scale).
-    let f = SizedBurn::recorded(inp.to_vec());
+    let f = SizedBurn::recorded(p.params.clone(), inp.to_vec(), &[]);
     let x = vec![1.0; f.x0.len()];
     let (fine, coarse) = (central_differences(&f, &x, 1e-6).unwrap(), central_differences(&f, &x, 1e-4).unwrap());
     let (worst, _) = worst_relative(&fine, &coarse, 5e-2);

@@ -186,6 +186,37 @@ fn tank_rhs_agrees_with_energy_balance_and_flash() {
 }
 
 #[test]
+fn tank_liquid_mass_rate_is_the_depletion_events_slope() {
+    // Along the tank's own state rate, the exact rate equals a central difference of the
+    // event function (Eq. 2): mid-burn, supercharged, and just past depletion (the smooth
+    // extension the integrator locates the event on).
+    let tank = Tank { volume: 0.05, wall: Wall::Lumped { heat_capacity: 3000.0 } };
+    let full = tank.initial_state(290.0, 0.8, Some(5.5e6)).unwrap();
+    let t_dep = 270.0;
+    let dew_mass = tank.volume * saturation(t_dep).unwrap().vapour_density;
+    let past = TankState { n2o_mass: 0.98 * dew_mass, temperature: t_dep, wall_temperature: t_dep, ..full };
+    assert!(tank.liquid_depletion(&past).unwrap() < 0.0);
+    for (st, mid_burn) in [(full, true), (past, false)] {
+        let rate = tank.derivatives(TankPhase::Liquid, &st, 3.0).unwrap();
+        let along = |s: f64| {
+            let at = TankState {
+                n2o_mass: st.n2o_mass + s * rate.n2o_mass,
+                n2_mass: st.n2_mass + s * rate.n2_mass,
+                temperature: st.temperature + s * rate.temperature,
+                wall_temperature: st.wall_temperature + s * rate.wall_temperature,
+            };
+            tank.liquid_depletion(&at).unwrap()
+        };
+        let h = 1e-3;
+        let fd = (along(h) - along(-h)) / (2.0 * h);
+        let exact = tank.liquid_mass_rate(&st, &rate).unwrap();
+        assert!(rel(exact, fd) < 1e-8, "{exact} vs {fd} kg/s");
+        // mid-burn more liquid leaves than the outflow: some of it flashes to fill the ullage
+        assert!(!mid_burn || exact < -3.0, "{exact}");
+    }
+}
+
+#[test]
 fn tank_initial_state_and_supercharge() {
     let tank = tank20();
     let st = tank.initial_state(288.0, 0.85, None).unwrap();

@@ -474,7 +474,7 @@ impl<D: Scalar> EngineOde<'_, D> {
     fn point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
         if let Some((phase, ym, p)) = &*self.memo.borrow()
             && *phase == self.phase
-            && ym[..y.len()] == *y
+            && crate::scalar::identical_slices(&ym[..y.len()], y)
         {
             return Ok(*p);
         }
@@ -625,6 +625,18 @@ impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
     }
     fn event_direction(&self, k: usize) -> i8 {
         if k == 1 { 1 } else { -1 }
+    }
+    /// Exact slopes of the liquid-depletion and burnout events and, with the filling chamber
+    /// (p_c a state), of the chamber-pressure shut-off; the tank-pressure shut-off's slope
+    /// (and the quasi-steady p_c's) is left to the integrator's difference.
+    fn event_rate(&self, k: usize, _t: D, y: &[D], dy: &[D]) -> Option<f64> {
+        let val = |v: &[D]| TankState { n2o_mass: v[0].val(), n2_mass: v[1].val(), temperature: v[2].val(), wall_temperature: v[3].val() };
+        match k {
+            0 if self.phase == TankPhase::Liquid => self.tank.liquid_mass_rate(&val(y), &val(dy)).ok(),
+            1 => Some(dy[4].val()),
+            2 if self.filling.is_some() => Some(dy[6].val() / self.params.shutoff_chamber_pressure.max(1e5)),
+            _ => None,
+        }
     }
 }
 

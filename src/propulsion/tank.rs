@@ -211,6 +211,21 @@ impl Tank {
         Ok(self.properties_in(TankPhase::Liquid, state)?.liquid_mass)
     }
 
+    /// Rate of change of the liquid mass \[kg/s\] while the state changes at `rate`: Eq. 2
+    /// differentiated, `dm_l/dt = v_v/(v_v - v_l) dm/dt + dm_l/dT dT/dt`, the exact slope of
+    /// the liquid-depletion event (smoothly extended past depletion, as [`Tank::liquid_depletion`]).
+    pub fn liquid_mass_rate<D: Scalar>(&self, state: &TankState<D>, rate: &TankState<D>) -> Result<D, EvalError> {
+        let (s, ds) = saturation_with_slopes(state.temperature)?;
+        let (vl, vv) = (s.liquid_density.recip(), s.vapour_density.recip());
+        let (dvl, dvv) = (-ds.liquid_density * vl * vl, -ds.vapour_density * vv * vv);
+        let m = state.n2o_mass;
+        let dv = vv - vl;
+        // m_l = m - (V - m v_l) / (v_v - v_l)
+        let dml_dm = vv / dv;
+        let dml_dt = (m * dvl * dv + (-(m * vl) + self.volume) * (dvv - dvl)) / (dv * dv);
+        Ok(dml_dm * rate.n2o_mass + dml_dt * rate.temperature)
+    }
+
     /// Time derivative of the state with total mass flow `outflow` [kg/s] leaving in `phase`
     /// (Eqs. 6-9, 11). In the liquid phase the formulas extend smoothly past depletion, so an
     /// integrator can locate the event; in the vapour phase the contents are saturated (N2O is

@@ -219,8 +219,8 @@ impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
     /// (the same inputs give the same outputs: no approximation).
     pub fn force_state_cached(&self, t: D, y: &[D]) -> Result<ForceState<D>, EvalError> {
         if let Some((te, ye, fs)) = &*self.step_end.borrow()
-            && *te == t
-            && ye[..] == *y
+            && te.identical(&t)
+            && crate::scalar::identical_slices(ye, y)
         {
             return Ok(*fs);
         }
@@ -360,6 +360,14 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for FreeF
     fn event_direction(&self, _k: usize) -> i8 {
         -1
     }
+    /// Apogee and ground events are state components: their slopes are the rates.
+    fn event_rate(&self, k: usize, _t: D, _y: &[D], dy: &[D]) -> Option<f64> {
+        match k {
+            0 => Some(dy[5].val()),
+            1 => Some(dy[2].val()),
+            _ => None,
+        }
+    }
 }
 
 /// Rail-guided phase: one degree of freedom along the rail, attitude frozen, Eq. (7).
@@ -403,6 +411,10 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for Rail<
     }
     fn event_direction(&self, _k: usize) -> i8 {
         1
+    }
+    fn event_rate(&self, _k: usize, _t: D, _y: &[D], dy: &[D]) -> Option<f64> {
+        let d = self.direction;
+        Some(dy[0].val() * d[0] + dy[1].val() * d[1] + dy[2].val() * d[2])
     }
 }
 
@@ -451,5 +463,8 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for Desce
     }
     fn event_direction(&self, _k: usize) -> i8 {
         -1
+    }
+    fn event_rate(&self, _k: usize, _t: D, _y: &[D], dy: &[D]) -> Option<f64> {
+        Some(dy[2].val())
     }
 }

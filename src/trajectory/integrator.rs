@@ -34,6 +34,13 @@ pub trait OdeSystem<D: Scalar> {
     fn event_direction(&self, _k: usize) -> i8 {
         0
     }
+    /// Rate `dg_k/dt` (real part) of event `k` at `(t, y)` moving with state rate `dy`: the
+    /// slope of the Newton step that lifts the event (Eq. 5). `None` (the default): the
+    /// integrator differences `g_k` along the step's dense output instead, which loses digits
+    /// to round-off on short steps; systems give the exact slope where they can.
+    fn event_rate(&self, _k: usize, _t: D, _y: &[D], _dy: &[D]) -> Option<f64> {
+        None
+    }
 }
 
 /// Tolerances and limits of the integrator.
@@ -550,17 +557,23 @@ impl<D: Scalar> Dopri5<D> {
         let te = t + h * theta;
         let mut g = vec![D::zero(); self.g_old.len()];
         sys.events(te, &ye, &mut g);
-        // dg/dt along the dense output (real part), by a central difference in theta.
-        let dth = 1e-6;
-        let (tp, tm) = ((theta + dth).min(1.0), (theta - dth).max(0.0));
-        let mut yp = vec![D::zero(); n];
-        let mut gp = g.clone();
-        step.state_at(tp, &mut yp);
-        sys.events(t + h * tp, &yp, &mut gp);
-        let mut gm = g.clone();
-        step.state_at(tm, &mut yp);
-        sys.events(t + h * tm, &yp, &mut gm);
-        let gdot = (gp[kk].val() - gm[kk].val()) / (h.val() * (tp - tm));
+        let exact = sys.event_rate(kk, te, &ye, &rate);
+        let gdot = match exact {
+            Some(r) => r,
+            None => {
+                // dg/dt along the dense output (real part), by a central difference in theta.
+                let dth = 1e-6;
+                let (tp, tm) = ((theta + dth).min(1.0), (theta - dth).max(0.0));
+                let mut yp = vec![D::zero(); n];
+                let mut gp = g.clone();
+                step.state_at(tp, &mut yp);
+                sys.events(t + h * tp, &yp, &mut gp);
+                let mut gm = g.clone();
+                step.state_at(tm, &mut yp);
+                sys.events(t + h * tm, &yp, &mut gm);
+                (gp[kk].val() - gm[kk].val()) / (h.val() * (tp - tm))
+            }
+        };
         if !(gdot.abs() > 0.0) || !gdot.is_finite() {
             return Err(EvalError::unphysical("integrator", format!("event {kk} is tangent to the trajectory")));
         }
@@ -602,6 +615,9 @@ mod tests {
         }
         fn events(&self, _t: D, y: &[D], g: &mut [D]) {
             g[0] = y[0] - 0.5;
+        }
+        fn event_rate(&self, _k: usize, _t: D, _y: &[D], dy: &[D]) -> Option<f64> {
+            Some(dy[0].val())
         }
     }
 
