@@ -8,7 +8,7 @@ use karman::error::EvalError;
 use karman::propulsion::engine::{liquid_phase_time, simulate, ChamberModel, EngineDesign, EngineHistory, EngineParams};
 use karman::propulsion::problem::EngineProblem;
 use karman::propulsion::engine::BurnEnd;
-use karman::propulsion::grain::Port;
+use karman::propulsion::grain::{GrainGeometry, Port};
 use karman::propulsion::sizing::{size, size_and_simulate, PortSizing, SizingInputs, SizingOptions};
 use karman::thermo::PerformanceTable;
 use karman::trajectory::integrator::StepSchedule;
@@ -448,6 +448,66 @@ fn star_port_sizing_meets_its_targets_with_exact_derivatives() {
     assert!(c.max_rel_error < 1e-5, "{c:?}");
 }
 
+/// The sized 100-km engine with a cold tank (240 K, self-pressurised) and a throat 4x too wide:
+/// a low-pressure burn that ends in a fuel burnout before liquid depletion. Inputs: relative
+/// throat area, casing radius, tank temperature; outputs: burn time, impulse, fuel burnt,
+/// thrust at 10 s.
+struct ColdBurn {
+    design: EngineDesign<f64>,
+    steps: Vec<f64>,
+}
+
+impl ColdBurn {
+    fn design<D: Scalar>(&self, x: &[D]) -> EngineDesign<D> {
+        let (d, c) = (&self.design, D::cst);
+        let Port::Circular { radius } = d.grain.port else { unreachable!() };
+        EngineDesign {
+            tank_volume: c(d.tank_volume),
+            tank_diameter: c(d.tank_diameter),
+            fill_fraction: c(d.fill_fraction),
+            tank_temperature: x[2] * 240.0,
+            tank_pressure: None,
+            injector_area: c(d.injector_area),
+            throat_area: x[0] * (4.0 * d.throat_area),
+            expansion_ratio: c(d.expansion_ratio),
+            grain: GrainGeometry { port: Port::Circular { radius: c(radius) }, casing_radius: x[1] * d.grain.casing_radius, length: c(d.grain.length), contact_smoothing: d.grain.contact_smoothing },
+        }
+    }
+    fn run<D: Scalar>(&self, x: &[D], sched: &mut StepSchedule) -> Result<Vec<D>, EvalError> {
+        let h = simulate(&sounding().0.params, &sounding().1, &self.design(x), D::cst(1e5), sched)?;
+        assert_eq!(h.end, BurnEnd::FuelBurnout);
+        let fuel_burnt = h.fuel_mass(D::zero()) - h.fuel_mass(h.burn_time);
+        Ok(vec![h.burn_time / 30.0, h.vacuum_impulse / 5e5, fuel_burnt / 40.0, h.thrust(D::cst(10.0), D::cst(1e5)) / 2e4])
+    }
+}
+
+impl Function for ColdBurn {
+    type Error = EvalError;
+    fn n_inputs(&self) -> usize {
+        3
+    }
+    fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
+        self.run(x, &mut StepSchedule::Replay { steps: self.steps.clone(), next: 0 })
+    }
+}
+
+#[test]
+fn fuel_burnout_event_derivatives_match_central_differences() {
+    let mut f = ColdBurn { design: sized_design(), steps: Vec::new() };
+    let mut rec = StepSchedule::Record(Vec::new());
+    f.run::<f64>(&[1.0; 3], &mut rec).unwrap();
+    let StepSchedule::Record(steps) = rec else { unreachable!() };
+    f.steps = steps;
+    let c = check_derivatives(&f, &[1.0; 3], 1e-5, 1e-3).unwrap();
+    let d2 = central_differences(&f, &[1.0; 3], 2e-5).unwrap();
+    let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
+    let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
+    eprintln!("fuel burnout derivatives: {worst:.2e} at {at:?} (Richardson), {:.2e} plain", c.max_rel_error);
+    // the burn ends when the web reaches the casing: d t_b / d R_c > 0
+    assert!(c.dual[(0, 1)] > 0.0);
+    assert!(worst < 1e-5, "{worst:.3e} at {at:?}: {c:?}");
+}
+
 #[test]
 fn bad_engine_inputs_are_named_errors() {
     let (p, table) = sounding();
@@ -474,14 +534,26 @@ fn bad_engine_inputs_are_named_errors() {
     let mut d = sized.design;
     d.throat_area = -1e-3;
     assert!(simulate(&p.params, table, &d, 1e5, &mut StepSchedule::Adaptive).is_err());
-    // a cold tank (N2O at 240 K, 1.3 MPa, no supercharge) cannot hold the chamber inside the
-    // thermochemistry range: no ignition, a named error
+    // a cold tank (N2O at 200 K, 0.23 MPa, no supercharge) cannot feed the chamber above the
+    // thermochemistry's lowest pressure (0.3 MPa): no ignition, a named error. (At 240 K,
+    // 1.3 MPa, with a throat 4x too wide, the engine does burn, at ~0.58 MPa, to a fuel
+    // burnout at 32.8 s.)
+    let mut d = sized.design;
+    d.tank_temperature = 200.0;
+    d.tank_pressure = None;
+    let e = simulate(&p.params, table, &d, 1e5, &mut StepSchedule::Adaptive).map(|h| h.burn_time).map_err(|e| e.to_string());
+    assert!(e.as_ref().is_err_and(|e| e.contains("does not ignite")), "{e:?}");
+    // the same engine at 240 K with a throat 4x too wide burns at a low pressure to a fuel
+    // burnout: a burnout event located inside a step, not a failed step (the circular port's
+    // formulas extend past the casing, grain.md Eq. 2)
     let mut d = sized.design;
     d.tank_temperature = 240.0;
     d.tank_pressure = None;
     d.throat_area *= 4.0;
-    let e = simulate(&p.params, table, &d, 1e5, &mut StepSchedule::Adaptive);
-    assert!(e.is_err(), "{:?}", e.map(|h| h.burn_time));
+    let h = simulate(&p.params, table, &d, 1e5, &mut StepSchedule::Adaptive).unwrap();
+    assert!(h.end == BurnEnd::FuelBurnout && h.liquid_depletion_time.is_none(), "{:?}", h.end);
+    let t_b = h.burn_time;
+    assert!(h.fuel_mass(t_b).abs() < 1e-6 * h.fuel_mass(0.0), "fuel left {} kg", h.fuel_mass(t_b));
     // a throat 20x too small: the chamber would sit at the tank pressure, O/F far below the
     // table: a named error or a flagged burn, never a panic or NaN
     let mut d = sized.design;

@@ -523,6 +523,9 @@ fn circular_port_closed_form() {
     assert!(rel(s.port_area, std::f64::consts::PI * 0.04 * 0.04) < 1e-14);
     assert!(rel(s.burning_area, 2.0 * std::f64::consts::PI * 0.04) < 1e-14);
     assert!((g.burnout_web() - 0.05).abs() < 1e-15);
+    // past burnout the same formulas go on (the integrator's steps cross the event)
+    let past = g.burn(0.06).unwrap();
+    assert!(rel(past.burning_area, 2.0 * std::f64::consts::PI * 0.09) < 1e-14 && past.fuel_area < 0.0);
 }
 
 function!(StarFn, 4, |x| {

@@ -212,8 +212,11 @@ impl<D: Scalar> GrainGeometry<D> {
         let casing_area = rc * rc * PI;
         let (port_area, perimeter) = match self.port {
             Port::Circular { radius } => {
+                // Eq. 2, extended past burnout (r > R_c, negative fuel area): a trial step that
+                // crosses the burnout event stays on one smooth model, so the integrator
+                // locates the event instead of shrinking the step against a zero fuel flow.
                 let r = radius + web;
-                if r.val() >= rc.val() { (casing_area, D::zero()) } else { (r * r * PI, r * (2.0 * PI)) }
+                (r * r * PI, r * (2.0 * PI))
             }
             Port::Star { points, valley_radius, tip_radius } => {
                 let (p, a) = star_half_wedge(points, valley_radius, tip_radius, rc, web, self.contact_smoothing);
