@@ -361,7 +361,10 @@ impl StudyModel {
         r[R::ThrustToWeight as usize] = peak / (liftoff * g0);
         r[R::MaxMach as usize] = flight.max_mach.as_ref().ok_or_else(|| missing("Mach number"))?.value;
         r[R::MaxDynamicPressure as usize] = flight.max_dynamic_pressure.as_ref().ok_or_else(|| missing("dynamic pressure"))?.value;
-        r[R::BurnoutAltitude as usize] = flight.burnout.as_ref().ok_or_else(|| missing("burnout"))?.altitude;
+        // the apogee event ends the flight: one during the burn (a long tail-off whose thrust
+        // fell below the weight) leaves no burnout state
+        let apogee_while_burning = || EvalError::unphysical("flight", "apogee reached before engine burnout (the tail-off's thrust is below the weight)");
+        r[R::BurnoutAltitude as usize] = flight.burnout.as_ref().ok_or_else(apogee_while_burning)?.altitude;
         r[R::TankSupercharge as usize] = supercharge;
         for (i, v) in r.iter().enumerate() {
             if !v.is_finite_all() {
