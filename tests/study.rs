@@ -182,6 +182,29 @@ fn small_ga_is_deterministic_and_resumes_identically() {
     }
 }
 
+/// The report of a run folder: GA summary, failures by reason, and the comparison with the
+/// paper's Table 6 column of the study's propellants and with Nucleus, here with the paper's own
+/// 10 kg design added to a small GA's front (it flies, so the 10 kg column is filled).
+#[test]
+fn report_compares_the_10kg_design_with_table_6_and_nucleus() {
+    let out = tmp("report");
+    ga(&out, 2, false, None);
+    let mut front: DesignSet = read_json(&out.join("front.json")).unwrap();
+    let x = model().study.design("table4_10kg").unwrap().to_vec();
+    front.designs.push(karman::study::run::DesignRecord { x, responses: vec![], violation: 0.0, failure: None, rank: 0 });
+    std::fs::write(out.join("front.json"), serde_json::to_string(&front).unwrap()).unwrap();
+    let report = karman::study::report::write_report(problem(), &out).unwrap();
+    assert!(report.contains("## NSGA-II") && report.contains("Failed evaluations"), "{report}");
+    assert!(report.contains("## Comparison with the paper's Table 6 (paraffin/N2O) and Nammo's Nucleus"), "{report}");
+    let row = report.lines().find(|l| l.starts_with("| propellant mass [kg] |")).unwrap();
+    assert!(row.contains("| 240.11 |"), "{row}");
+    let row = report.lines().find(|l| l.starts_with("| lift-off mass [kg] |")).unwrap();
+    assert!(row.contains("| 396.42 |") && row.ends_with("| 815.00 |"), "{row}");
+    assert!(report.contains("the paper's Table 6: 3.70 kg/kg") || !report.contains("Front slope"), "{report}");
+    assert!(out.join("report.md").exists() && out.join("pareto.svg").exists());
+    let _ = std::fs::remove_dir_all(out);
+}
+
 /// The anchored refinement of a GA design: feasible to 1e-6, no worse than its seed, the apogee
 /// constraint active at 100 km, and far less propellant at the same payload.
 #[test]

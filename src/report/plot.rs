@@ -33,6 +33,11 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series:
         y0 = y0.min(y);
         y1 = y1.max(y);
     }
+    // no finite point (an empty front): unit axes, not an infinite range, on which the
+    // axis key points of plotters never terminate
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
     if !(x0 < x1) {
         x1 = x0 + 1.0;
     }
@@ -81,4 +86,23 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series:
         root.present().map_err(|e| err(&e))?;
     }
     super::write_atomic(path, svg.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn degenerate_series_still_give_a_plot() {
+        let dir = std::env::temp_dir().join(format!("karman-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cases: [Vec<(f64, f64)>; 4] = [vec![], vec![(f64::NAN, 1.0), (2.0, f64::INFINITY)], vec![(3.0, 4.0)], vec![(1.0, 2.0), (1.0, 2.0)]];
+        for (i, points) in cases.into_iter().enumerate() {
+            let path = dir.join(format!("{i}.svg"));
+            let series = [Series { label: "front", points, markers: true }, Series { label: "refined", points: vec![], markers: false }];
+            line_plot(&path, "degenerate", "x", "y", &series).unwrap();
+            assert!(std::fs::read_to_string(&path).unwrap().starts_with("<svg"));
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -12,9 +12,44 @@ use crate::report::write_atomic;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The paper's Table 6, paraffin/N2O, 10 kg column: (response, value).
-pub const PAPER_TABLE6_10KG: [(R, f64); 6] =
-    [(R::Length, 9.84), (R::DryMass, 156.31), (R::PropellantMass, 240.11), (R::LiftoffMass, 396.42), (R::PeakThrust, 23210.0), (R::BurnTime, 35.19)];
+/// A column of the paper's Table 6: length [m], body diameter [m], vehicle (dry) mass,
+/// propellant mass, lift-off mass [kg], peak thrust [N], total burn time [s].
+pub type Table6Column = [f64; 7];
+
+/// The paper's Table 6, paraffin/N2O, 10 and 25 kg payload.
+pub const PAPER_TABLE6_PARAFFIN: [(f64, Table6Column); 2] =
+    [(10.0, [9.84, 0.29, 156.31, 240.11, 396.42, 23210.0, 35.19]), (25.0, [11.80, 0.29, 201.89, 295.59, 497.48, 27070.0, 35.16])];
+
+/// The paper's Table 6, HTPB/N2O (its 5-point star study), 10 and 25 kg payload.
+pub const PAPER_TABLE6_HTPB: [(f64, Table6Column); 2] =
+    [(10.0, [9.77, 0.29, 128.00, 216.19, 344.19, 20030.0, 37.65]), (25.0, [11.61, 0.29, 168.91, 271.92, 440.82, 21310.0, 40.61])];
+
+/// Nammo's Nucleus (H2O2/HTPB, 62 kg payload, 107 km in 2018), the paper's Table 6 reference:
+/// length, diameter, lift-off mass, peak thrust, burn time (> 39 s).
+pub const NUCLEUS: (f64, f64, f64, f64, f64) = (9.051, 0.36, 815.0, 30000.0, 39.0);
+
+/// Table 6's rows: label and the karman value from (variables, responses).
+const TABLE6_ROWS: [(&str, fn(&[f64], &[f64]) -> f64); 7] = [
+    ("length [m]", |_, r| r[R::Length as usize]),
+    ("body diameter [m]", |x, _| x[6]),
+    ("vehicle (dry) mass [kg]", |_, r| r[R::DryMass as usize]),
+    ("propellant mass [kg]", |_, r| r[R::PropellantMass as usize]),
+    ("lift-off mass [kg]", |_, r| r[R::LiftoffMass as usize]),
+    ("peak thrust [kN]", |_, r| r[R::PeakThrust as usize] / 1e3),
+    ("total burn time [s]", |_, r| r[R::BurnTime as usize]),
+];
+
+/// The paper's Table 6 columns for the study's fuel, and their label.
+fn paper_columns(fuel: &str) -> Option<(&'static str, [(f64, Table6Column); 2])> {
+    let f = fuel.to_ascii_lowercase();
+    if f.contains("htpb") {
+        Some(("HTPB/N2O, the paper's 5-point star", PAPER_TABLE6_HTPB))
+    } else if f.contains("paraffin") || f.contains("sasol") {
+        Some(("paraffin/N2O", PAPER_TABLE6_PARAFFIN))
+    } else {
+        None
+    }
+}
 
 fn design_column(model: &StudyModel, x: &[f64]) -> Option<Vec<f64>> {
     model.evaluate::<f64>(x).ok().map(|e| e.responses)
@@ -132,43 +167,77 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         _ => ga_x.clone(),
     };
     let sel = selected(model, &pool);
-    if let Some((_, _, r)) = sel.iter().find(|t| t.0 == 10.0) {
-        let _ = writeln!(s, "\n## Comparison with the paper's Table 6 (paraffin/N2O, 10 kg)\n\n| quantity | karman | paper | difference |\n|---|---:|---:|---:|");
-        for (q, v) in PAPER_TABLE6_10KG {
-            let k = r[q as usize];
-            let _ = writeln!(s, "| {} [{}] | {k:.2} | {v:.2} | {:+.1} % |", RESPONSES[q as usize].name, RESPONSES[q as usize].unit, (k - v) / v * 100.0);
-        }
-        let _ = writeln!(s, "| diameter [m] | {:.3} | 0.29 | {:+.1} % |", sel.iter().find(|t| t.0 == 10.0).map(|t| t.1[6]).unwrap_or(f64::NAN), (sel.iter().find(|t| t.0 == 10.0).map(|t| t.1[6]).unwrap_or(f64::NAN) - 0.29) / 0.29 * 100.0);
-        let _ = writeln!(
-            s,
-            "\n{}",
-            if refined_pool {
-                "karman's design is the epsilon-constraint SQP optimum at this payload; the paper's are NSGA-II front points, and the gradient refinement finds lighter designs than a GA front at equal payload (section Refinement)."
+    let fuel = &model.study.engine.propellants.1;
+    match paper_columns(fuel) {
+        Some((label, columns)) => {
+            let _ = writeln!(s, "\n## Comparison with the paper's Table 6 ({label}) and Nammo's Nucleus\n");
+            let found: Vec<_> = columns.iter().filter_map(|(m, col)| sel.iter().find(|t| t.0 == *m).map(|t| (*m, col, t))).collect();
+            if found.is_empty() {
+                let _ = writeln!(s, "No design within 1.5 kg of 10 or 25 kg payload for the comparison.");
             } else {
-                "karman's design is a GA front point."
+                let mut head = String::from("| quantity |");
+                let mut rule = String::from("|---|");
+                for (m, _, _) in &found {
+                    let _ = write!(head, " karman {m:.0} kg | paper {m:.0} kg | difference |");
+                    rule.push_str("---:|---:|---:|");
+                }
+                let _ = writeln!(s, "{head} Nucleus (62 kg) |\n{rule}---:|");
+                let nucleus = [Some(NUCLEUS.0), Some(NUCLEUS.1), None, None, Some(NUCLEUS.2), Some(NUCLEUS.3 / 1e3), Some(NUCLEUS.4)];
+                for (i, (name, get)) in TABLE6_ROWS.iter().enumerate() {
+                    let mut row = format!("| {name} |");
+                    for (_, col, (_, x, r)) in &found {
+                        let (k, v) = (get(x, r), if i == 5 { col[i] / 1e3 } else { col[i] });
+                        let _ = write!(row, " {k:.2} | {v:.2} | {:+.1} % |", (k - v) / v * 100.0);
+                    }
+                    let n = nucleus[i].map_or("-".to_string(), |v| if i == 6 { format!("> {v:.0}") } else { format!("{v:.2}") });
+                    let _ = writeln!(s, "{row} {n} |");
+                }
             }
-        );
-        // the front's slope against the paper's (Table 6: 10 and 25 kg)
-        let pts: Vec<(f64, f64)> = sel.iter().map(|t| (t.2[R::Payload as usize], t.2[R::PropellantMass as usize])).collect();
-        if pts.len() >= 2 {
-            let n = pts.len() as f64;
-            let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-            let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-            let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
-            let _ = writeln!(s, "\nFront slope: {slope:.2} kg of propellant per kg of payload over {} designs; the paper's Table 6: {:.2} kg/kg between 10 and 25 kg.", pts.len(), (295.59 - 240.11) / 15.0);
-        }
-        if let Ok(x4) = model.study.design("table4_10kg")
-            && let Ok(e) = model.evaluate::<f64>(x4)
-        {
             let _ = writeln!(
                 s,
-                "\nThe paper's own 10 kg design (Table 4, `table4_10kg`) flies to {:.1} km in karman with a minimum static margin of {:.2} cal (a constraint of 1.5): karman's static margin uses the Mach- and Reynolds-dependent build-up CP over the stability window (docs/models/flight.md Eq. 7b), the paper's RocketPy margin the Mach-0 CP, and karman's masses, drag and engine differ as its model docs state; the optimum moves accordingly.",
-                e.responses[R::Apogee as usize] / 1e3,
-                e.responses[R::StaticMarginMin as usize]
+                "\n{}",
+                if refined_pool {
+                    "karman's designs are the epsilon-constraint SQP optima at these payloads; the paper's are NSGA-II front points, and the gradient refinement finds lighter designs than a GA front at equal payload (section Refinement). Nucleus carries 62 kg on H2O2/HTPB: a scale reference, not a like-for-like design."
+                } else {
+                    "karman's designs are GA front points. Nucleus carries 62 kg on H2O2/HTPB: a scale reference, not a like-for-like design."
+                }
             );
+            // the front's slope against the paper's (Table 6: 10 and 25 kg)
+            let pts: Vec<(f64, f64)> = sel.iter().map(|t| (t.2[R::Payload as usize], t.2[R::PropellantMass as usize])).collect();
+            if pts.len() >= 2 {
+                let n = pts.len() as f64;
+                let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+                let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+                let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
+                let paper = (columns[1].1[3] - columns[0].1[3]) / (columns[1].0 - columns[0].0);
+                let _ = writeln!(s, "\nFront slope: {slope:.2} kg of propellant per kg of payload over {} designs; the paper's Table 6: {paper:.2} kg/kg between 10 and 25 kg.", pts.len());
+            }
+            if fuel.to_ascii_lowercase().contains("htpb")
+                && model.study.fixed.port_sizing() == crate::propulsion::sizing::PortSizing::Circular
+                && let Some((_, x, r)) = sel.iter().find(|t| t.0 == 10.0)
+            {
+                let (length, diameter) = (r[R::Length as usize], x[6]);
+                let lower = spec.variables[6].lower;
+                let _ = writeln!(
+                    s,
+                    "\nThe paper's circular-port HTPB study fails to reach 12 kg; it attributes this to the long grain's chamber volume limiting the pressure build-up. In karman the chamber pressure is the flow balance of injector, regression and nozzle (docs/models/chamber.md Eq. 8; with the filling chamber, engine.md Eq. 12, a larger free volume only lengthens the ~10-30 ms filling time, it does not lower the balance), so HTPB's slow regression makes a long, thin grain that fits a slim airframe instead of failing. None of the paper's constraints (Eqs. 9-15) limits length, slenderness or bending, and the optimiser takes it: the 10 kg design is {length:.2} m long at a {diameter:.3} m body diameter (lower bound {lower:.3} m), a length/diameter ratio of {:.0}. A slenderness or bending-load constraint would be needed to reproduce the paper's finding.",
+                    length / diameter
+                );
+            }
+            if let Ok(x4) = model.study.design("table4_10kg")
+                && let Ok(e) = model.evaluate::<f64>(x4)
+            {
+                let _ = writeln!(
+                    s,
+                    "\nThe paper's own 10 kg design (Table 4, `table4_10kg`) flies to {:.1} km in karman with a minimum static margin of {:.2} cal (a constraint of 1.5): karman's static margin uses the Mach- and Reynolds-dependent build-up CP over the stability window (docs/models/flight.md Eq. 7b), the paper's RocketPy margin the Mach-0 CP, and karman's masses, drag and engine differ as its model docs state; the optimum moves accordingly.",
+                    e.responses[R::Apogee as usize] / 1e3,
+                    e.responses[R::StaticMarginMin as usize]
+                );
+            }
         }
-    } else {
-        let _ = writeln!(s, "\nNo design within 1.5 kg of 10 kg payload for the Table 6 comparison.");
+        None => {
+            let _ = writeln!(s, "\nThe paper's Table 6 has no column for fuel `{fuel}`.");
+        }
     }
     let _ = writeln!(s, "\nObjectives: {}; constraints: {}.", spec.objectives.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "), spec.constraints.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", "));
     line_plot(&run.join("pareto.svg"), &format!("{}: Pareto front", manifest.study), "payload [kg]", "propellant [kg]", &series)?;
