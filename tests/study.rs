@@ -39,7 +39,7 @@ fn study_files_load() {
     }
     // a star that is not re-entrant, or a valley ratio without a star, is refused by key
     let star = std::fs::read_to_string(repo("problems/sounding-100km-htpb-star.toml")).unwrap();
-    let e = error_of(&star.replace("star_points = 5", "star_points = 5\nstar_valley_ratio = 0.9"));
+    let e = error_of(&star.replace("star_valley_ratio = 0.8", "star_valley_ratio = 0.9"));
     assert!(e.contains("fixed.star_valley_ratio") && e.contains("0.809"), "{e}");
     let e = error_of(&paraffin_text().replace("[fixed]", "[fixed]\nstar_valley_ratio = 0.5"));
     assert!(e.contains("fixed.star_valley_ratio") && e.contains("only for port"), "{e}");
