@@ -5,7 +5,7 @@
 //! any time. Equations: `docs/models/engine.md`.
 
 use super::chamber::{Chamber, ChamberInputs, ChamberProps, ChamberState, ChamberThermo, UNIVERSAL_GAS_CONSTANT};
-use super::grain::{GrainGeometry, RegressionLaw};
+use super::grain::{GrainGeometry, PortState, RegressionLaw};
 use super::injector::{Injector, InjectorModel, Upstream};
 use super::nozzle::Nozzle;
 use super::tank::{Tank, TankEvaluation, TankPhase, TankState, Wall};
@@ -469,6 +469,11 @@ impl<D: Scalar> EngineOde<'_, D> {
         TankState { n2o_mass: y[0], n2_mass: y[1], temperature: y[2], wall_temperature: y[3] }
     }
 
+    /// Scale of the pressure shut-off events (2, 3) \[Pa\].
+    fn shutoff_scale(&self) -> f64 {
+        self.params.shutoff_chamber_pressure.max(1e5)
+    }
+
     /// The operating point at state `y` (kept for the next call at the same state and phase:
     /// the same inputs give the same point).
     fn point(&self, y: &[D]) -> Result<Point<D>, EvalError> {
@@ -536,7 +541,7 @@ impl<D: Scalar> EngineOde<'_, D> {
                 let inputs = ChamberInputs {
                     oxidiser_flow: mox,
                     fuel_flow: mf,
-                    volume: port.port_area * d.grain.length + free_volume,
+                    volume: chamber_gas_volume(&port, d.grain.length, free_volume),
                     volume_rate: port.burning_area * rate,
                     ambient_pressure: self.ambient,
                     throat_area: d.throat_area,
@@ -606,7 +611,7 @@ impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
         4
     }
     fn events(&self, _t: D, y: &[D], g: &mut [D]) {
-        let scale = self.params.shutoff_chamber_pressure.max(1e5);
+        let scale = self.shutoff_scale();
         match self.point(y) {
             Ok(p) => {
                 g[0] = if self.phase == TankPhase::Liquid { p.liquid_mass } else { D::one() };
@@ -630,14 +635,18 @@ impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
     /// (p_c a state), of the chamber-pressure shut-off; the tank-pressure shut-off's slope
     /// (and the quasi-steady p_c's) is left to the integrator's difference.
     fn event_rate(&self, k: usize, _t: D, y: &[D], dy: &[D]) -> Option<f64> {
-        let val = |v: &[D]| TankState { n2o_mass: v[0].val(), n2_mass: v[1].val(), temperature: v[2].val(), wall_temperature: v[3].val() };
         match k {
-            0 if self.phase == TankPhase::Liquid => self.tank.liquid_mass_rate(&val(y), &val(dy)).ok(),
+            0 if self.phase == TankPhase::Liquid => self.tank.liquid_mass_rate(&Self::tank_state(y), &Self::tank_state(dy)).ok().map(|r| r.val()),
             1 => Some(dy[4].val()),
-            2 if self.filling.is_some() => Some(dy[6].val() / self.params.shutoff_chamber_pressure.max(1e5)),
+            2 if self.filling.is_some() => Some(dy[6].val() / self.shutoff_scale()),
             _ => None,
         }
     }
+}
+
+/// The filling chamber's gas volume (Eq. 12): the port plus the free volume \[m^3\].
+fn chamber_gas_volume<D: Scalar>(port: &PortState<D>, grain_length: D, free_volume: f64) -> D {
+    port.port_area * grain_length + free_volume
 }
 
 /// Whether `e` is the thermochemistry table's O/F range being left.
@@ -801,7 +810,7 @@ fn burn<D: Scalar>(
         let pt = ode.point(&y)?;
         let (pc, of) = (pt.out[PC], pt.out[OF]);
         let props = thermo.props(pc, of)?;
-        let volume = design.grain.burn(D::zero())?.port_area * design.grain.length + free_volume;
+        let volume = chamber_gas_volume(&design.grain.burn(D::zero())?, design.grain.length, free_volume);
         let gas = pc * volume * props.molar_mass / (props.t_chamber * UNIVERSAL_GAS_CONSTANT);
         let c = params.chamber.initial_state(pc, gas, of);
         y.extend([c.pressure, c.oxidiser_mass, c.fuel_mass]);

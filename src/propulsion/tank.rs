@@ -217,13 +217,10 @@ impl Tank {
     pub fn liquid_mass_rate<D: Scalar>(&self, state: &TankState<D>, rate: &TankState<D>) -> Result<D, EvalError> {
         let (s, ds) = saturation_with_slopes(state.temperature)?;
         let (vl, vv) = (s.liquid_density.recip(), s.vapour_density.recip());
-        let (dvl, dvv) = (-ds.liquid_density * vl * vl, -ds.vapour_density * vv * vv);
         let m = state.n2o_mass;
-        let dv = vv - vl;
-        // m_l = m - (V - m v_l) / (v_v - v_l)
-        let dml_dm = vv / dv;
-        let dml_dt = (m * dvl * dv + (-(m * vl) + self.volume) * (dvv - dvl)) / (dv * dv);
-        Ok(dml_dm * rate.n2o_mass + dml_dt * rate.temperature)
+        // m_l = (1 - x) m: dm_l/dm|_T = v_v/(v_v - v_l), dm_l/dT|_m = -m dx/dT (Eq. 6)
+        let dx_dt = quality_temperature_slope(&s, &ds, m.recip() * self.volume);
+        Ok(vv / (vv - vl) * rate.n2o_mass - m * dx_dt * rate.temperature)
     }
 
     /// Time derivative of the state with total mass flow `outflow` [kg/s] leaving in `phase`
@@ -255,14 +252,13 @@ impl Tank {
             }
             _ => {
                 let (vl, vv) = (s.liquid_density.recip(), s.vapour_density.recip());
-                let (dvl, dvv) = (-ds.liquid_density * vl * vl, -ds.vapour_density * vv * vv);
                 let (ul, uv) = (s.liquid_internal_energy, s.vapour_internal_energy);
                 let x = p.quality;
                 let vm = m.recip() * self.volume;
                 // Eq. 6: partial derivatives of U_N2O(m, T) (in the liquid phase also past
                 // depletion, a smooth extension for event location)
                 let du_dm = ul + x * (uv - ul) - (uv - ul) * vm / (vv - vl);
-                let dx_dt = (-dvl * (vv - vl) - (vm - vl) * (dvv - dvl)) / ((vv - vl) * (vv - vl));
+                let dx_dt = quality_temperature_slope(s, &ds, vm);
                 let du_dt = ((-x + 1.0) * ds.liquid_internal_energy + x * ds.vapour_internal_energy + (uv - ul) * dx_dt) * m;
                 match phase {
                     TankPhase::Liquid => (du_dm, du_dt, outflow, D::zero(), s.liquid_enthalpy + (p.pressure - s.pressure) * vl),
@@ -291,4 +287,12 @@ impl Tank {
         };
         Ok(TankState { n2o_mass: -mdot_n2o, n2_mass: -mdot_n2, temperature: dt, wall_temperature: dtw })
     }
+}
+
+/// dx/dT of the quality at fixed N2O mass (Eq. 6), from the saturated specific volumes and
+/// their slopes at the mean specific volume `vm` = V/m.
+fn quality_temperature_slope<D: Scalar>(s: &Saturation<D>, ds: &Saturation<D>, vm: D) -> D {
+    let (vl, vv) = (s.liquid_density.recip(), s.vapour_density.recip());
+    let (dvl, dvv) = (-ds.liquid_density * vl * vl, -ds.vapour_density * vv * vv);
+    (-dvl * (vv - vl) - (vm - vl) * (dvv - dvl)) / ((vv - vl) * (vv - vl))
 }

@@ -557,8 +557,7 @@ impl<D: Scalar> Dopri5<D> {
         let te = t + h * theta;
         let mut g = vec![D::zero(); self.g_old.len()];
         sys.events(te, &ye, &mut g);
-        let exact = sys.event_rate(kk, te, &ye, &rate);
-        let gdot = match exact {
+        let gdot = match sys.event_rate(kk, te, &ye, &rate) {
             Some(r) => r,
             None => {
                 // dg/dt along the dense output (real part), by a central difference in theta.
