@@ -12,21 +12,22 @@ use crate::report::write_atomic;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// A column of the paper's Table 6: length [m], body diameter [m], vehicle (dry) mass,
-/// propellant mass, lift-off mass [kg], peak thrust [N], total burn time [s].
+/// A column of the paper's Table 6, in [`TABLE6_ROWS`] order: length [m], body diameter [m],
+/// vehicle (dry) mass, propellant mass, lift-off mass [kg], peak thrust [kN], total burn time [s].
 pub type Table6Column = [f64; 7];
 
 /// The paper's Table 6, paraffin/N2O, 10 and 25 kg payload.
 pub const PAPER_TABLE6_PARAFFIN: [(f64, Table6Column); 2] =
-    [(10.0, [9.84, 0.29, 156.31, 240.11, 396.42, 23210.0, 35.19]), (25.0, [11.80, 0.29, 201.89, 295.59, 497.48, 27070.0, 35.16])];
+    [(10.0, [9.84, 0.29, 156.31, 240.11, 396.42, 23.21, 35.19]), (25.0, [11.80, 0.29, 201.89, 295.59, 497.48, 27.07, 35.16])];
 
 /// The paper's Table 6, HTPB/N2O (its 5-point star study), 10 and 25 kg payload.
 pub const PAPER_TABLE6_HTPB: [(f64, Table6Column); 2] =
-    [(10.0, [9.77, 0.29, 128.00, 216.19, 344.19, 20030.0, 37.65]), (25.0, [11.61, 0.29, 168.91, 271.92, 440.82, 21310.0, 40.61])];
+    [(10.0, [9.77, 0.29, 128.00, 216.19, 344.19, 20.03, 37.65]), (25.0, [11.61, 0.29, 168.91, 271.92, 440.82, 21.31, 40.61])];
 
-/// Nammo's Nucleus (H2O2/HTPB, 62 kg payload, 107 km in 2018), the paper's Table 6 reference:
-/// length, diameter, lift-off mass, peak thrust, burn time (> 39 s).
-pub const NUCLEUS: (f64, f64, f64, f64, f64) = (9.051, 0.36, 815.0, 30000.0, 39.0);
+/// Nammo's Nucleus (H2O2/HTPB, 62 kg payload, 107 km in 2018), the paper's Table 6 reference
+/// column as printed there, in [`TABLE6_ROWS`] order (its masses other than lift-off are not
+/// published).
+pub const NUCLEUS: [&str; 7] = ["9.05", "0.36", "-", "-", "815.00", "30.00", "> 39"];
 
 /// Table 6's rows: label and the karman value from (variables, responses).
 const TABLE6_ROWS: [(&str, fn(&[f64], &[f64]) -> f64); 7] = [
@@ -39,15 +40,38 @@ const TABLE6_ROWS: [(&str, fn(&[f64], &[f64]) -> f64); 7] = [
     ("total burn time [s]", |_, r| r[R::BurnTime as usize]),
 ];
 
-/// The paper's Table 6 columns for the study's fuel, and their label.
-fn paper_columns(fuel: &str) -> Option<(&'static str, [(f64, Table6Column); 2])> {
-    let f = fuel.to_ascii_lowercase();
-    if f.contains("htpb") {
-        Some(("HTPB/N2O, the paper's 5-point star", PAPER_TABLE6_HTPB))
-    } else if f.contains("paraffin") || f.contains("sasol") {
-        Some(("paraffin/N2O", PAPER_TABLE6_PARAFFIN))
-    } else {
-        None
+/// The fuels of the paper's Table 6 columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PaperFuel {
+    Paraffin,
+    Htpb,
+}
+
+impl PaperFuel {
+    /// The Table 6 fuel a study's fuel name belongs to.
+    fn of(fuel: &str) -> Option<Self> {
+        let f = fuel.to_ascii_lowercase();
+        if f.contains("htpb") {
+            Some(PaperFuel::Htpb)
+        } else if f.contains("paraffin") || f.contains("sasol") {
+            Some(PaperFuel::Paraffin)
+        } else {
+            None
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            PaperFuel::Paraffin => "paraffin/N2O",
+            PaperFuel::Htpb => "HTPB/N2O, the paper's 5-point star",
+        }
+    }
+
+    fn columns(self) -> [(f64, Table6Column); 2] {
+        match self {
+            PaperFuel::Paraffin => PAPER_TABLE6_PARAFFIN,
+            PaperFuel::Htpb => PAPER_TABLE6_HTPB,
+        }
     }
 }
 
@@ -168,9 +192,10 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
     };
     let sel = selected(model, &pool);
     let fuel = &model.study.engine.propellants.1;
-    match paper_columns(fuel) {
-        Some((label, columns)) => {
-            let _ = writeln!(s, "\n## Comparison with the paper's Table 6 ({label}) and Nammo's Nucleus\n");
+    match PaperFuel::of(fuel) {
+        Some(paper_fuel) => {
+            let columns = paper_fuel.columns();
+            let _ = writeln!(s, "\n## Comparison with the paper's Table 6 ({}) and Nammo's Nucleus\n", paper_fuel.label());
             let found: Vec<_> = columns.iter().filter_map(|(m, col)| sel.iter().find(|t| t.0 == *m).map(|t| (*m, col, t))).collect();
             if found.is_empty() {
                 let _ = writeln!(s, "No design within 1.5 kg of 10 or 25 kg payload for the comparison.");
@@ -182,15 +207,13 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                     rule.push_str("---:|---:|---:|");
                 }
                 let _ = writeln!(s, "{head} Nucleus (62 kg) |\n{rule}---:|");
-                let nucleus = [Some(NUCLEUS.0), Some(NUCLEUS.1), None, None, Some(NUCLEUS.2), Some(NUCLEUS.3 / 1e3), Some(NUCLEUS.4)];
                 for (i, (name, get)) in TABLE6_ROWS.iter().enumerate() {
                     let mut row = format!("| {name} |");
                     for (_, col, (_, x, r)) in &found {
-                        let (k, v) = (get(x, r), if i == 5 { col[i] / 1e3 } else { col[i] });
+                        let (k, v) = (get(x, r), col[i]);
                         let _ = write!(row, " {k:.2} | {v:.2} | {:+.1} % |", (k - v) / v * 100.0);
                     }
-                    let n = nucleus[i].map_or("-".to_string(), |v| if i == 6 { format!("> {v:.0}") } else { format!("{v:.2}") });
-                    let _ = writeln!(s, "{row} {n} |");
+                    let _ = writeln!(s, "{row} {} |", NUCLEUS[i]);
                 }
             }
             let _ = writeln!(
@@ -212,7 +235,7 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                 let paper = (columns[1].1[3] - columns[0].1[3]) / (columns[1].0 - columns[0].0);
                 let _ = writeln!(s, "\nFront slope: {slope:.2} kg of propellant per kg of payload over {} designs; the paper's Table 6: {paper:.2} kg/kg between 10 and 25 kg.", pts.len());
             }
-            if fuel.to_ascii_lowercase().contains("htpb")
+            if paper_fuel == PaperFuel::Htpb
                 && model.study.fixed.port_sizing() == crate::propulsion::sizing::PortSizing::Circular
                 && let Some((_, x, r)) = sel.iter().find(|t| t.0 == 10.0)
             {
