@@ -29,8 +29,11 @@ pub const PAPER_TABLE6_HTPB: [(f64, Table6Column); 2] =
 /// published).
 pub const NUCLEUS: [&str; 7] = ["9.05", "0.36", "-", "-", "815.00", "30.00", "> 39"];
 
-/// Table 6's rows: label and the karman value from (variables, responses).
-const TABLE6_ROWS: [(&str, fn(&[f64], &[f64]) -> f64); 7] = [
+/// A Table 6 row: label and the karman value from (variables, responses).
+type Table6Row = (&'static str, fn(&[f64], &[f64]) -> f64);
+
+/// Table 6's rows.
+const TABLE6_ROWS: [Table6Row; 7] = [
     ("length [m]", |_, r| r[R::Length as usize]),
     ("body diameter [m]", |x, _| x[6]),
     ("vehicle (dry) mass [kg]", |_, r| r[R::DryMass as usize]),
