@@ -301,18 +301,23 @@ impl SizedBurn {
         Ok(out)
     }
 
-    /// Worst relative error of the duals against Richardson-extrapolated central differences,
-    /// (4 D(h) - D(2h))/3 (inputs relative), and where it is, with the plain check. Entries below 5e-2 (outputs O(1), inputs relative: an elasticity below 5 %) are
-    /// compared absolutely (e.g. d F(12 s)/d G_0, exactly zero because a circular port with
-    /// n = 0.5 gives a fuel flow independent of its radius).
+    /// [`richardson_error`] at relative inputs 1.
     fn derivative_error(&self, h: f64) -> (f64, (usize, usize), karman::ad::DerivativeCheck) {
-        let x = vec![1.0; self.x0.len()];
-        let c = check_derivatives(self, &x, h, 1e-3).unwrap();
-        let d2 = central_differences(self, &x, 2.0 * h).unwrap();
-        let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
-        let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
-        (worst, at, c)
+        richardson_error(self, &vec![1.0; self.x0.len()], h)
     }
+}
+
+/// Worst relative error of the duals of `f` at `x` against Richardson-extrapolated central
+/// differences, (4 D(h) - D(2h))/3 (inputs relative), and where it is, with the plain check.
+/// Entries below 5e-2 (outputs O(1), inputs relative: an elasticity below 5 %) are compared
+/// absolutely (e.g. d F(12 s)/d G_0, exactly zero because a circular port with n = 0.5 gives
+/// a fuel flow independent of its radius).
+fn richardson_error<F: Function<Error = EvalError>>(f: &F, x: &[f64], h: f64) -> (f64, (usize, usize), karman::ad::DerivativeCheck) {
+    let c = check_derivatives(f, x, h, 1e-3).unwrap();
+    let d2 = central_differences(f, x, 2.0 * h).unwrap();
+    let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
+    let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
+    (worst, at, c)
 }
 
 impl Function for SizedBurn {
@@ -498,10 +503,7 @@ fn fuel_burnout_event_derivatives_match_central_differences() {
     f.run::<f64>(&[1.0; 3], &mut rec).unwrap();
     let StepSchedule::Record(steps) = rec else { unreachable!() };
     f.steps = steps;
-    let c = check_derivatives(&f, &[1.0; 3], 1e-5, 1e-3).unwrap();
-    let d2 = central_differences(&f, &[1.0; 3], 2e-5).unwrap();
-    let rich = (&c.finite_difference * 4.0 - d2) / 3.0;
-    let (worst, at) = worst_relative(&c.dual, &rich, 5e-2);
+    let (worst, at, c) = richardson_error(&f, &[1.0; 3], 1e-5);
     eprintln!("fuel burnout derivatives: {worst:.2e} at {at:?} (Richardson), {:.2e} plain", c.max_rel_error);
     // the burn ends when the web reaches the casing: d t_b / d R_c > 0
     assert!(c.dual[(0, 1)] > 0.0);
