@@ -457,8 +457,7 @@ struct EngineOde<'a, D> {
 struct Point<D> {
     out: [D; NOUT],
     regression_rate: D,
-    liquid_mass: D,
-    /// The tank contents (for the state rate).
+    /// The tank contents (for the state rate and the liquid-depletion event).
     tank: TankEvaluation<D>,
     /// d/dt of the filling chamber's (p_c, M_o, M_f) (zero when quasi-steady).
     chamber_rate: [D; 3],
@@ -578,7 +577,7 @@ impl<D: Scalar> EngineOde<'_, D> {
         out[FUM] = fuel_mass;
         out[OXCG] = ox_cg;
         out[TT] = ts.temperature;
-        Ok(Point { out, regression_rate: rate, liquid_mass: tp.liquid_mass, tank: contents, chamber_rate })
+        Ok(Point { out, regression_rate: rate, tank: contents, chamber_rate })
     }
 
     /// The state rate (Eqs. 1-9).
@@ -614,7 +613,7 @@ impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
         let scale = self.shutoff_scale();
         match self.point(y) {
             Ok(p) => {
-                g[0] = if self.phase == TankPhase::Liquid { p.liquid_mass } else { D::one() };
+                g[0] = if self.phase == TankPhase::Liquid { p.tank.properties.liquid_mass } else { D::one() };
                 g[1] = y[4] - self.burnout_web;
                 g[2] = (p.out[PC] - self.params.shutoff_chamber_pressure) / scale;
                 g[3] = (p.out[PT] - self.params.shutoff_tank_pressure) / scale;
