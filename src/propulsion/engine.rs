@@ -634,8 +634,11 @@ impl<D: Scalar> OdeSystem<D> for EngineOde<'_, D> {
     /// (p_c a state), of the chamber-pressure shut-off; the tank-pressure shut-off's slope
     /// (and the quasi-steady p_c's) is left to the integrator's difference.
     fn event_rate(&self, k: usize, _t: D, y: &[D], dy: &[D]) -> Option<f64> {
+        // in f64: the slope is a real number, and dual arithmetic rounds its real part
+        // differently (the study's certified points were found with the f64 rounding)
+        let real = |v: &[D]| EngineOde::<'_, f64>::tank_state(&std::array::from_fn::<f64, 4, _>(|i| v[i].val()));
         match k {
-            0 if self.phase == TankPhase::Liquid => self.tank.liquid_mass_rate(&Self::tank_state(y), &Self::tank_state(dy)).ok().map(|r| r.val()),
+            0 if self.phase == TankPhase::Liquid => self.tank.liquid_mass_rate(&real(y), &real(dy)).ok(),
             1 => Some(dy[4].val()),
             2 if self.filling.is_some() => Some(dy[6].val() / self.shutoff_scale()),
             _ => None,

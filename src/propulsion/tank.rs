@@ -217,10 +217,15 @@ impl Tank {
     pub fn liquid_mass_rate<D: Scalar>(&self, state: &TankState<D>, rate: &TankState<D>) -> Result<D, EvalError> {
         let (s, ds) = saturation_with_slopes(state.temperature)?;
         let (vl, vv) = (s.liquid_density.recip(), s.vapour_density.recip());
+        let (dvl, dvv) = (-ds.liquid_density * vl * vl, -ds.vapour_density * vv * vv);
         let m = state.n2o_mass;
-        // m_l = (1 - x) m: dm_l/dm|_T = v_v/(v_v - v_l), dm_l/dT|_m = -m dx/dT (Eq. 6)
-        let dx_dt = quality_temperature_slope(&s, &ds, m.recip() * self.volume);
-        Ok(vv / (vv - vl) * rate.n2o_mass - m * dx_dt * rate.temperature)
+        let dv = vv - vl;
+        // m_l = m - (V - m v_l) / (v_v - v_l). dm_l/dT|_m is -m dx/dT of Eq. 6
+        // (`quality_temperature_slope`), written out: through that helper the rounding
+        // differs, which moved the paraffin study's GA front and refined local optima.
+        let dml_dm = vv / dv;
+        let dml_dt = (m * dvl * dv + (-(m * vl) + self.volume) * (dvv - dvl)) / (dv * dv);
+        Ok(dml_dm * rate.n2o_mass + dml_dt * rate.temperature)
     }
 
     /// Time derivative of the state with total mass flow `outflow` [kg/s] leaving in `phase`
