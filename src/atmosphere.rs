@@ -113,6 +113,8 @@ pub struct StandardAtmosphere {
     base_pressure: [f64; 8],
     /// Upper-atmosphere table: altitude \[m\], ln p, d(ln p)/dz [1/m].
     upper: Vec<(f64, f64, f64)>,
+    /// Geometric altitudes of the kinks above sea level \[m\], ascending.
+    kinks: [f64; 7],
 }
 
 /// Step of the upper-atmosphere table \[m\].
@@ -165,7 +167,16 @@ impl StandardAtmosphere {
                 lnp += h * (slope(z) + 4.0 * slope(z + 0.5 * h) + slope(z + h)) / 6.0;
             }
         }
-        StandardAtmosphere { base_pressure, upper }
+        let kinks = std::array::from_fn(|i| LAYER_BASE[i + 1] * EARTH_RADIUS / (EARTH_RADIUS - LAYER_BASE[i + 1]));
+        StandardAtmosphere { base_pressure, upper, kinks }
+    }
+
+    /// Geometric altitudes \[m\] of the kinks: the layer bases from 11 km to 86 km (Eq. 1
+    /// inverted; above, Eqs. 6-9 join with matching slopes). There temperature, speed of
+    /// sound, density and viscosity are continuous but their slopes jump, so path extrema can
+    /// sit exactly on them (`docs/models/flight.md`, Eq. 9).
+    pub fn kink_altitudes(&self) -> &[f64] {
+        &self.kinks
     }
 
     /// Atmospheric state at geometric altitude `z` \[m\], `MIN_ALTITUDE <= z <= MAX_ALTITUDE`.

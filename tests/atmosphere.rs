@@ -118,3 +118,29 @@ fn bad_altitudes_are_named_errors() {
     assert!(Gravity::Wgs84 { latitude: f64::NAN }.at(0.0).is_err());
     assert!(Gravity::Wgs84 { latitude: 2.0 }.at(0.0).is_err());
 }
+
+/// The listed kinks are where the temperature's slope jumps (Eq. 2): one-sided slopes differ by
+/// more than 0.5 K/km across each, and agree at the midpoints between them and at the joins of
+/// the upper segments (91, 110, 120 km, Eqs. 6-9).
+#[test]
+fn kink_altitudes_are_where_the_temperature_slope_jumps() {
+    let atm = StandardAtmosphere::get();
+    let t = |z: f64| atm.at(z).unwrap().temperature;
+    let jump = |z: f64| {
+        let h = 1.0;
+        ((t(z + h) - t(z)) / h - (t(z) - t(z - h)) / h).abs() * 1e3
+    };
+    let k = atm.kink_altitudes();
+    assert_eq!(k.len(), 7);
+    for z in [91e3, 110e3, 120e3] {
+        assert!(jump(z) < 0.01, "{z} m: slope jump {} K/km", jump(z));
+    }
+    for (i, &z) in k.iter().enumerate() {
+        assert!(jump(z) > 0.5, "kink {i} at {z} m: slope jump {} K/km", jump(z));
+        if i > 0 {
+            let mid = 0.5 * (z + k[i - 1]);
+            assert!(jump(mid) < 1e-3, "between kinks at {mid} m: {} K/km", jump(mid));
+        }
+    }
+    assert!((k[2] - 32_161.9).abs() < 0.1, "32 km geopotential = {} m geometric", k[2]);
+}

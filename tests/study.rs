@@ -323,3 +323,44 @@ fn full_paraffin_study() {
     eprintln!("full study in {:.1} s\n{report}", t0.elapsed().as_secs_f64());
     assert!(set.designs.iter().any(|d| d.status == RefineStatus::Refined));
 }
+
+/// A path extremum on a kink of the atmosphere (flight.md Eq. 9): at this HTPB-star design
+/// (the 10 kg seed of a GA run) the supersonic minimum static margin sits where the vehicle
+/// crosses the 32 km layer base of US76, whose lapse-rate jump puts a kink in the Mach number
+/// and so in the margin. Its derivatives are those of the margin at the lifted crossing; the
+/// golden-section search alone had put the minimum beside the kink (dual 36 against a
+/// difference of -1908 with respect to the fin aspect ratio).
+#[test]
+fn static_margin_minimum_on_an_atmosphere_kink_has_exact_derivatives() {
+    let mut study = Study::load(&repo("problems/sounding-100km-htpb-star.toml")).unwrap();
+    let x = [
+        10.0, 18461.868952552395, 21.41620617600125, 2644900.074620042, 5391513.8049596995, 6.871144151534561, 0.27160997645541934,
+        4.6028069489386425, 0.6980619565749936, 0.9480481983133549, 78.29029850266953, 70.60834730495094, 0.9927047645118086,
+        0.44647867642147937, 0.21033691428872267, 0.00713477026914038, 0.176225826301509, 0.3791356521999582, 0.1381350087331794,
+    ];
+    // the scenario: a trajectory sampled every 20 ms passes the 32 km base (geometric
+    // 32,162 m) at the minimum's time
+    let kink = 32_000.0 * karman::atmosphere::EARTH_RADIUS / (karman::atmosphere::EARTH_RADIUS - 32_000.0);
+    let mut fine = study.clone();
+    fine.flight.record = true;
+    fine.flight.integrator.max_step = 0.02;
+    let e = StudyModel::new(fine).unwrap().evaluate::<f64>(&x).unwrap();
+    let min = e.flight.supersonic_min_static_margin.unwrap();
+    let near = e.flight.trajectory.iter().min_by(|a, b| (a.time - min.time).abs().total_cmp(&(b.time - min.time).abs())).unwrap();
+    let site = study.launch.site_altitude;
+    assert!((near.position[2] + site - kink).abs() < 30.0, "minimum at {:.0} m ASL, kink at {kink:.0} m", near.position[2] + site);
+    study.flight.record = false;
+    let m = StudyModel::new(study).unwrap();
+    let f = FrozenSteps::record(&m, &x).unwrap();
+    let c = check_derivatives(&f, &x, 1e-6, 1e-300).unwrap();
+    let i = R::StaticMarginMinSupersonic as usize;
+    let worst = (0..x.len())
+        .map(|j| {
+            let (d, fd) = (c.dual[(i, j)], c.finite_difference[(i, j)]);
+            let floor = 1e-3 * RESPONSES[i].scale / m.study.variables[j].scale;
+            (d - fd).abs() / d.abs().max(fd.abs()).max(floor)
+        })
+        .fold(0.0, f64::max);
+    eprintln!("supersonic minimum static margin on the 32 km kink: max relative error {worst:.2e}");
+    assert!(worst < 1e-5, "{worst:.2e}");
+}

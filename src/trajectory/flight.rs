@@ -326,8 +326,8 @@ fn quantity_value<D: Scalar, A: AtmosphereModel<D>>(ff: &FreeFlight<'_, D, A>, t
     Ok(v.val())
 }
 
-/// Observe one ascent step: sample at the middle and end, refine interior peaks by golden
-/// section on the dense output.
+/// Observe one ascent step: split it where the altitude crosses a kink of the atmosphere
+/// (Eq. 9), offer each crossing's lifted state and observe the pieces between.
 fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
     ff: &FreeFlight<'_, D, A>,
     step: &Step<'_, D>,
@@ -338,49 +338,116 @@ fn observe_ascent<D: Scalar, A: AtmosphereModel<D>>(
     if err.is_some() {
         return;
     }
+    let res = (|| -> Result<(), EvalError> {
+        let mut from = 0.0;
+        for (theta, t, y) in kink_crossings(ff, step)? {
+            observe_piece(ff, step, (from, theta), phase, tr)?;
+            // an extremum on the kink is the kink's state, with its time's derivatives; the
+            // next piece must not look for one at its start
+            tr.offer_all(&quantities(ff, t, &y)?, t, phase);
+            tr.rising = [false; NQ];
+            from = theta;
+        }
+        observe_piece(ff, step, (from, step.theta_end), phase, tr)
+    })();
+    if let Err(e) = res {
+        *err = Some(e);
+    }
+}
+
+/// Observe the piece `[a, b]` of one ascent step (fractions of it): sample at its middle and
+/// end, refine interior peaks by golden section on the dense output.
+fn observe_piece<D: Scalar, A: AtmosphereModel<D>>(
+    ff: &FreeFlight<'_, D, A>,
+    step: &Step<'_, D>,
+    (a, b): (f64, f64),
+    phase: Phase,
+    tr: &mut Tracker<D>,
+) -> Result<(), EvalError> {
     let mut y = [D::zero(); STATE_6DOF];
     let at = |theta: f64, y: &mut [D; STATE_6DOF]| -> Result<(D, [D; NQ]), EvalError> {
         step.state_at(theta, y);
         let t = step.t0 + step.h * theta;
         Ok((t, quantities(ff, t, y)?))
     };
-    let te = step.theta_end;
-    let res = (|| -> Result<(), EvalError> {
-        let (_, qm) = at(0.5 * te, &mut y)?;
-        let (t1, q1) = if te == 1.0 { (step.t1(), quantities(ff, step.t1(), step.end_state())?) } else { at(te, &mut y)? };
-        for i in 0..NQ {
-            if !tr.active[i] {
-                continue;
-            }
-            // Slopes of the parabola through the samples at 0, te/2, te (per unit of theta/te):
-            // a peak lies inside the step when it rises at the start and falls at the end, and
-            // near its start when the previous step ended rising and this one starts falling.
-            let (v0, vm, v1) = (tr.last[i], qm[i].val(), q1[i].val());
-            let (s0, s1) = (4.0 * vm - 3.0 * v0 - v1, v0 - 4.0 * vm + 3.0 * v1);
-            let interior = v0.is_finite() && s0 > 0.0 && s1 < 0.0;
-            let boundary = v0.is_finite() && tr.rising[i] && s0 <= 0.0;
-            if interior || boundary {
-                let (lo, hi) = if interior { (0.0, te) } else { (0.0, 0.5 * te) };
-                let theta = golden_max(lo, hi, |th| {
-                    step.state_at(th, &mut y);
-                    quantity_value(ff, step.t0 + step.h * th, &y, i).unwrap_or(f64::NEG_INFINITY)
-                });
-                let (tp, qp) = at(theta, &mut y)?;
-                tr.offer(i, qp[i], tp, phase);
-            }
-            if te == 1.0 {
-                // (a step cut short by an event: the caller offers the lifted event state,
-                // whose time carries the event's derivatives; the end at f64 theta does not)
-                tr.offer(i, q1[i], t1, phase);
-            }
-            tr.rising[i] = s1 > 0.0;
-            tr.last[i] = v1;
+    let (_, qm) = at(0.5 * (a + b), &mut y)?;
+    let (t1, q1) = if b == 1.0 { (step.t1(), quantities(ff, step.t1(), step.end_state())?) } else { at(b, &mut y)? };
+    for i in 0..NQ {
+        if !tr.active[i] {
+            continue;
         }
-        Ok(())
-    })();
-    if let Err(e) = res {
-        *err = Some(e);
+        // Slopes of the parabola through the samples at a, (a + b)/2, b (per unit of the
+        // piece): a peak lies inside it when it rises at the start and falls at the end, and
+        // near its start when the previous piece ended rising and this one starts falling.
+        let (v0, vm, v1) = (tr.last[i], qm[i].val(), q1[i].val());
+        let (s0, s1) = (4.0 * vm - 3.0 * v0 - v1, v0 - 4.0 * vm + 3.0 * v1);
+        let interior = v0.is_finite() && s0 > 0.0 && s1 < 0.0;
+        let boundary = v0.is_finite() && tr.rising[i] && s0 <= 0.0;
+        if interior || boundary {
+            let (lo, hi) = if interior { (a, b) } else { (a, 0.5 * (a + b)) };
+            let theta = golden_max(lo, hi, |th| {
+                step.state_at(th, &mut y);
+                quantity_value(ff, step.t0 + step.h * th, &y, i).unwrap_or(f64::NEG_INFINITY)
+            });
+            let (tp, qp) = at(theta, &mut y)?;
+            tr.offer(i, qp[i], tp, phase);
+        }
+        if b == 1.0 {
+            // (a piece cut short by an event or a kink: the caller offers the lifted state,
+            // whose time carries the crossing's derivatives; the end at f64 theta does not)
+            tr.offer(i, q1[i], t1, phase);
+        }
+        tr.rising[i] = s1 > 0.0;
+        tr.last[i] = v1;
     }
+    Ok(())
+}
+
+/// The atmosphere's kink altitudes (Eq. 9) crossed inside `step` (up to its `theta_end`), in
+/// order: fraction of the step, time and state in `D`, located and lifted as the Mach-1
+/// crossing is ([`mach_crossing`]) on `z + z_site - z_kink = 0`.
+fn kink_crossings<D: Scalar, A: AtmosphereModel<D>>(
+    ff: &FreeFlight<'_, D, A>,
+    step: &Step<'_, D>,
+) -> Result<Vec<(f64, D, [D; STATE_6DOF])>, EvalError> {
+    let te = step.theta_end;
+    let mut yz = [D::zero(); STATE_6DOF];
+    let mut z = |th: f64| {
+        step.state_at(th, &mut yz);
+        yz[2].val() + ff.env.site_altitude
+    };
+    let (z0, z1) = (z(0.0), z(te));
+    let mut out = Vec::new();
+    for &zk in ff.env.atmosphere.kinks() {
+        if (z0 - zk) * (z1 - zk) >= 0.0 {
+            continue;
+        }
+        let (mut a, mut b) = (0.0, te);
+        for _ in 0..60 {
+            let c = 0.5 * (a + b);
+            if (z(c) < zk) == (z0 < zk) {
+                a = c;
+            } else {
+                b = c;
+            }
+        }
+        let th = 0.5 * (a + b);
+        let mut rate = [D::zero(); STATE_6DOF];
+        step.rate_at(th, &mut rate);
+        let zdot = rate[2].val();
+        if !(zdot.abs() > 0.0 && zdot.is_finite()) {
+            return Err(EvalError::unphysical("flight", "the climb rate vanishes on an atmosphere kink"));
+        }
+        let mut y = [D::zero(); STATE_6DOF];
+        step.state_at(th, &mut y);
+        let dt = -(y[2] + ff.env.site_altitude - zk) / zdot;
+        for i in 0..STATE_6DOF {
+            y[i] += rate[i] * dt;
+        }
+        out.push((th, step.t0 + step.h * th + dt, y));
+    }
+    out.sort_by(|p, q| p.0.total_cmp(&q.0));
+    Ok(out)
 }
 
 /// The Mach-1 crossing inside `step` that leaves regime `reg` (0 subsonic, 1 supersonic), given

@@ -26,6 +26,12 @@ pub trait AtmosphereModel<D: Scalar> {
     fn air(&self, altitude: D) -> Result<Air<D>, EvalError>;
     /// Gravitational acceleration at `altitude` m above sea level, m/s^2.
     fn gravity(&self, altitude: D) -> Result<D, EvalError>;
+    /// Altitudes above sea level, m, where the air's properties have a kink (continuous, with
+    /// a jump in slope): the flight splits its search for path extrema there
+    /// (`docs/models/flight.md`, Eq. 9). None by default.
+    fn kinks(&self) -> &[f64] {
+        &[]
+    }
 }
 
 /// The US Standard Atmosphere 1976 with a gravity model: the default environment.
@@ -42,6 +48,9 @@ impl<D: Scalar> AtmosphereModel<D> for StandardEarth {
     }
     fn gravity(&self, altitude: D) -> Result<D, EvalError> {
         self.gravity.at(altitude)
+    }
+    fn kinks(&self) -> &[f64] {
+        crate::atmosphere::StandardAtmosphere::get().kink_altitudes()
     }
 }
 
