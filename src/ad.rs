@@ -96,6 +96,78 @@ pub fn central_differences<F: Function>(f: &F, x: &[f64], rel_step: f64) -> Resu
     Ok(jac)
 }
 
+/// Which stencil [`bounded_differences`] used for an input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stencil {
+    /// `(f(x + h) - f(x - h)) / 2h`.
+    Central,
+    /// `(-3 f(x) + 4 f(x + h) - f(x + 2h)) / 2h` (second order, one-sided).
+    Forward,
+    /// `(3 f(x) - 4 f(x - h) + f(x - 2h)) / 2h`.
+    Backward,
+}
+
+/// Finite differences of `f` at `x` that stay inside `[lower, upper]` per input and step around
+/// points where `f` cannot be evaluated: central where both sides lie inside and evaluate, else
+/// second-order one-sided towards the side that does (a design on a bound, or on the edge of
+/// its model's domain). Step `h_j = rel_step * max(1, |x_j|)`. The error is `f`'s at the first
+/// failing side when no stencil evaluates.
+pub fn bounded_differences<F: Function>(
+    f: &F,
+    x: &[f64],
+    rel_step: f64,
+    lower: &[f64],
+    upper: &[f64],
+) -> Result<(DMatrix<f64>, Vec<Stencil>), F::Error> {
+    let f0 = f.eval::<f64>(x)?;
+    let mut jac = DMatrix::zeros(f0.len(), x.len());
+    let mut stencils = Vec::with_capacity(x.len());
+    let mut xp = x.to_vec();
+    for j in 0..x.len() {
+        let h = rel_step * x[j].abs().max(1.0);
+        let inside = |k: f64| x[j] + k * h >= lower[j] && x[j] + k * h <= upper[j];
+        // f at x + a h and x + b h, when both lie inside and evaluate
+        let mut pair = |a: f64, b: f64, bounded: bool, first_error: &mut Option<F::Error>| -> Option<(Vec<f64>, Vec<f64>)> {
+            if bounded && !(inside(a) && inside(b)) {
+                return None;
+            }
+            let mut at = |k: f64| {
+                xp[j] = x[j] + k * h;
+                let y = f.eval::<f64>(&xp);
+                xp[j] = x[j];
+                y
+            };
+            match (at(a), at(b)) {
+                (Ok(p), Ok(q)) => Some((p, q)),
+                (Err(e), _) | (_, Err(e)) => {
+                    first_error.get_or_insert(e);
+                    None
+                }
+            }
+        };
+        let mut first_error = None;
+        let (column, stencil): (Vec<f64>, Stencil) = if let Some((p, m)) = pair(1.0, -1.0, true, &mut first_error) {
+            (p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect(), Stencil::Central)
+        } else if let Some((p1, p2)) = pair(1.0, 2.0, true, &mut first_error) {
+            (f0.iter().zip(p1.iter().zip(&p2)).map(|(a, (b, c))| (-3.0 * a + 4.0 * b - c) / (2.0 * h)).collect(), Stencil::Forward)
+        } else if let Some((m1, m2)) = pair(-1.0, -2.0, true, &mut first_error) {
+            (f0.iter().zip(m1.iter().zip(&m2)).map(|(a, (b, c))| (3.0 * a - 4.0 * b + c) / (2.0 * h)).collect(), Stencil::Backward)
+        } else if let Some(e) = first_error {
+            return Err(e);
+        } else if let Some((p, m)) = pair(1.0, -1.0, false, &mut first_error) {
+            // (bounds narrower than two steps on either side: difference across them anyway)
+            (p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect(), Stencil::Central)
+        } else {
+            return Err(first_error.expect("a failed pair records its error"));
+        };
+        for (r, v) in column.into_iter().enumerate() {
+            jac[(r, j)] = v;
+        }
+        stencils.push(stencil);
+    }
+    Ok((jac, stencils))
+}
+
 /// Outcome of comparing dual-number derivatives with central differences.
 #[derive(Debug, Clone)]
 pub struct DerivativeCheck {
@@ -190,6 +262,35 @@ mod tests {
         assert!((c.dual[(1, 10)] - x[0].exp() * x[10].cos()).abs() < 1e-14);
         let (_, jv) = directional(&Rosen, &x, &[0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 1.]).unwrap();
         assert!((jv[1] - c.dual[(1, 10)]).abs() < 1e-14);
+    }
+
+    /// `sqrt(x0 + 1/4) + x1^3 + exp(x2)`, defined only for `x0 >= 0` (an edge of a model's domain).
+    struct Edge;
+    impl Function for Edge {
+        type Error = &'static str;
+        fn n_inputs(&self) -> usize {
+            3
+        }
+        fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, &'static str> {
+            if x[0].val() < 0.0 {
+                return Err("x0 < 0");
+            }
+            Ok(vec![(x[0] + 0.25).sqrt() + x[1] * x[1] * x[1] + x[2].exp()])
+        }
+    }
+
+    #[test]
+    fn bounded_differences_go_one_sided_at_bounds_and_domain_edges() {
+        // x0 on its domain's edge (bounds wider), x1 on its upper bound, x2 inside
+        let x = [0.0, 2.0, 0.5];
+        let (fd, st) = bounded_differences(&Edge, &x, 1e-5, &[-1.0, -5.0, -5.0], &[1.0, 2.0, 5.0]).unwrap();
+        assert_eq!(st, vec![Stencil::Forward, Stencil::Backward, Stencil::Central]);
+        let exact = [1.0, 3.0 * 4.0, 0.5f64.exp()];
+        for j in 0..3 {
+            assert!((fd[(0, j)] - exact[j]).abs() < 1e-7 * exact[j], "{j}: {} against {}", fd[(0, j)], exact[j]);
+        }
+        // (central differences fail on the edge)
+        assert!(central_differences(&Edge, &x, 1e-5).is_err());
     }
 
     #[test]

@@ -299,13 +299,16 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     };
     let x = parse_design(&model.study, &name)?;
     let f = crate::study::FrozenSteps::record(&model, &x).map_err(crate::Error::from)?;
-    let c = crate::ad::check_derivatives(&f, &x, a.step, 1e-8).map_err(crate::Error::from)?;
+    let (_, dual) = crate::ad::jacobian(&f, &x).map_err(crate::Error::from)?;
+    // (refined designs sit on bounds and on the edges of the model's domain: one-sided there)
+    let (lower, upper): (Vec<f64>, Vec<f64>) = model.study.variables.iter().map(|v| (v.lower, v.upper)).unzip();
+    let (fd, stencils) = crate::ad::bounded_differences(&f, &x, a.step, &lower, &upper).map_err(crate::Error::from)?;
     let mut t = TextTable::new(["response", "max rel. error", "at variable", "dual", "finite diff."]);
     let mut worst = 0.0f64;
     for (i, info) in RESPONSES.iter().enumerate() {
         let (mut e, mut jw) = (0.0f64, 0);
         for j in 0..x.len() {
-            let (d, fd) = (c.dual[(i, j)], c.finite_difference[(i, j)]);
+            let (d, fd) = (dual[(i, j)], fd[(i, j)]);
             let scale = d.abs().max(fd.abs()).max(1e-3 * info.scale / model.study.variables[j].scale);
             let r = (d - fd).abs() / scale;
             if r > e {
@@ -314,9 +317,18 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
             }
         }
         worst = worst.max(e);
-        t.row([info.name.to_string(), format!("{e:.2e}"), model.study.variables[jw].name.to_string(), format!("{:.6e}", c.dual[(i, jw)]), format!("{:.6e}", c.finite_difference[(i, jw)])]);
+        t.row([info.name.to_string(), format!("{e:.2e}"), model.study.variables[jw].name.to_string(), format!("{:.6e}", dual[(i, jw)]), format!("{:.6e}", fd[(i, jw)])]);
     }
+    let one_sided: Vec<String> = stencils
+        .iter()
+        .zip(&model.study.variables)
+        .filter(|(s, _)| **s != crate::ad::Stencil::Central)
+        .map(|(s, v)| format!("{} ({})", v.name, if *s == crate::ad::Stencil::Forward { "forward" } else { "backward" }))
+        .collect();
     println!("{} at design `{name}` (step {:.0e})\n\n{t}\nworst {worst:.2e}", model.study.name, a.step);
+    if !one_sided.is_empty() {
+        println!("one-sided differences (second order) for {}", one_sided.join(", "));
+    }
     Ok(if worst <= 1e-5 { ExitCode::SUCCESS } else { ExitCode::from(3) })
 }
 
