@@ -364,3 +364,42 @@ fn static_margin_minimum_on_an_atmosphere_kink_has_exact_derivatives() {
     eprintln!("supersonic minimum static margin on the 32 km kink: max relative error {worst:.2e}");
     assert!(worst < 1e-5, "{worst:.2e}");
 }
+
+/// The HTPB star's responses hardly depend on the step grid: at its refined 10 kg design,
+/// evaluated on the engine and flight schedules recorded at designs 1e-4 (scaled) away, the
+/// apogee moves by less than 1e-5 of its scale and the supersonic margin minimum by less than
+/// 5e-5 cal (measured 3.9e-6 and 2.3e-5). With the default tolerances (engine 1e-8, flight 1e-6) they moved 4.5e-5 and
+/// 2.7e-4 (the vapour tail-off's carbon boundary, docs/study.md), and the refinement stalled.
+#[test]
+fn htpb_star_responses_do_not_depend_on_the_step_grid() {
+    use karman::ad::Function;
+    let study = Study::load(&repo("problems/sounding-100km-htpb-star.toml")).unwrap();
+    let m = StudyModel::new(study).unwrap();
+    let x = [
+        10.000250000005984, 13347.666600734326, 23.592309079153623, 3999999.9999995916, 5052509.283171746, 8.499999999984322,
+        0.21336063200658775, 5.980825342273758, 0.9999999997703932, 0.6686537167269236, 79.99999999996393, 68.5910621964073,
+        0.6486804668739027, 0.9999999997951897, 0.2579190177133768, 0.004205546604292833, 0.49999999970204684, 0.49999999981787663,
+        1.7901200639441897e-11,
+    ];
+    let r0 = FrozenSteps::record(&m, &x).unwrap().eval::<f64>(&x).unwrap();
+    let (mut apogee, mut margin) = (0.0f64, 0.0f64);
+    for k in 0..6 {
+        // every variable moved by +-1e-4 of its scale (signs by k), inside its bounds; the
+        // tank pressure, at the N2O vapour pressure, only upwards
+        let x1: Vec<f64> = x
+            .iter()
+            .zip(&m.study.variables)
+            .enumerate()
+            .map(|(j, (&v, var))| {
+                let step = if (j + k) % 3 == 0 || j == 4 { 1e-4 } else { -1e-4 } * var.scale;
+                (v + step).clamp(var.lower, var.upper)
+            })
+            .collect();
+        let r1 = FrozenSteps::record(&m, &x1).unwrap().eval::<f64>(&x).unwrap();
+        apogee = apogee.max((r1[R::Apogee as usize] - r0[R::Apogee as usize]).abs() / RESPONSES[R::Apogee as usize].scale);
+        let i = R::StaticMarginMinSupersonic as usize;
+        margin = margin.max((r1[i] - r0[i]).abs());
+    }
+    eprintln!("HTPB star on other designs' step grids: apogee {apogee:.2e} of its scale, supersonic margin {margin:.2e} cal");
+    assert!(apogee < 1e-5 && margin < 5e-5, "apogee {apogee:.2e}, margin {margin:.2e}");
+}
