@@ -368,8 +368,9 @@ fn static_margin_minimum_on_an_atmosphere_kink_has_exact_derivatives() {
 /// The HTPB star's responses hardly depend on the step grid: at its refined 10 kg design,
 /// evaluated on the engine and flight schedules recorded at designs 1e-4 (scaled) away, the
 /// apogee moves by less than 1e-5 of its scale and the supersonic margin minimum by less than
-/// 5e-5 cal (measured 3.9e-6 and 2.3e-5). With the default tolerances (engine 1e-8, flight 1e-6) they moved 4.5e-5 and
-/// 2.7e-4 (the vapour tail-off's carbon boundary, docs/study.md), and the refinement stalled.
+/// 5e-5 cal (measured 3.9e-6 and 2.3e-5). With the default tolerances (engine 1e-8, flight
+/// 1e-6) they moved 3.0e-5 and 1.75e-4 (the vapour tail-off's carbon boundary,
+/// docs/study.md), and the refinement stalled.
 #[test]
 fn htpb_star_responses_do_not_depend_on_the_step_grid() {
     use karman::ad::Function;
