@@ -322,6 +322,8 @@ fn full_paraffin_study() {
     let report = karman::study::report::write_report(problem(), &out).unwrap();
     eprintln!("full study in {:.1} s\n{report}", t0.elapsed().as_secs_f64());
     assert!(set.designs.iter().any(|d| d.status == RefineStatus::Refined));
+    // like with like: karman's own NSGA-II design at 25 kg against the paper's
+    assert!(report.contains("karman's own NSGA-II front (the paper's optimiser and settings) at 25 kg"), "{report}");
 }
 
 /// A path extremum on a kink of the atmosphere (flight.md Eq. 9): at this HTPB-star design

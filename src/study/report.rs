@@ -228,6 +228,21 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                     "karman's designs are GA front points. Nucleus carries 62 kg on H2O2/HTPB: a scale reference, not a like-for-like design."
                 }
             );
+            // like with like: karman's own NSGA-II front against the paper's NSGA-II designs
+            if refined_pool {
+                let ga_sel = selected(model, &ga_x);
+                for (m, col) in columns.iter() {
+                    if let Some((_, _, r)) = ga_sel.iter().find(|t| t.0 == *m) {
+                        let (p, l) = (r[R::PropellantMass as usize], r[R::LiftoffMass as usize]);
+                        let _ = writeln!(
+                            s,
+                            "\nkarman's own NSGA-II front (the paper's optimiser and settings) at {m:.0} kg: {p:.2} kg of propellant ({:+.1} % against the paper's), lift-off {l:.2} kg ({:+.1} %).",
+                            (p - col[3]) / col[3] * 100.0,
+                            (l - col[4]) / col[4] * 100.0
+                        );
+                    }
+                }
+            }
             // the front's slope against the paper's (Table 6: 10 and 25 kg)
             let pts: Vec<(f64, f64)> = sel.iter().map(|t| (t.2[R::Payload as usize], t.2[R::PropellantMass as usize])).collect();
             if pts.len() >= 2 {
