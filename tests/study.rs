@@ -406,3 +406,20 @@ fn htpb_star_responses_do_not_depend_on_the_step_grid() {
     eprintln!("HTPB star on other designs' step grids: apogee {apogee:.2e} of its scale, supersonic margin {margin:.2e} cal");
     assert!(apogee < 1e-5 && margin < 5e-5, "apogee {apogee:.2e}, margin {margin:.2e}");
 }
+
+/// `karman check-gradients` at a refined design, which sits on variable bounds and on the N2O
+/// vapour pressure: one-sided differences there, the overall margin minimum's tie of its
+/// subsonic and supersonic parts named and left out, every other response within 1e-5.
+#[test]
+fn check_gradients_works_at_a_refined_design_on_its_bounds() {
+    // (the 10 kg refined design of the paraffin study, seed 1)
+    let x = "10.00025000001955,20178.9572710748,19.55859413409624,3999999.9999992196,5052509.283171772,8.499999999943677,0.2642280011080508,5.9999999996506,0.980228404318813,0.8250236447423084,79.99999999982792,68.25955935836285,0.8941399664723634,0.9843243444313695,0.2419303211891543,0.005948072476868068,0.4999999942408664,0.4999999945640603,1.1539246001292264e-11";
+    let out = std::process::Command::new(crate::common::karman_bin())
+        .args(["check-gradients", repo(PARAFFIN).to_str().unwrap(), "--design", x, "--step", "1e-5"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("one-sided differences (second order) for chamber_pressure (backward), tank_pressure (forward)"), "{text}");
+    assert!(text.contains("static_margin_min (kink: tie)"), "{text}");
+}

@@ -5,7 +5,7 @@ use crate::optimize::{ModelProblem, Progress, SqpOptions};
 use crate::report::TextTable;
 use crate::study::run::{OptimiseOptions, Seeds, StudyProblem};
 use std::ops::ControlFlow;
-use crate::study::{RESPONSES, Study, StudyModel};
+use crate::study::{R, RESPONSES, Study, StudyModel};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -305,6 +305,12 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     let (fd, stencils) = crate::ad::bounded_differences(&f, &x, a.step, &lower, &upper).map_err(crate::Error::from)?;
     let mut t = TextTable::new(["response", "max rel. error", "at variable", "dual", "finite diff."]);
     let mut worst = 0.0f64;
+    // the overall margin minimum is the smaller of the subsonic and supersonic ones (flight.md
+    // Eq. 7c): where they tie (both on their bound at a refined design) it has a kink, and
+    // neither side's derivative is the difference's; the studies constrain the two separately
+    let r0 = crate::ad::Function::eval::<f64>(&f, &x).map_err(crate::Error::from)?;
+    let (sub, sup) = (r0[R::StaticMarginMinSubsonic as usize], r0[R::StaticMarginMinSupersonic as usize]);
+    let tie = (sub - sup).abs() < 1e-6;
     for (i, info) in RESPONSES.iter().enumerate() {
         let (mut e, mut jw) = (0.0f64, 0);
         for j in 0..x.len() {
@@ -316,8 +322,11 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
                 jw = j;
             }
         }
-        worst = worst.max(e);
-        t.row([info.name.to_string(), format!("{e:.2e}"), model.study.variables[jw].name.to_string(), format!("{:.6e}", dual[(i, jw)]), format!("{:.6e}", fd[(i, jw)])]);
+        let kink = tie && i == R::StaticMarginMin as usize;
+        if !kink {
+            worst = worst.max(e);
+        }
+        t.row([if kink { format!("{} (kink: tie)", info.name) } else { info.name.to_string() }, format!("{e:.2e}"), model.study.variables[jw].name.to_string(), format!("{:.6e}", dual[(i, jw)]), format!("{:.6e}", fd[(i, jw)])]);
     }
     let one_sided: Vec<String> = stencils
         .iter()
@@ -328,6 +337,9 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     println!("{} at design `{name}` (step {:.0e})\n\n{t}\nworst {worst:.2e}", model.study.name, a.step);
     if !one_sided.is_empty() {
         println!("one-sided differences (second order) for {}", one_sided.join(", "));
+    }
+    if tie {
+        println!("static_margin_min is not differentiable here: its subsonic and supersonic minima tie ({sub:.9} and {sup:.9} cal); left out of the worst error");
     }
     Ok(if worst <= 1e-5 { ExitCode::SUCCESS } else { ExitCode::from(3) })
 }
