@@ -411,11 +411,7 @@ fn kink_crossings<D: Scalar, A: AtmosphereModel<D>>(
     step: &Step<'_, D>,
 ) -> Result<Vec<(f64, D, [D; STATE_6DOF])>, EvalError> {
     let te = step.theta_end;
-    let mut yz = [D::zero(); STATE_6DOF];
-    let mut z = |th: f64| {
-        step.state_at(th, &mut yz);
-        yz[2].val() + ff.env.site_altitude
-    };
+    let z = |th: f64| step.component_at(2, th).val() + ff.env.site_altitude;
     let (z0, z1) = (z(0.0), z(te));
     let mut out = Vec::new();
     for &zk in ff.env.atmosphere.kinks() {

@@ -117,6 +117,10 @@ impl<'a, D: Scalar> Step<'a, D> {
             *o = dense_eval(r, theta);
         }
     }
+    /// Component `i` of the state at fraction `theta` of the step (Eq. 4).
+    pub fn component_at(&self, i: usize, theta: f64) -> D {
+        dense_eval(&self.dense[i], theta)
+    }
     /// Time derivative of the state at fraction `theta` of the step (derivative of Eq. 4).
     pub fn rate_at(&self, theta: f64, out: &mut [D]) {
         let s = 1.0 - theta;
