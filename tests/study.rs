@@ -324,6 +324,8 @@ fn full_paraffin_study() {
     assert!(set.designs.iter().any(|d| d.status == RefineStatus::Refined));
     // like with like: karman's own NSGA-II design at 25 kg against the paper's
     assert!(report.contains("karman's own NSGA-II front (the paper's optimiser and settings) at 25 kg"), "{report}");
+    // and where the refined 10 kg design parts from the paper's, variable by variable
+    assert!(report.contains("Where the two 10 kg designs part") && report.contains("| chamber_pressure | 4000000.0000 | 3460000.0000 |"), "{report}");
 }
 
 /// A path extremum on a kink of the atmosphere (flight.md Eq. 9): at this HTPB-star design

@@ -110,6 +110,44 @@ fn selected(model: &StudyModel, xs: &[Vec<f64>]) -> Vec<(f64, Vec<f64>, Vec<f64>
     out
 }
 
+/// Where the refined 10 kg design `x` (responses `r`) and the paper's Table 4 design `paper`
+/// part: each variable set to the paper's value alone, the largest changes of apogee, with the
+/// propellant and the margin and flutter constraints that move with it.
+fn paper_choices(out: &mut String, model: &StudyModel, x: &[f64], r: &[f64], paper: &[f64]) {
+    let mut rows: Vec<(f64, String)> = Vec::new();
+    for (j, name) in VARIABLES.iter().enumerate().skip(1) {
+        let mut z = x.to_vec();
+        z[j] = paper[j];
+        let row = match model.evaluate::<f64>(&z) {
+            Ok(e) => {
+                let g = |k: R| e.responses[k as usize];
+                let da = (g(R::Apogee) - r[R::Apogee as usize]) / 1e3;
+                (
+                    da.abs(),
+                    format!(
+                        "| {name} | {:.4} | {:.4} | {da:+.2} | {:+.2} | {:.2} | {:.2} | {:.2} |",
+                        x[j],
+                        paper[j],
+                        g(R::PropellantMass) - r[R::PropellantMass as usize],
+                        g(R::StaticMarginMinSubsonic),
+                        g(R::StaticMarginMinSupersonic),
+                        g(R::FlutterSafetyFactor)
+                    ),
+                )
+            }
+            // (after every design that flies)
+            Err(e) => (-1.0, format!("| {name} | {:.4} | {:.4} | cannot be evaluated: {e} | | | | |", x[j], paper[j])),
+        };
+        rows.push(row);
+    }
+    rows.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let _ = writeln!(out, "\nWhere the two 10 kg designs part: the refined design with one variable at the paper's value, the six largest changes of apogee (the thrust and burn time size the engine, so they move the propellant too).\n");
+    let _ = writeln!(out, "| variable | refined | paper | apogee change [km] | propellant change [kg] | subsonic margin [cal] | supersonic margin [cal] | flutter factor |\n|---|---:|---:|---:|---:|---:|---:|---:|");
+    for (_, row) in rows.iter().take(6) {
+        let _ = writeln!(out, "{row}");
+    }
+}
+
 fn design_table(out: &mut String, title: &str, sel: &[(f64, Vec<f64>, Vec<f64>)]) {
     if sel.is_empty() {
         let _ = writeln!(out, "\n{title}: no design near 5 kg payload steps.\n");
@@ -274,6 +312,9 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                     e.responses[R::Apogee as usize] / 1e3,
                     e.responses[R::StaticMarginMin as usize]
                 );
+                if refined_pool && let Some((_, x, r)) = sel.iter().find(|t| t.0 == 10.0) {
+                    paper_choices(&mut s, model, x, r, x4);
+                }
             }
         }
         None => {
