@@ -310,7 +310,8 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     // neither side's derivative is the difference's; the studies constrain the two separately
     let r0 = crate::ad::Function::eval::<f64>(&f, &x).map_err(crate::Error::from)?;
     let (sub, sup) = (r0[R::StaticMarginMinSubsonic as usize], r0[R::StaticMarginMinSupersonic as usize]);
-    let tie = (sub - sup).abs() < 1e-6;
+    // (within 1e-4 cal: the differences' steps can cross from one to the other)
+    let tie = (sub - sup).abs() < 1e-4;
     for (i, info) in RESPONSES.iter().enumerate() {
         let (mut e, mut jw) = (0.0f64, 0);
         for j in 0..x.len() {
@@ -339,7 +340,7 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
         println!("one-sided differences (second order) for {}", one_sided.join(", "));
     }
     if tie {
-        println!("static_margin_min is not differentiable here: its subsonic and supersonic minima tie ({sub:.9} and {sup:.9} cal); left out of the worst error");
+        println!("static_margin_min has a kink here: its subsonic and supersonic minima tie ({sub:.9} and {sup:.9} cal, within 1e-4), and central differences straddle it; left out of the worst error");
     }
     Ok(if worst <= 1e-5 { ExitCode::SUCCESS } else { ExitCode::from(3) })
 }
