@@ -418,29 +418,13 @@ fn kink_crossings<D: Scalar, A: AtmosphereModel<D>>(
         if (z0 - zk) * (z1 - zk) >= 0.0 {
             continue;
         }
-        let (mut a, mut b) = (0.0, te);
-        for _ in 0..60 {
-            let c = 0.5 * (a + b);
-            if (z(c) < zk) == (z0 < zk) {
-                a = c;
-            } else {
-                b = c;
-            }
-        }
-        let th = 0.5 * (a + b);
-        let mut rate = [D::zero(); STATE_6DOF];
-        step.rate_at(th, &mut rate);
-        let zdot = rate[2].val();
+        let th = bisect_crossing(te, |c| Ok((z(c) < zk) != (z0 < zk)))?;
+        let zdot = step.rate_component_at(2, th).val();
         if !(zdot.abs() > 0.0 && zdot.is_finite()) {
             return Err(EvalError::unphysical("flight", "the climb rate vanishes on an atmosphere kink"));
         }
-        let mut y = [D::zero(); STATE_6DOF];
-        step.state_at(th, &mut y);
-        let dt = -(y[2] + ff.env.site_altitude - zk) / zdot;
-        for i in 0..STATE_6DOF {
-            y[i] += rate[i] * dt;
-        }
-        out.push((th, step.t0 + step.h * th + dt, y));
+        let (t, y) = lift_crossing(step, th, |y| Ok(y[2] + ff.env.site_altitude - zk), zdot)?;
+        out.push((th, t, y));
     }
     out.sort_by(|p, q| p.0.total_cmp(&q.0));
     Ok(out)
@@ -464,34 +448,54 @@ fn mach_crossing<D: Scalar, A: AtmosphereModel<D>>(
     }
     let te = step.theta_end;
     let mut y = [D::zero(); STATE_6DOF];
-    let mach = |th: f64, y: &mut [D; STATE_6DOF]| -> Result<f64, EvalError> {
-        step.state_at(th, y);
-        Ok(ff.flow_state(y)?.mach.val())
+    let mut mach = |th: f64| -> Result<f64, EvalError> {
+        step.state_at(th, &mut y);
+        Ok(ff.flow_state(&y)?.mach.val())
     };
+    let th = bisect_crossing(te, |c| Ok((mach(c)? >= 1.0) == (reg == 0)))?;
+    let d = 1e-6 * te;
+    let (tp, tm) = ((th + d).min(te), (th - d).max(0.0));
+    let mdot = (mach(tp)? - mach(tm)?) / (step.h.val() * (tp - tm));
+    if !(mdot.abs() > 0.0 && mdot.is_finite()) {
+        return Err(EvalError::unphysical("flight", "the Mach number is tangent to 1"));
+    }
+    let (t, y) = lift_crossing(step, th, |y| Ok(ff.flow_state(y)?.mach - 1.0), mdot)?;
+    Ok(Some((th, t, y)))
+}
+
+/// Fraction of a step in `[0, te]` where a crossing lies, by 60 bisections in f64 on the dense
+/// output; `past(theta)` tells whether the crossing lies at or before `theta`.
+fn bisect_crossing(te: f64, mut past: impl FnMut(f64) -> Result<bool, EvalError>) -> Result<f64, EvalError> {
     let (mut a, mut b) = (0.0, te);
     for _ in 0..60 {
         let c = 0.5 * (a + b);
-        if (mach(c, &mut y)? >= 1.0) == (reg == 0) {
+        if past(c)? {
             b = c;
         } else {
             a = c;
         }
     }
-    let th = 0.5 * (a + b);
-    let d = 1e-6 * te;
-    let (tp, tm) = ((th + d).min(te), (th - d).max(0.0));
-    let mdot = (mach(tp, &mut y)? - mach(tm, &mut y)?) / (step.h.val() * (tp - tm));
-    if !(mdot.abs() > 0.0 && mdot.is_finite()) {
-        return Err(EvalError::unphysical("flight", "the Mach number is tangent to 1"));
-    }
-    step.state_at(th, &mut y);
+    Ok(0.5 * (a + b))
+}
+
+/// Time and state in `D` of the crossing `g = 0` located at fraction `theta` of `step`: one
+/// Newton step with the real slope `slope` = dg/dt, the state carried along the dense output's
+/// rate (as the integrator lifts events, Eq. 5).
+fn lift_crossing<D: Scalar>(
+    step: &Step<'_, D>,
+    theta: f64,
+    g: impl FnOnce(&[D]) -> Result<D, EvalError>,
+    slope: f64,
+) -> Result<(D, [D; STATE_6DOF]), EvalError> {
+    let mut y = [D::zero(); STATE_6DOF];
+    step.state_at(theta, &mut y);
     let mut rate = [D::zero(); STATE_6DOF];
-    step.rate_at(th, &mut rate);
-    let dt = -(ff.flow_state(&y)?.mach - 1.0) / mdot;
+    step.rate_at(theta, &mut rate);
+    let dt = -g(&y)? / slope;
     for i in 0..STATE_6DOF {
         y[i] += rate[i] * dt;
     }
-    Ok(Some((th, step.t0 + step.h * th + dt, y)))
+    Ok((step.t0 + step.h * theta + dt, y))
 }
 
 /// Close the stability window (Eq. 7b): the coast tracker and both Mach regimes stop tracking

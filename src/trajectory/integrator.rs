@@ -123,16 +123,20 @@ impl<'a, D: Scalar> Step<'a, D> {
     }
     /// Time derivative of the state at fraction `theta` of the step (derivative of Eq. 4).
     pub fn rate_at(&self, theta: f64, out: &mut [D]) {
-        let s = 1.0 - theta;
-        for (o, r) in out.iter_mut().zip(self.dense) {
-            let a = r[3] + r[4] * s;
-            let b = r[2] + a * theta;
-            let c = r[1] + b * s;
-            let da = -r[4];
-            let db = a + da * theta;
-            let dc = -b + db * s;
-            *o = (c + dc * theta) / self.h;
+        for (i, o) in out.iter_mut().enumerate().take(self.dense.len()) {
+            *o = self.rate_component_at(i, theta);
         }
+    }
+    /// Component `i` of [`Step::rate_at`].
+    pub fn rate_component_at(&self, i: usize, theta: f64) -> D {
+        let (r, s) = (&self.dense[i], 1.0 - theta);
+        let a = r[3] + r[4] * s;
+        let b = r[2] + a * theta;
+        let c = r[1] + b * s;
+        let da = -r[4];
+        let db = a + da * theta;
+        let dc = -b + db * s;
+        (c + dc * theta) / self.h
     }
     /// State at the end of the step (`theta = 1`), exactly as the integration continues from
     /// it (the dense output there agrees to round-off).
