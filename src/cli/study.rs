@@ -299,7 +299,7 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     };
     let x = parse_design(&model.study, &name)?;
     let f = crate::study::FrozenSteps::record(&model, &x).map_err(crate::Error::from)?;
-    let (_, dual) = crate::ad::jacobian(&f, &x).map_err(crate::Error::from)?;
+    let (r0, dual) = crate::ad::jacobian(&f, &x).map_err(crate::Error::from)?;
     // (refined designs sit on bounds and on the edges of the model's domain: one-sided there)
     let (lower, upper): (Vec<f64>, Vec<f64>) = model.study.variables.iter().map(|v| (v.lower, v.upper)).unzip();
     let (fd, stencils) = crate::ad::bounded_differences(&f, &x, a.step, &lower, &upper).map_err(crate::Error::from)?;
@@ -308,7 +308,6 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     // the overall margin minimum is the smaller of the subsonic and supersonic ones (flight.md
     // Eq. 7c): where they tie (both on their bound at a refined design) it has a kink, and
     // neither side's derivative is the difference's; the studies constrain the two separately
-    let r0 = crate::ad::Function::eval::<f64>(&f, &x).map_err(crate::Error::from)?;
     let (sub, sup) = (r0[R::StaticMarginMinSubsonic as usize], r0[R::StaticMarginMinSupersonic as usize]);
     // (within 1e-4 cal: the differences' steps can cross from one to the other)
     let tie = (sub - sup).abs() < 1e-4;
