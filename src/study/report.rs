@@ -185,7 +185,9 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         }
     }
     let ga_x: Vec<Vec<f64>> = front.designs.iter().map(|d| d.x.clone()).collect();
-    design_table(&mut s, "### GA designs at payload steps of 5 kg (as the paper's Table 4)", &selected(model, &ga_x));
+    // (each selection evaluates its designs: the GA's serves this table and Table 6 below)
+    let ga_sel = selected(model, &ga_x);
+    design_table(&mut s, "### GA designs at payload steps of 5 kg (as the paper's Table 4)", &ga_sel);
     let mut series = vec![Series {
         label: "NSGA-II front",
         points: front.designs.iter().filter(|d| !d.responses.is_empty()).map(|d| (d.responses[ip], d.responses[im])).collect(),
@@ -227,11 +229,13 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
     }
     // Table 6: the design nearest 10 kg (refined if any, else GA)
     let refined_pool = matches!(&refined, Some(rs) if rs.designs.iter().any(|d| d.status != RefineStatus::KeptSeed));
-    let pool: Vec<Vec<f64>> = match &refined {
-        Some(rs) if refined_pool => rs.designs.iter().filter(|d| d.status != RefineStatus::KeptSeed).map(|d| d.x.clone()).collect(),
-        _ => ga_x.clone(),
+    let sel = match &refined {
+        Some(rs) if refined_pool => {
+            let pool: Vec<Vec<f64>> = rs.designs.iter().filter(|d| d.status != RefineStatus::KeptSeed).map(|d| d.x.clone()).collect();
+            selected(model, &pool)
+        }
+        _ => ga_sel.clone(),
     };
-    let sel = selected(model, &pool);
     let fuel = &model.study.engine.propellants.1;
     match PaperFuel::of(fuel) {
         Some(paper_fuel) => {
@@ -268,7 +272,6 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             );
             // like with like: karman's own NSGA-II front against the paper's NSGA-II designs
             if refined_pool {
-                let ga_sel = selected(model, &ga_x);
                 for (m, col) in columns.iter() {
                     if let Some((_, _, r)) = ga_sel.iter().find(|t| t.0 == *m) {
                         let (p, l) = (r[R::PropellantMass as usize], r[R::LiftoffMass as usize]);
