@@ -97,6 +97,20 @@ fn study_file_errors_name_file_line_and_key() {
     assert!(e.contains("flight.stability_min_dynamic_pressure") && e.contains("-5 Pa outside [0, inf)"), "{e}");
     let e = error_of(&good.replace("refine_flight_max_step = 0.05", "refine_flight_max_step = 0.0"));
     assert!(e.contains("optimiser.refine_flight_max_step") && e.contains("0 s outside (0, inf)"), "{e}");
+    let e = error_of(&good.replace("seed_designs = [\"table4_10kg\"]", "seed_designs = [\"table4_11kg\"]"));
+    assert!(e.contains("optimiser.seed_designs") && e.contains("`table4_11kg` is not a named design") && e.contains("ga_19kg"), "{e}");
+}
+
+/// Only the listed named designs seed NSGA-II (the paper's, not the GA result kept for tests);
+/// without the key, all of them do.
+#[test]
+fn seed_designs_choose_the_named_designs_in_the_first_population() {
+    let study = &model().study;
+    let seeds: Vec<&[f64]> = study.seed_designs().collect();
+    assert_eq!(seeds, vec![study.design("table4_10kg").unwrap()]);
+    let text = std::fs::read_to_string(repo(PARAFFIN)).unwrap();
+    let all = Study::parse(&repo(PARAFFIN), &text.replace("seed_designs = [\"table4_10kg\"]", "")).unwrap();
+    assert_eq!(all.seed_designs().count(), 2);
 }
 
 fn problem() -> &'static StudyProblem {

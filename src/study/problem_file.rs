@@ -155,11 +155,14 @@ pub struct OptimiserSettings {
     /// which a long coast step leaves ~5e-5 (scaled) off, above the KKT tolerance. `None`: the
     /// flight's own.
     pub refine_flight_max_step: Option<f64>,
+    /// Named designs (`[designs.NAME]`) placed in NSGA-II's initial population before the
+    /// random ones (docs/study.md, section 2). `None`: all of them.
+    pub seed_designs: Option<Vec<String>>,
 }
 
 impl Default for OptimiserSettings {
     fn default() -> Self {
-        OptimiserSettings { population: 100, generations: 100, seed: 1, refine: 6, refine_payloads: Vec::new(), refine_flight_max_step: None }
+        OptimiserSettings { population: 100, generations: 100, seed: 1, refine: 6, refine_payloads: Vec::new(), refine_flight_max_step: None, seed_designs: None }
     }
 }
 
@@ -402,6 +405,12 @@ impl Study {
                 }
             }
         }
+        for name in f.optimiser.seed_designs.iter().flatten() {
+            if !designs.iter().any(|d| &d.0 == name) {
+                let known: Vec<&str> = designs.iter().map(|d| d.0.as_str()).collect();
+                return Err(Error::config(&fname, "optimiser.seed_designs", format!("`{name}` is not a named design (the file's: {known:?})")));
+            }
+        }
         let engine_path = crate::config::resolve(path, &f.engine);
         let engine = EngineProblem::load(&engine_path).map_err(|e| match e {
             Error::Io { .. } => Error::config(&fname, "engine", e.to_string()),
@@ -442,6 +451,13 @@ impl Study {
             s = s.constraint(&c.name, c.bound, c.scale);
         }
         s
+    }
+
+    /// The named designs that seed NSGA-II's initial population (`optimiser.seed_designs`; all
+    /// of them when it is not given), in the file's order of names.
+    pub fn seed_designs(&self) -> impl Iterator<Item = &[f64]> {
+        let chosen = self.optimiser.seed_designs.as_ref();
+        self.designs.iter().filter(move |d| chosen.is_none_or(|c| c.contains(&d.0))).map(|d| d.1.as_slice())
     }
 
     /// A named design of `[designs]`.

@@ -212,8 +212,8 @@ pub fn optimise(problem: &StudyProblem, o: &OptimiseOptions, observer: &mut dyn 
         Nsga2::resume(&checkpoint, problem, Some(o.generations), observer)?
     } else {
         json(&o.out.join("manifest.json"), &manifest(problem, o.population, o.generations, o.seed))?;
-        // the problem file's named designs (e.g. the paper's Table 4 columns) seed the population
-        let initial_designs = problem.model().study.designs.iter().map(|d| d.1.clone()).take(o.population).collect();
+        // the problem file's seed designs (e.g. the paper's Table 4 columns) join the population
+        let initial_designs = problem.model().study.seed_designs().map(|d| d.to_vec()).take(o.population).collect();
         let opts = Nsga2Options { population: o.population, generations: o.generations, seed: o.seed, checkpoint: Some(checkpoint), initial_designs, ..Default::default() };
         Nsga2::new(opts).run_with(problem, observer)?
     };
