@@ -322,6 +322,41 @@ fn apogee_shadow_price_matches_re_refined_designs() {
     assert!((lambda - fd).abs() <= 1e-3 * fd.abs(), "{lambda} vs {fd}");
 }
 
+/// The report's parameter budget: the envelope-theorem change of the refined 10 kg optimum per
+/// unit model parameter (docs/study.md Eq. 5.2) against central differences of designs
+/// re-refined with the parameter 1 % either side.
+#[test]
+fn optimum_parameter_sensitivity_matches_re_refined_designs() {
+    use karman::study::sensitivity::{PARAMETERS, optimum_sensitivity};
+    let mut x = model().study.design("ga_19kg").unwrap().to_vec();
+    x[0] = 10.0;
+    let sqp = SqpOptions { tolerance: 1e-6, acceptable_tolerance: 1e-6, ..SqpOptions::default() };
+    let base = refine(problem(), &[x], sqp.clone()).designs.remove(0);
+    assert_eq!(base.status, RefineStatus::Refined, "{}", base.reason);
+    let objective = karman::study::R::PropellantMass as usize;
+    let predicted = optimum_sensitivity(model(), &base.x, objective, &base.constraints).unwrap();
+    for name in ["cstar_efficiency", "regression_a"] {
+        let k = PARAMETERS.iter().position(|p| p.0 == name).unwrap();
+        let (_, get, set) = PARAMETERS[k];
+        let p0 = get(&model().study.engine.params, &model().study.aero);
+        let refined_at = |v: f64| {
+            let mut study = Study::load(&repo(PARAFFIN)).unwrap();
+            let mut aero = study.aero;
+            set(&mut study.engine.params, &mut aero, v);
+            study.aero = aero;
+            let p = ModelProblem::new(StudyModel::new(study).unwrap()).unwrap();
+            let d = refine(&p, &[base.x.clone()], sqp.clone()).designs.remove(0);
+            // (stationarity to 1e-5 moves the optimum by ~1e-7 of the 1 % effect)
+            assert!(d.status != RefineStatus::KeptSeed && d.kkt.is_some_and(|k| k[0] <= 1e-5 && k[1] <= 1e-6), "{name} = {v}: {}", d.reason);
+            d.objectives[1]
+        };
+        let h = 0.01 * p0;
+        let fd = (refined_at(p0 + h) - refined_at(p0 - h)) / (2.0 * h);
+        eprintln!("d(propellant*)/d({name}): envelope {:.6e}, re-refined central difference {fd:.6e}", predicted[k]);
+        assert!((predicted[k] - fd).abs() <= 5e-3 * fd.abs(), "{name}: {} vs {fd}", predicted[k]);
+    }
+}
+
 /// The whole paraffin study as in the paper (population 100, 100 generations, 6 refined
 /// designs); scripts/study-timing.sh measures it from the command line.
 #[test]
@@ -339,6 +374,7 @@ fn full_paraffin_study() {
     // like with like: karman's own NSGA-II design at 25 kg against the paper's
     assert!(report.contains("karman's own NSGA-II front (the paper's optimiser and settings) at 25 kg"), "{report}");
     // and where the refined 10 kg design parts from the paper's, variable by variable
+    assert!(report.contains("How the refined 10 kg optimum depends on the model's parameters") && report.contains("| cstar_efficiency | 9.0000e-1 |"), "{report}");
     assert!(report.contains("Where the two 10 kg designs part") && report.contains("| chamber_pressure | 4000000.0000 | 3460000.0000 |"), "{report}");
 }
 

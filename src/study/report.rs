@@ -148,6 +148,30 @@ fn paper_choices(out: &mut String, model: &StudyModel, x: &[f64], r: &[f64], pap
     }
 }
 
+/// How the refined design `x` (its activity `rows`) would move with the model's parameters
+/// (envelope theorem, docs/study.md Eq. 5.2): `df*/dp`, its elasticity, and the parameter value
+/// that alone would bring the optimum `f` to the paper's `paper` (first order).
+fn parameter_budget(out: &mut String, model: &StudyModel, x: &[f64], objective: usize, f: f64, rows: &[crate::optimize::ActivityRow], paper: f64) {
+    let name = RESPONSES[objective].name;
+    let _ = writeln!(out, "
+How the refined 10 kg optimum depends on the model's parameters (envelope theorem, first order: d{name}*/dp sums the parameter's effect on the objective and, through the shadow prices, on every active constraint; docs/study.md Eq. 5.2).
+");
+    match super::sensitivity::optimum_sensitivity(model, x, objective, rows) {
+        Ok(d) => {
+            let _ = writeln!(out, "| parameter | value | d{name}*/dp | elasticity | value for the paper's {paper:.2} (first order) |\n|---|---:|---:|---:|---:|");
+            let base = (model.study.engine.params.clone(), model.study.aero);
+            for ((pname, get, _), dk) in super::sensitivity::PARAMETERS.iter().zip(&d) {
+                let p = get(&base.0, &base.1);
+                let needed = if dk.abs() > 1e-12 * f.abs() / p.abs().max(1e-300) { format!("{:.4e}", p + (paper - f) / dk) } else { "-".into() };
+                let _ = writeln!(out, "| {pname} | {p:.4e} | {dk:.4e} | {:+.3} | {needed} |", p / f * dk);
+            }
+        }
+        Err(e) => {
+            let _ = writeln!(out, "cannot be evaluated: {e}");
+        }
+    }
+}
+
 fn design_table(out: &mut String, title: &str, sel: &[(f64, Vec<f64>, Vec<f64>)]) {
     if sel.is_empty() {
         let _ = writeln!(out, "\n{title}: no design near 5 kg payload steps.\n");
@@ -317,6 +341,11 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                 );
                 if refined_pool && let Some((_, x, r)) = sel.iter().find(|t| t.0 == 10.0) {
                     paper_choices(&mut s, model, x, r, x4);
+                    let record = refined.as_ref().and_then(|rs| rs.designs.iter().find(|d| d.x == *x));
+                    if let (Some(d), Some(k)) = (record, RESPONSES.iter().position(|q| Some(q.name) == refined.as_ref().map(|rs| rs.objective.as_str()))) {
+                        let paper = if k == R::PropellantMass as usize { columns[0].1[3] } else { f64::NAN };
+                        parameter_budget(&mut s, model, x, k, r[k], &d.constraints, paper);
+                    }
                 }
             }
         }

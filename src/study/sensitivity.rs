@@ -70,3 +70,30 @@ pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, Ev
     let elasticity_parameters = elasticities(&wrt_parameters, &responses, &parameters);
     Ok(StudySensitivity { responses, parameters, wrt_variables, wrt_parameters, elasticity_variables, elasticity_parameters })
 }
+
+/// The response a constraint row of a refined design bounds: `NAME_lower` and `NAME_upper`
+/// bound `NAME`, `epsilon(NAME)` the refinement's bound on objective `NAME`; `None` for
+/// variable bounds (`bound(x)`), which no model parameter moves.
+fn bounded_response(row: &str) -> Option<usize> {
+    let name = match row.strip_prefix("epsilon(").and_then(|r| r.strip_suffix(')')) {
+        Some(objective) => objective,
+        None if row.starts_with("bound(") => return None,
+        None => row.strip_suffix("_lower").or_else(|| row.strip_suffix("_upper")).unwrap_or(row),
+    };
+    RESPONSES.iter().position(|r| r.name == name)
+}
+
+/// First-order change of a refined design's optimal objective per unit change of each model
+/// parameter of [`PARAMETERS`] (envelope theorem, docs/study.md section 5, Eq. 5.2):
+/// `df*/dp = df/dp - sum_i s_i dr_i/dp`. `s_i` is the shadow price (df*/db) of the constraint
+/// row on response `r_i`: a parameter that moves `r_i` by `dr_i/dp` acts as a bound change of
+/// `-dr_i/dp`. `objective` is the minimised response; `rows` the design's activity report.
+pub fn optimum_sensitivity(model: &StudyModel, x: &[f64], objective: usize, rows: &[crate::optimize::ActivityRow]) -> Result<Vec<f64>, EvalError> {
+    let s = sensitivity(model, x)?;
+    Ok((0..PARAMETERS.len())
+        .map(|k| {
+            let bounds: f64 = rows.iter().filter_map(|c| bounded_response(&c.name).map(|i| c.shadow_price * s.wrt_parameters[(i, k)])).sum();
+            s.wrt_parameters[(objective, k)] - bounds
+        })
+        .collect())
+}
