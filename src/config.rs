@@ -43,6 +43,21 @@ fn locate(text: &str, pos: usize) -> (usize, String) {
     (line, key)
 }
 
+/// The 1-based line of `key = ...` in table `[table]` of a TOML `text` (0 when not found), for
+/// errors about values the file sets.
+pub fn line_of_key(text: &str, table: &str, key: &str) -> usize {
+    let mut inside = false;
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            inside = t.trim_start_matches('[').split(']').next() == Some(table);
+        } else if inside && t.strip_prefix(key).is_some_and(|rest| rest.trim_start().starts_with('=')) {
+            return i + 1;
+        }
+    }
+    0
+}
+
 /// Resolve `relative` against the directory of `base_file`.
 pub fn resolve(base_file: &Path, relative: &str) -> PathBuf {
     let p = Path::new(relative);

@@ -86,6 +86,26 @@ fn p1b_matches_rasaero_within_acceptance_tolerances() {
     assert!(worst_cd > 0.0);
 }
 
+/// The drag factor (aerodynamics.md Eq. 34) scales every part of the zero-lift drag and
+/// nothing else.
+#[test]
+fn drag_factor_scales_the_zero_lift_drag_only() {
+    let g = p1b_geometry();
+    let base = AeroModel::new(&g, AeroOptions::default()).unwrap();
+    let scaled = AeroModel::new(&g, AeroOptions { drag_factor: 1.1, ..AeroOptions::default() }).unwrap();
+    for m in [0.5, 1.05, 2.0, 4.0] {
+        let flow = FlowCondition::sea_level(m);
+        let (a, b) = (base.evaluate(&flow, 0.02, PowerState::Off).unwrap(), scaled.evaluate(&flow, 0.02, PowerState::Off).unwrap());
+        assert!((b.cd0 - 1.1 * a.cd0).abs() <= 1e-15 * a.cd0, "M {m}: {} vs {}", b.cd0, a.cd0);
+        for (p, q) in a.cd0_parts.iter().zip(&b.cd0_parts) {
+            assert!((q.1 - 1.1 * p.1).abs() <= 1e-15 * a.cd0, "M {m} {}", p.0);
+        }
+        assert_eq!((a.cn_alpha, a.x_cp, a.cn), (b.cn_alpha, b.x_cp, b.cn));
+    }
+    let e = AeroModel::new(&g, AeroOptions { drag_factor: -1.0, ..AeroOptions::default() }).unwrap_err();
+    assert!(e.to_string().contains("drag_factor"), "{e}");
+}
+
 #[test]
 fn nose_volumes_match_quadrature_and_known_cp() {
     // cone: CP at 2/3 L; von Karman: V = pi R^2 L / 2 -> CP at L/2 (physics.md 8.1)

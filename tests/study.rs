@@ -97,6 +97,10 @@ fn study_file_errors_name_file_line_and_key() {
     assert!(e.contains("flight.stability_min_dynamic_pressure") && e.contains("-5 Pa outside [0, inf)"), "{e}");
     let e = error_of(&good.replace("refine_flight_max_step = 0.05", "refine_flight_max_step = 0.0"));
     assert!(e.contains("optimiser.refine_flight_max_step") && e.contains("0 s outside (0, inf)"), "{e}");
+    let e = error_of(&good.replace("surface_roughness = 20e-6", "surface_roughness = 20e-6\ndrag_factor = 0.0"));
+    assert!(e.contains(&format!("test-study.toml:{}: `aero.drag_factor`", line_of("surface_roughness") + 1)) && e.contains("0 outside (0, inf)"), "{e}");
+    let e = error_of(&good.replace("surface_roughness = 20e-6", "surface_roughness = -1e-6"));
+    assert!(e.contains(&format!(":{}: `aero.surface_roughness`", line_of("surface_roughness"))) && e.contains("[0, inf) m"), "{e}");
     let e = error_of(&good.replace("seed_designs = [\"table4_10kg\"]", "seed_designs = [\"table4_11kg\"]"));
     assert!(e.contains("optimiser.seed_designs") && e.contains("`table4_11kg` is not a named design") && e.contains("ga_19kg"), "{e}");
 }

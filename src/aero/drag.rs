@@ -117,14 +117,16 @@ impl<D: Scalar> AeroModel<D> {
         let boat_tail = cdb * self.boat_tail_factor;
         let le = edge_wave_drag(mach, self.fin_le_cos, self.fin_thickness, self.fin_le_wedge) * self.fin_edge_frontal;
         let te = edge_wave_drag(mach, self.fin_te_cos, self.fin_thickness, self.fin_te_wedge) * self.fin_edge_frontal;
+        // Eq. 34: the calibration multiplier (1 by default)
+        let k = self.options.drag_factor;
         [
-            ("friction_body", friction_body),
-            ("friction_fins", friction_fins),
-            ("nose_pressure", nose),
-            ("base", base),
-            ("boat_tail", boat_tail),
-            ("fin_leading_edge", le),
-            ("fin_trailing_edge", te),
+            ("friction_body", friction_body * k),
+            ("friction_fins", friction_fins * k),
+            ("nose_pressure", nose * k),
+            ("base", base * k),
+            ("boat_tail", boat_tail * k),
+            ("fin_leading_edge", le * k),
+            ("fin_trailing_edge", te * k),
         ]
     }
 }

@@ -88,11 +88,29 @@ pub struct AeroOptions {
     pub surface_roughness: f64,
     /// Body-lift (viscous cross-flow) coefficient K of Eq. 16 (Galejs: 1.1).
     pub body_lift_coefficient: f64,
+    /// Multiplier on the build-up's zero-lift drag (Eq. 34; 1: the build-up as it is), for
+    /// calibration against a reference and for sensitivity studies.
+    pub drag_factor: f64,
 }
 
 impl Default for AeroOptions {
     fn default() -> Self {
-        AeroOptions { surface_roughness: 20e-6, body_lift_coefficient: 1.1 }
+        AeroOptions { surface_roughness: 20e-6, body_lift_coefficient: 1.1, drag_factor: 1.0 }
+    }
+}
+
+impl AeroOptions {
+    /// The first option outside its valid range: (key, value, valid range).
+    pub fn invalid(&self) -> Option<(&'static str, f64, &'static str)> {
+        let r = self.surface_roughness;
+        let k = self.drag_factor;
+        if !(r >= 0.0 && r.is_finite()) {
+            Some(("surface_roughness", r, "[0, inf) m"))
+        } else if !(k > 0.0 && k.is_finite()) {
+            Some(("drag_factor", k, "(0, inf)"))
+        } else {
+            None
+        }
     }
 }
 
@@ -204,8 +222,8 @@ impl<D: Scalar> AeroModel<D> {
     /// Precompute the geometry-dependent quantities; validates the geometry.
     pub fn new(g: &Geometry<D>, options: AeroOptions) -> Result<Self, EvalError> {
         g.validate()?;
-        if !(options.surface_roughness >= 0.0 && options.surface_roughness.is_finite()) {
-            return Err(EvalError::unphysical(DISCIPLINE, "surface roughness must be >= 0"));
+        if let Some((key, _, range)) = options.invalid() {
+            return Err(EvalError::unphysical(DISCIPLINE, format!("{key} must be in {range}")));
         }
         let f = &g.fins;
         let r = g.radius();

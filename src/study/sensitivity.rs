@@ -1,7 +1,7 @@
 //! Sensitivities of every study response at one design (docs/study.md section 5): the exact
 //! Jacobian against the design variables (dual numbers) and against model parameters
 //! (regression a and n, combustion efficiency, injector and nozzle discharge coefficients,
-//! surface roughness: central differences on the recorded step schedules), with elasticities
+//! surface roughness, the drag factor: central differences on the recorded step schedules), with elasticities
 //! `(x_j / r_i) dr_i/dx_j`.
 
 use super::design::{FrozenSteps, RESPONSES, StudyModel};
@@ -21,6 +21,7 @@ pub const PARAMETERS: &[Accessor] = &[
     ("injector_discharge_coefficient", |p, _| p.injector_discharge_coefficient, |p, _, v| p.injector_discharge_coefficient = v),
     ("nozzle_discharge_coefficient", |p, _| p.nozzle.discharge_coefficient, |p, _, v| p.nozzle.discharge_coefficient = v),
     ("surface_roughness", |_, a| a.surface_roughness, |_, a, v| a.surface_roughness = v),
+    ("drag_factor", |_, a| a.drag_factor, |_, a, v| a.drag_factor = v),
 ];
 
 /// Sensitivities of all responses ([`RESPONSES`] order) at one design.
