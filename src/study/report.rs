@@ -152,13 +152,11 @@ fn paper_choices(out: &mut String, model: &StudyModel, x: &[f64], r: &[f64], pap
 /// (envelope theorem, docs/study.md Eq. 5.2): `df*/dp`, its elasticity, and the parameter value
 /// that alone would bring the optimum `f` to the paper's `paper` (first order).
 fn parameter_budget(out: &mut String, model: &StudyModel, x: &[f64], objective: usize, f: f64, rows: &[crate::optimize::ActivityRow], paper: f64) {
-    let name = RESPONSES[objective].name;
-    let _ = writeln!(out, "
-How the refined 10 kg optimum depends on the model's parameters (envelope theorem, first order: d{name}*/dp sums the parameter's effect on the objective and, through the shadow prices, on every active constraint; docs/study.md Eq. 5.2).
-");
+    let (name, unit) = (RESPONSES[objective].name, RESPONSES[objective].unit);
+    let _ = writeln!(out, "\nHow the refined 10 kg optimum depends on the model's parameters (envelope theorem, first order: d({name}*)/dp sums the parameter's effect on the objective and, through the shadow prices, on every active constraint; docs/study.md Eq. 5.2).\n");
     match super::sensitivity::optimum_sensitivity(model, x, objective, rows) {
         Ok(d) => {
-            let _ = writeln!(out, "| parameter | value | d{name}*/dp | elasticity | value for the paper's {paper:.2} (first order) |\n|---|---:|---:|---:|---:|");
+            let _ = writeln!(out, "| parameter | value | d({name}*)/dp [{unit} per unit] | elasticity | value alone giving the paper's {paper:.2} {unit} (first order) |\n|---|---:|---:|---:|---:|");
             let base = (model.study.engine.params.clone(), model.study.aero);
             for ((pname, get, _), dk) in super::sensitivity::PARAMETERS.iter().zip(&d) {
                 let p = get(&base.0, &base.1);
