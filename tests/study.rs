@@ -326,6 +326,27 @@ fn apogee_shadow_price_matches_re_refined_designs() {
     assert!((lambda - fd).abs() <= 1e-3 * fd.abs(), "{lambda} vs {fd}");
 }
 
+/// Issue 7's Table 6 acceptance: the refined 10 kg design within 20 % of the paper's lift-off
+/// mass, propellant, length and diameter (396.42 kg, 240.11 kg, 9.84 m, 0.29 m). With the
+/// quasi-isotropic laminate fins used until 22 Dec 2026 it fails (-26.5 % propellant,
+/// -24.1 % lift-off); docs/study.md, fin material.
+#[test]
+fn ten_kg_design_is_within_20_percent_of_the_paper_table6() {
+    let mut x = model().study.design("ga_19kg").unwrap().to_vec();
+    x[0] = 10.0;
+    let sqp = SqpOptions { tolerance: 1e-6, acceptable_tolerance: 1e-6, ..SqpOptions::default() };
+    let d = refine(problem(), &[x], sqp).designs.remove(0);
+    assert_eq!(d.status, RefineStatus::Refined, "{}", d.reason);
+    let r = |k: karman::study::R| d.all_responses[k as usize];
+    use karman::study::R;
+    let got = [r(R::LiftoffMass), r(R::PropellantMass), r(R::Length), d.x[6]];
+    let paper = [396.42, 240.11, 9.84, 0.29];
+    for ((name, g), p) in ["lift-off mass", "propellant mass", "length", "diameter"].iter().zip(got).zip(paper) {
+        eprintln!("{name}: karman {g:.3}, paper {p}, {:+.1} %", (g - p) / p * 100.0);
+        assert!((g - p).abs() <= 0.2 * p, "{name}: {g} vs the paper's {p}");
+    }
+}
+
 /// The report's parameter budget: the envelope-theorem change of the refined 10 kg optimum per
 /// unit model parameter (docs/study.md Eq. 5.2) against central differences of designs
 /// re-refined with the parameter 1 % either side.
@@ -468,8 +489,8 @@ fn htpb_star_responses_do_not_depend_on_the_step_grid() {
 /// subsonic and supersonic parts named and left out, every other response within 1e-5.
 #[test]
 fn check_gradients_works_at_a_refined_design_on_its_bounds() {
-    // (the 10 kg refined design of the paraffin study, seed 1)
-    let x = "10.00025000001955,20178.9572710748,19.55859413409624,3999999.9999992196,5052509.283171772,8.499999999943677,0.2642280011080508,5.9999999996506,0.980228404318813,0.8250236447423084,79.99999999982792,68.25955935836285,0.8941399664723634,0.9843243444313695,0.2419303211891543,0.005948072476868068,0.4999999942408664,0.4999999945640603,1.1539246001292264e-11";
+    // (the 10 kg refined design of the paraffin study, seed 1, fabric fins: 22 Dec 2026)
+    let x = "10.000250000019385,21375.848379647727,20.68073861643463,3999999.999999501,5052509.28317166,8.499999999934142,0.273995162471696,5.999999999926004,0.9937916641744191,0.9499999999993253,60.000000043607564,68.93961701589686,0.9306568239995864,0.9999999996277135,0.22673949789006675,0.009113899478840407,0.4999999999328445,0.4999999999158502,4.9515038735266446e-12";
     let out = std::process::Command::new(crate::common::karman_bin())
         .args(["check-gradients", repo(PARAFFIN).to_str().unwrap(), "--design", x, "--step", "1e-5"])
         .output()
