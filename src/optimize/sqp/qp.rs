@@ -176,7 +176,7 @@ impl Qp {
                 cones.push(SupportedConeT::ZeroConeT(self.me));
             }
             cones.push(SupportedConeT::NonnegativeConeT(self.n_rows() - self.me));
-            self.solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, settings()) { Ok(s) => Some(s), Err(e) => { if std::env::var("QPDEBUG").is_ok() { eprintln!("new failed {e:?}"); } None } };
+            self.solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings()).ok();
         }
         self.run()
     }
@@ -193,7 +193,6 @@ impl Qp {
         let s = self.solver.as_mut()?;
         s.solve();
         let sol = &s.solution;
-        if std::env::var("QPDEBUG").is_ok() { eprintln!("qp status {:?} elastic {}", sol.status, self.elastic); }
         if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
             return None;
         }
