@@ -326,6 +326,20 @@ fn apogee_shadow_price_matches_re_refined_designs() {
     assert!((lambda - fd).abs() <= 1e-3 * fd.abs(), "{lambda} vs {fd}");
 }
 
+/// A seed whose linearisations stay inconsistent drives the l1 penalty of the elastic QP to
+/// ~1e10, where clarabel called the QP dual infeasible and the SQP ended in a QP failure (the
+/// 25 kg target of GA seed 2, fabric fins). With the penalty capped at 1e6 the SQP goes on and
+/// reaches a feasible design at the same optimum as the other seeds (237.4 kg).
+#[test]
+fn an_inconsistent_seed_does_not_end_in_a_qp_failure() {
+    let x: Vec<f64> = "25,24182.710028251666,20.580049983567527,3999999.9999995623,5052509.28317166,8.49999999997435,0.2838798433912414,5.999999999562292,0.9999999992398553,0.9499999999924609,79.99999999954856,69.51001253065445,0.8647458250419741,0.9999999999552726,0.24534789684755798,0.009159053969683298,0.49999999849377696,0.4999999984937775,7.724721569253188e-12".split(',').map(|v| v.parse().unwrap()).collect();
+    let d = refine(problem(), &[x], SqpOptions::default()).designs.remove(0);
+    eprintln!("{:?} {} {:?}", d.status, d.reason, d.objectives);
+    assert_ne!(d.status, RefineStatus::KeptSeed, "{}", d.reason);
+    assert!(d.kkt.is_some_and(|k| k[1] <= 1e-6), "{:?}", d.kkt);
+    assert!((d.objectives[1] - 237.4).abs() < 0.5, "{:?}", d.objectives);
+}
+
 /// Issue 7's Table 6 acceptance: the refined 10 kg design within 20 % of the paper's lift-off
 /// mass, propellant, length and diameter (396.42 kg, 240.11 kg, 9.84 m, 0.29 m). With the
 /// quasi-isotropic laminate fins used until 22 Dec 2026 it fails (-26.5 % propellant,

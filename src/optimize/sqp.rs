@@ -342,7 +342,9 @@ impl Sqp {
             let theta0 = ctx.theta(&pt);
             if sol.is_none() {
                 kind = "elastic";
-                let rho = (1e3_f64).max(10.0 * mu);
+                // (capped: past ~1e6 the scaled QP is too ill-conditioned for clarabel, which
+                // then reports the elastic QP dual infeasible; the step still reduces the violation)
+                let rho = (1e3_f64).max(10.0 * mu).min(1e6);
                 sol = eqp.solve(&QpData { rho, ..data });
             }
             let Some(sol) = sol else {
