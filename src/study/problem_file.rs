@@ -390,7 +390,7 @@ impl Study {
             designs.push((dname.clone(), x));
         }
         if let Some((key, v, range)) = f.aero.invalid() {
-            let line = crate::config::line_of_key(&text, "aero", key);
+            let line = crate::config::line_of_key(text, "aero", key);
             return Err(Error::Config { file: fname.clone(), line, key: format!("aero.{key}"), message: format!("{v} outside {range}") });
         }
         let q = f.flight.stability_min_dynamic_pressure;
