@@ -43,9 +43,14 @@ fn locate(text: &str, pos: usize) -> (usize, String) {
     (line, key)
 }
 
-/// The 1-based line of `key = ...` in table `[table]` of a TOML `text` (0 when not found), for
-/// errors about values the file sets.
-pub fn line_of_key(text: &str, table: &str, key: &str) -> usize {
+/// The error for value `value` of `key` in table `[table]` of TOML file `file` (text `text`)
+/// lying outside `range`, at the line that sets it.
+pub fn out_of_range(file: &str, text: &str, table: &str, (key, value, range): (&str, f64, &str)) -> Error {
+    Error::Config { file: file.to_string(), line: line_of_key(text, table, key), key: format!("{table}.{key}"), message: format!("{value} outside {range}") }
+}
+
+/// The 1-based line of `key = ...` in table `[table]` of a TOML `text` (0 when not found).
+fn line_of_key(text: &str, table: &str, key: &str) -> usize {
     let mut inside = false;
     for (i, line) in text.lines().enumerate() {
         let t = line.trim_start();

@@ -366,14 +366,14 @@ fn ten_kg_design_is_within_20_percent_of_the_paper_table6() {
 /// re-refined with the parameter 1 % either side.
 #[test]
 fn optimum_parameter_sensitivity_matches_re_refined_designs() {
-    use karman::study::sensitivity::{PARAMETERS, optimum_sensitivity};
+    use karman::study::sensitivity::{PARAMETERS, optimum_sensitivity, sensitivity};
     let mut x = model().study.design("ga_19kg").unwrap().to_vec();
     x[0] = 10.0;
     let sqp = SqpOptions { tolerance: 1e-6, acceptable_tolerance: 1e-6, ..SqpOptions::default() };
     let base = refine(problem(), &[x], sqp.clone()).designs.remove(0);
     assert_eq!(base.status, RefineStatus::Refined, "{}", base.reason);
     let objective = karman::study::R::PropellantMass as usize;
-    let predicted = optimum_sensitivity(model(), &base.x, objective, &base.constraints).unwrap();
+    let predicted = optimum_sensitivity(&model().study, &sensitivity(model(), &base.x).unwrap(), objective, &base.constraints);
     for name in ["cstar_efficiency", "regression_a"] {
         let k = PARAMETERS.iter().position(|p| p.0 == name).unwrap();
         let (_, get, set) = PARAMETERS[k];

@@ -9,6 +9,11 @@ use super::sqp::{Iteration, Kkt, Sqp, SqpOptions, SqpResult, SqpStatus};
 use crate::error::EvalError;
 use nalgebra::DMatrix;
 
+/// Name of the constraint row that bounds objective `objective` in a refinement.
+pub fn epsilon_name(objective: &str) -> String {
+    format!("epsilon({objective})")
+}
+
 /// The single-objective problem of one epsilon-constraint refinement: objective `k` of the
 /// inner problem, its constraints, then one constraint `f_j <= eps_j` (`>=` when maximised)
 /// per other objective `j`.
@@ -35,7 +40,7 @@ impl<'a, P: Problem + ?Sized> EpsilonProblem<'a, P> {
                     Sense::Minimise => Bound::Upper(eps[j]),
                     Sense::Maximise => Bound::Lower(eps[j]),
                 };
-                spec.constraints.push(Constraint { name: format!("epsilon({})", o.name), bound, scale: o.scale });
+                spec.constraints.push(Constraint { name: epsilon_name(&o.name), bound, scale: o.scale });
             }
         }
         EpsilonProblem { inner, k, spec }

@@ -147,9 +147,8 @@ impl AirframeFile {
         if f.schema != "karman/airframe/v1" {
             return Err(Error::config(file, "schema", "expected `karman/airframe/v1`"));
         }
-        if let Some((key, v, range)) = f.aero.invalid() {
-            let line = crate::config::line_of_key(&text, "aero", key);
-            return Err(Error::Config { file: file.to_string(), line, key: format!("aero.{key}"), message: format!("{v} outside {range}") });
+        if let Some(bad) = f.aero.invalid() {
+            return Err(crate::config::out_of_range(&file, &text, "aero", bad));
         }
         Ok(f)
     }

@@ -389,9 +389,8 @@ impl Study {
             }
             designs.push((dname.clone(), x));
         }
-        if let Some((key, v, range)) = f.aero.invalid() {
-            let line = crate::config::line_of_key(text, "aero", key);
-            return Err(Error::Config { file: fname.clone(), line, key: format!("aero.{key}"), message: format!("{v} outside {range}") });
+        if let Some(bad) = f.aero.invalid() {
+            return Err(crate::config::out_of_range(&fname, text, "aero", bad));
         }
         let q = f.flight.stability_min_dynamic_pressure;
         if !(q >= 0.0 && q.is_finite()) {

@@ -154,12 +154,11 @@ fn paper_choices(out: &mut String, model: &StudyModel, x: &[f64], r: &[f64], pap
 fn parameter_budget(out: &mut String, model: &StudyModel, x: &[f64], objective: usize, f: f64, rows: &[crate::optimize::ActivityRow], paper: f64) {
     let (name, unit) = (RESPONSES[objective].name, RESPONSES[objective].unit);
     let _ = writeln!(out, "\nHow the refined 10 kg optimum depends on the model's parameters (envelope theorem, first order: d({name}*)/dp sums the parameter's effect on the objective and, through the shadow prices, on every active constraint; docs/study.md Eq. 5.2).\n");
-    match super::sensitivity::optimum_sensitivity(model, x, objective, rows) {
-        Ok(d) => {
+    match super::sensitivity::sensitivity(model, x) {
+        Ok(s) => {
+            let d = super::sensitivity::optimum_sensitivity(&model.study, &s, objective, rows);
             let _ = writeln!(out, "| parameter | value | d({name}*)/dp [{unit} per unit] | elasticity | value alone giving the paper's {paper:.2} {unit} (first order) |\n|---|---:|---:|---:|---:|");
-            let base = (model.study.engine.params.clone(), model.study.aero);
-            for ((pname, get, _), dk) in super::sensitivity::PARAMETERS.iter().zip(&d) {
-                let p = get(&base.0, &base.1);
+            for (((pname, _, _), p), dk) in super::sensitivity::PARAMETERS.iter().zip(&s.parameters).zip(&d) {
                 let needed = if dk.abs() > 1e-12 * f.abs() / p.abs().max(1e-300) { format!("{:.4e}", p + (paper - f) / dk) } else { "-".into() };
                 let _ = writeln!(out, "| {pname} | {p:.4e} | {dk:.4e} | {:+.3} | {needed} |", p / f * dk);
             }
@@ -339,8 +338,8 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                 );
                 if refined_pool && let Some((_, x, r)) = sel.iter().find(|t| t.0 == 10.0) {
                     paper_choices(&mut s, model, x, r, x4);
-                    let record = refined.as_ref().and_then(|rs| rs.designs.iter().find(|d| d.x == *x));
-                    if let (Some(d), Some(k)) = (record, RESPONSES.iter().position(|q| Some(q.name) == refined.as_ref().map(|rs| rs.objective.as_str()))) {
+                    if let Some(d) = refined.as_ref().and_then(|rs| rs.designs.iter().find(|d| d.x == *x)) {
+                        let k = model.study.objectives[super::run::refined_objective(problem)].0;
                         let paper = if k == R::PropellantMass as usize { columns[0].1[3] } else { f64::NAN };
                         parameter_budget(&mut s, model, x, k, r[k], &d.constraints, paper);
                     }

@@ -5,6 +5,7 @@
 //! `(x_j / r_i) dr_i/dx_j`.
 
 use super::design::{FrozenSteps, RESPONSES, StudyModel};
+use super::problem_file::Study;
 use crate::aero::AeroOptions;
 use crate::error::EvalError;
 use crate::propulsion::engine::EngineParams;
@@ -72,29 +73,27 @@ pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, Ev
     Ok(StudySensitivity { responses, parameters, wrt_variables, wrt_parameters, elasticity_variables, elasticity_parameters })
 }
 
-/// The response a constraint row of a refined design bounds: `NAME_lower` and `NAME_upper`
-/// bound `NAME`, `epsilon(NAME)` the refinement's bound on objective `NAME`; `None` for
-/// variable bounds (`bound(x)`), which no model parameter moves.
-fn bounded_response(row: &str) -> Option<usize> {
-    let name = match row.strip_prefix("epsilon(").and_then(|r| r.strip_suffix(')')) {
-        Some(objective) => objective,
-        None if row.starts_with("bound(") => return None,
-        None => row.strip_suffix("_lower").or_else(|| row.strip_suffix("_upper")).unwrap_or(row),
-    };
-    RESPONSES.iter().position(|r| r.name == name)
+/// The response a constraint row of a refined design bounds: the study's constraint rows
+/// (`study.constraints`) and the refinement's bounds on the other objectives
+/// ([`crate::optimize::epsilon_name`]); `None` for variable bounds, which no model parameter
+/// moves.
+fn bounded_response(study: &Study, row: &str) -> Option<usize> {
+    study.constraints.iter().find(|c| c.name == row).map(|c| c.response).or_else(|| {
+        study.objectives.iter().map(|o| o.0).find(|&i| row == crate::optimize::epsilon_name(RESPONSES[i].name))
+    })
 }
 
 /// First-order change of a refined design's optimal objective per unit change of each model
 /// parameter of [`PARAMETERS`] (envelope theorem, docs/study.md section 5, Eq. 5.2):
 /// `df*/dp = df/dp - sum_i s_i dr_i/dp`. `s_i` is the shadow price (df*/db) of the constraint
 /// row on response `r_i`: a parameter that moves `r_i` by `dr_i/dp` acts as a bound change of
-/// `-dr_i/dp`. `objective` is the minimised response; `rows` the design's activity report.
-pub fn optimum_sensitivity(model: &StudyModel, x: &[f64], objective: usize, rows: &[crate::optimize::ActivityRow]) -> Result<Vec<f64>, EvalError> {
-    let s = sensitivity(model, x)?;
-    Ok((0..PARAMETERS.len())
+/// `-dr_i/dp`. `s` holds the sensitivities at the design, `objective` is the minimised
+/// response and `rows` the design's activity report.
+pub fn optimum_sensitivity(study: &Study, s: &StudySensitivity, objective: usize, rows: &[crate::optimize::ActivityRow]) -> Vec<f64> {
+    (0..PARAMETERS.len())
         .map(|k| {
-            let bounds: f64 = rows.iter().filter_map(|c| bounded_response(&c.name).map(|i| c.shadow_price * s.wrt_parameters[(i, k)])).sum();
+            let bounds: f64 = rows.iter().filter_map(|c| bounded_response(study, &c.name).map(|i| c.shadow_price * s.wrt_parameters[(i, k)])).sum();
             s.wrt_parameters[(objective, k)] - bounds
         })
-        .collect())
+        .collect()
 }
