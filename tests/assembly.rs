@@ -113,7 +113,8 @@ fn sounding() -> &'static SizedDesign {
 /// Apogee, rail-exit speed, max Mach, min and max static margin, burnout altitude of the
 /// 100-km-class hybrid (engine sized from the targets, airframe built around it) as functions
 /// of multipliers on: target thrust, tank pressure, chamber pressure, O/F, body diameter, nose
-/// fineness, fin root chord, fin span ratio. Engine and flight steps replayed when recorded.
+/// fineness, fin root chord, fin span ratio, target burn time. Engine and flight steps
+/// replayed when recorded.
 struct AssembledFlight {
     engine_steps: Option<Vec<f64>>,
     flight_steps: Option<Vec<f64>>,
@@ -127,7 +128,7 @@ const NOUT: [&str; 6] = [
     "max SM",
     "burnout altitude",
 ];
-const X1: [f64; 8] = [1.0; 8];
+const X1: [f64; 9] = [1.0; 9];
 
 impl AssembledFlight {
     fn run<D: Scalar>(
@@ -144,6 +145,7 @@ impl AssembledFlight {
         tg.tank_pressure = x[1] * t0.tank_pressure;
         tg.chamber_pressure = x[2] * t0.chamber_pressure;
         tg.mixture_ratio = x[3] * t0.mixture_ratio;
+        tg.burn_time = x[8] * t0.burn_time;
         let mut g = sd.nominal_geometry::<D>();
         g.body_diameter *= x[4];
         g.nose_fineness *= x[5];
@@ -189,7 +191,7 @@ impl AssembledFlight {
 impl Function for AssembledFlight {
     type Error = EvalError;
     fn n_inputs(&self) -> usize {
-        8
+        9
     }
     fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
         let sched = |s: &Option<Vec<f64>>| match s {
@@ -212,9 +214,12 @@ fn assembled_flight_derivatives_match_central_differences() {
     // From the sizing targets and the airframe geometry through the engine sizing and
     // transient (liquid depletion, burnout), the airframe build-up, rail exit, burnout, apogee
     // and the path extrema: dual derivatives of the replayed discrete map against its central
-    // differences, to 1e-5. (The target burn time is left out: since the engine branch's
-    // vapour tail-off change its derivatives differ from the replayed differences by ~1e-3,
-    // an engine-side matter reported to that branch.)
+    // differences, to 1e-5, for every input including the target burn time. The burn time
+    // moves liquid depletion one for one (the sizing's transient correction holds the liquid
+    // burn at the target), where the thrust jumps: before liquid depletion was a break in the
+    // engine curves and a segment end of the powered flight (debb33c), the replayed flight
+    // stepped across the jump on a C1 interpolant whose knot slopes straddled it, and
+    // d/d(burn time) differed from these differences by up to 3e-3 (measured at debb33c^).
     let mut f = AssembledFlight {
         engine_steps: None,
         flight_steps: None,
@@ -231,6 +236,7 @@ fn assembled_flight_derivatives_match_central_differences() {
     f.flight_steps = Some(s);
     let c = check_derivatives(&f, &X1, 1e-6, 1e-6).unwrap();
     let mut failures = Vec::new();
+    let mut worst = [0.0f64; 9];
     for r in 0..c.dual.nrows() {
         for j in 0..c.dual.ncols() {
             let (a, b) = (c.dual[(r, j)], c.finite_difference[(r, j)]);
@@ -240,10 +246,13 @@ fn assembled_flight_derivatives_match_central_differences() {
                 .max(b.abs())
                 .max(1e-3 * c.dual.row(r).abs().max())
                 .max(1e-8 * y0[r].abs());
+            worst[j] = worst[j].max((a - b).abs() / scale);
             if (a - b).abs() / scale >= 1e-5 {
                 failures.push(format!("d {} / d x{j}: dual {a:.9e} fd {b:.9e}", NOUT[r]));
             }
         }
     }
+    let worst: Vec<String> = worst.iter().map(|e| format!("{e:.2e}")).collect();
+    eprintln!("assembled flight: worst scaled error by input {}", worst.join(" "));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
