@@ -219,7 +219,8 @@ fn assembled_flight_derivatives_match_central_differences() {
     // burn at the target), where the thrust jumps: before liquid depletion was a break in the
     // engine curves and a segment end of the powered flight (debb33c), the replayed flight
     // stepped across the jump on a C1 interpolant whose knot slopes straddled it, and
-    // d/d(burn time) differed from these differences by up to 3e-3 (measured at debb33c^).
+    // d/d(burn time) differed from these differences by up to 7.4e-3 (apogee; measured at
+    // debb33c^, 23 Dec 2026); now 9.5e-8.
     let mut f = AssembledFlight {
         engine_steps: None,
         flight_steps: None,
@@ -253,6 +254,9 @@ fn assembled_flight_derivatives_match_central_differences() {
         }
     }
     let worst: Vec<String> = worst.iter().map(|e| format!("{e:.2e}")).collect();
-    eprintln!("assembled flight: worst scaled error by input {}", worst.join(" "));
+    eprintln!(
+        "assembled flight: worst scaled error by input {}",
+        worst.join(" ")
+    );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
