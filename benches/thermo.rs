@@ -72,7 +72,7 @@ fn bench(c: &mut Criterion<CpuTime>) {
         |b| {
             b.iter(|| {
                 rk.reset();
-                black_box(rk.solve(&inp(black_box(7.0))).unwrap().frozen.isp)
+                black_box(rk.solve(&inp(black_box(7.0))).unwrap().frozen.unwrap().isp)
             })
         },
     );

@@ -80,7 +80,7 @@ fn thermo_cea_anchor_cases() {
             out.shifting.isp_vacuum,
             out.shifting.cf,
             out.shifting.exit.props.p / 1e6,
-            out.frozen.isp,
+            out.frozen.as_ref().unwrap().isp,
         ];
         let names = [
             "Tc",
@@ -157,7 +157,8 @@ impl Function for RocketFn {
             dh_fuel: x[5] * 1e6,
         };
         let o = self.rk.borrow_mut().solve(&inp)?;
-        let (c, s, f) = (&o.chamber.props, &o.shifting, &o.frozen);
+        let f = o.frozen.clone()?;
+        let (c, s) = (&o.chamber.props, &o.shifting);
         // Outputs scaled to O(1): kK, kg/mol... (g/mol / 10), kJ/(kg K), km/s, MPa.
         let k = 1e-3;
         Ok(vec![
@@ -471,7 +472,11 @@ fn thermo_converges_over_the_full_grid() {
                 let o = rk
                     .solve(&RocketInputs::new(pc, of, Exit::AreaRatio(6.0)))
                     .unwrap_or_else(|e| panic!("{ox}/{fu} pc {pc} of {of}: {e}"));
-                let (c, s, f) = (&o.chamber.props, &o.shifting, &o.frozen);
+                let f = o
+                    .frozen
+                    .as_ref()
+                    .unwrap_or_else(|e| panic!("{ox}/{fu} pc {pc} of {of}: frozen: {e}"));
+                let (c, s) = (&o.chamber.props, &o.shifting);
                 let ctx = format!(
                     "{ox}/{fu} {pc} {of}: Tc {} gs {} M {} c* {} Isp {} Ivac {} Isp_f {} eps {} Mt {}",
                     c.t,
@@ -908,7 +913,7 @@ fn thermo_matches_cea_over_a_grid() {
             out.shifting.isp,
             out.shifting.isp_vacuum,
             out.shifting.cf,
-            out.frozen.isp,
+            out.frozen.as_ref().unwrap().isp,
         ];
         let cea = [v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[10]];
         for k in 0..8 {
@@ -1020,7 +1025,11 @@ fn thermo_sweep_equals_points_solved_cold() {
             (a.shifting.cstar, b.shifting.cstar, "c*"),
             (a.shifting.isp, b.shifting.isp, "Isp"),
             (a.shifting.exit.props.p, b.shifting.exit.props.p, "pe"),
-            (a.frozen.isp, b.frozen.isp, "Isp frozen"),
+            (
+                a.frozen.as_ref().unwrap().isp,
+                b.frozen.as_ref().unwrap().isp,
+                "Isp frozen",
+            ),
         ] {
             assert!(
                 (x / y - 1.0).abs() <= 1e-12,
@@ -1028,4 +1037,181 @@ fn thermo_sweep_equals_points_solved_cold() {
             );
         }
     }
+}
+
+/// Fuel-rich N2O/paraffin at area ratios 100-200 (data/validation/cea/large_area_ratio.csv):
+/// the frozen exit falls below 200 K, the lower end of the species data, where CEA 3.3.4 too
+/// stops the frozen expansion. The shifting result is kept and matches CEA (grid tolerances).
+#[test]
+fn thermo_frozen_below_data_range_keeps_shifting() {
+    let text = std::fs::read_to_string(crate::common::repo(
+        "data/validation/cea/large_area_ratio.csv",
+    ))
+    .unwrap();
+    let mut rk = rocket("N2O", "paraffin");
+    let mut count = 0;
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let v = |k: usize| -> f64 { f[k].parse().unwrap() };
+        let (pc, of, eps) = (v(2) * 1e6, v(3), v(13));
+        let out = rk
+            .solve(&RocketInputs::new(pc, of, Exit::AreaRatio(eps)))
+            .unwrap_or_else(|e| panic!("{pc} Pa O/F {of} eps {eps}: {e}"));
+        let s = &out.shifting;
+        for (what, got, cea, tol) in [
+            ("Tc", out.chamber.props.t, v(4), 0.002),
+            ("c*", s.cstar, v(7), 0.002),
+            ("Isp", s.isp, v(8), 0.003),
+            ("Ivac", s.isp_vacuum, v(9), 0.003),
+            ("Cf", s.cf, v(10), 0.003),
+            ("pe", s.exit.props.p / 1e6, v(11), 0.01),
+            ("Te", s.exit.props.t, v(14), 0.005),
+        ] {
+            let e = (got - cea) / cea;
+            eprintln!(
+                "{pc} Pa O/F {of} eps {eps} {what}: karman {got:.6} CEA {cea:.6} rel {e:+.2e}"
+            );
+            assert!(
+                e.abs() <= tol,
+                "{pc} Pa O/F {of} eps {eps} {what}: {got} vs CEA {cea}"
+            );
+        }
+        // The frozen part names its reason: the area ratio, valid up to the one where the
+        // frozen exit reaches 200 K; the same limit from a fresh solver (order-independent).
+        let limit = |o: &karman::thermo::RocketOutput<f64>| match &o.frozen {
+            Err(karman::EvalError {
+                kind:
+                    karman::error::EvalErrorKind::OutOfValidity {
+                        what,
+                        value,
+                        lower,
+                        upper,
+                    },
+                ..
+            }) => {
+                assert!(
+                    what.contains("area ratio") && what.contains("below 200 K"),
+                    "{what}"
+                );
+                assert!(*value == eps && *lower == 1.0 && *upper > 1.0 && *upper < eps);
+                *upper
+            }
+            other => panic!("{pc} Pa O/F {of} eps {eps}: frozen {other:?}"),
+        };
+        let e_max = limit(&out);
+        let cold = rocket("N2O", "paraffin")
+            .solve(&RocketInputs::new(pc, of, Exit::AreaRatio(eps)))
+            .unwrap();
+        assert!((limit(&cold) / e_max - 1.0).abs() < 1e-9);
+        // Just inside the limit the frozen exit lies just above 200 K; just beyond, none.
+        let inside = rk
+            .solve(&RocketInputs::new(
+                pc,
+                of,
+                Exit::AreaRatio(e_max * (1.0 - 1e-4)),
+            ))
+            .unwrap();
+        let f = inside.frozen.as_ref().unwrap();
+        eprintln!(
+            "{pc} Pa O/F {of}: frozen limit eps {e_max:.4}, Te there {:.4} K",
+            f.exit.props.t
+        );
+        assert!(f.exit.props.t >= 200.0 && f.exit.props.t < 200.1);
+        assert!(((f.exit.area_ratio / e_max) - (1.0 - 1e-4)).abs() < 1e-9);
+        // The same limit as a pressure ratio.
+        let r_f = pc / f.exit.props.p;
+        for (r, ok) in [(r_f * 0.999, true), (r_f * 1.001, false)] {
+            let o = rk
+                .solve(&RocketInputs::new(pc, of, Exit::PressureRatio(r)))
+                .unwrap();
+            assert_eq!(o.frozen.is_ok(), ok, "pc/pe {r}: {:?}", o.frozen.err());
+        }
+        count += 1;
+    }
+    assert_eq!(count, 7);
+}
+
+/// Derivatives of every output (frozen included) near the frozen data floor, where the exit
+/// iterates are kept above the floor pressure: N2O/paraffin 2 MPa, O/F 2, eps 90.
+#[test]
+fn thermo_derivatives_near_the_frozen_floor() {
+    check_rocket_derivatives("N2O", "paraffin", [2.0, 2.0, 90.0, 0.01, 0.0, 0.0], true);
+}
+
+/// `karman thermo` where the frozen exit falls below the species data (N2O/paraffin 2 MPa, O/F
+/// 2, eps 100): exit 0 with the shifting result (CEA: Isp vacuum 2526.07 m/s), and the frozen
+/// part unavailable with its reason in every format (text "n/a", JSON null, CSV empty columns).
+#[test]
+fn thermo_cli_frozen_below_data_range() {
+    let base = [
+        "thermo",
+        "--ox",
+        "N2O",
+        "--fuel",
+        "paraffin",
+        "--pc",
+        "2MPa",
+        "--of",
+        "2",
+        "--eps",
+        "100",
+        "--ambient",
+        "0Pa",
+    ];
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        let out = karman_cli(&args);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{args:?}: {err}");
+        (String::from_utf8_lossy(&out.stdout).to_string(), err)
+    };
+    let (text, _) = run(&[]);
+    let ivac = |line: &str| {
+        line.split_whitespace()
+            .nth(3)
+            .unwrap()
+            .parse::<f64>()
+            .unwrap()
+    };
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("Isp vacuum"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!((ivac(row) / 2526.07 - 1.0).abs() < 3e-3, "{row}");
+    assert!(row.trim_end().ends_with("n/a"), "{row}");
+    assert!(
+        text.contains("FROZEN n/a: thermo: frozen-expansion area ratio"),
+        "{text}"
+    );
+    let (json, note) = run(&["--format", "json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(v["frozen"].is_null(), "{json}");
+    assert!(
+        v["frozen_unavailable"]
+            .as_str()
+            .unwrap()
+            .contains("below 200 K")
+    );
+    assert!((v["shifting"]["isp_vacuum_m_s"].as_f64().unwrap() / 2526.07 - 1.0).abs() < 3e-3);
+    assert!(
+        note.contains("1 of 1 cases have no frozen-expansion result"),
+        "{note}"
+    );
+    let (csv, _) = run(&["--format", "csv"]);
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let line = lines.next().unwrap();
+    // Split outside the quoted reason.
+    let (plain, quoted) = line.split_once('"').unwrap();
+    let mut cells: Vec<&str> = plain.split(',').collect();
+    cells.pop();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    assert_eq!(cells.len(), col("frozen_unavailable"), "{line}");
+    assert!(cells[col("isp_frozen_m_s")].is_empty() && cells[col("cstar_frozen_m_s")].is_empty());
+    assert!(cells[col("isp_vacuum_m_s")].parse::<f64>().unwrap() > 2500.0);
+    assert!(
+        quoted.contains("below 200 K") && quoted.ends_with("\","),
+        "{line}"
+    );
+    assert_eq!(head.last(), Some(&"error"));
 }

@@ -162,11 +162,14 @@ pub fn run(a: ThermoArgs) -> anyhow::Result<ExitCode> {
     };
     let mut failures = 0;
     let mut first_error: Option<crate::EvalError> = None;
+    // Cases whose frozen expansion has no result (exit below the species data), and the first.
+    let mut no_frozen = 0;
+    let mut first_no_frozen: Option<crate::EvalError> = None;
     let mut rows = Vec::new();
     if format == Format::Csv {
         writeln!(
             out,
-            "oxidizer,fuel,pc_pa,of,area_ratio,tc_k,m_g_mol,mw_g_mol,gamma_s,gamma_frozen,cp_eq_j_kg_k,cp_frozen_j_kg_k,cstar_m_s,cf,isp_m_s,isp_vacuum_m_s,isp_ambient_m_s,pe_pa,mach_exit,te_k,cstar_frozen_m_s,isp_frozen_m_s,isp_vacuum_frozen_m_s,error"
+            "oxidizer,fuel,pc_pa,of,area_ratio,tc_k,m_g_mol,mw_g_mol,gamma_s,gamma_frozen,cp_eq_j_kg_k,cp_frozen_j_kg_k,cstar_m_s,cf,isp_m_s,isp_vacuum_m_s,isp_ambient_m_s,pe_pa,mach_exit,te_k,cstar_frozen_m_s,isp_frozen_m_s,isp_vacuum_frozen_m_s,frozen_unavailable,error"
         )?;
     }
     for &pc in &pcs {
@@ -174,23 +177,31 @@ pub fn run(a: ThermoArgs) -> anyhow::Result<ExitCode> {
             let mut inp = RocketInputs::new(pc, of, exit);
             inp.ambient = ambient;
             match rocket.solve(&inp).and_then(|o| physical(&o).map(|()| o)) {
-                Ok(o) => match format {
-                    Format::Csv => writeln!(out, "{}", csv_row(&ox.name, &fu.name, pc, of, &o))?,
-                    Format::Json => rows.push(json_case(
-                        &ox.name,
-                        &fu.name,
-                        pc,
-                        of,
-                        ambient,
-                        &o,
-                        a.threshold,
-                    )),
-                    Format::Text => write!(
-                        out,
-                        "{}",
-                        text_table(&ox.name, &fu.name, pc, of, ambient, &o, a.threshold)
-                    )?,
-                },
+                Ok(o) => {
+                    if let Err(e) = &o.frozen {
+                        no_frozen += 1;
+                        first_no_frozen.get_or_insert_with(|| e.clone());
+                    }
+                    match format {
+                        Format::Csv => {
+                            writeln!(out, "{}", csv_row(&ox.name, &fu.name, pc, of, &o))?
+                        }
+                        Format::Json => rows.push(json_case(
+                            &ox.name,
+                            &fu.name,
+                            pc,
+                            of,
+                            ambient,
+                            &o,
+                            a.threshold,
+                        )),
+                        Format::Text => write!(
+                            out,
+                            "{}",
+                            text_table(&ox.name, &fu.name, pc, of, ambient, &o, a.threshold)
+                        )?,
+                    }
+                }
                 Err(e) => {
                     failures += 1;
                     if format == Format::Csv {
@@ -199,7 +210,7 @@ pub fn run(a: ThermoArgs) -> anyhow::Result<ExitCode> {
                             "{},{},{pc},{of},{}",
                             ox.name,
                             fu.name,
-                            ",".repeat(19) + &format!("\"{e}\"")
+                            ",".repeat(20) + &format!("\"{e}\"")
                         )?;
                     }
                     if first_error.is_none() {
@@ -218,6 +229,15 @@ pub fn run(a: ThermoArgs) -> anyhow::Result<ExitCode> {
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
     }
     out.flush()?;
+    if let Some(e) = first_no_frozen
+        && format != Format::Text
+    {
+        eprintln!(
+            "note: {no_frozen} of {} cases have no frozen-expansion result (shifting results \
+             kept); first: {e}",
+            pcs.len() * ofs.len()
+        );
+    }
     if let Some(e) = first_error {
         if !sweep {
             return Err(Error::Eval(e).into());
@@ -233,13 +253,18 @@ pub fn run(a: ThermoArgs) -> anyhow::Result<ExitCode> {
 
 /// Refuse a result no rocket has (non-positive or non-finite temperatures, velocities or
 /// impulses; a nozzle whose thrust at the ambient pressure is negative, which the ideal-nozzle
-/// formula gives when the exit pressure lies far below ambient) instead of printing it.
+/// formula gives when the exit pressure lies far below ambient) instead of printing it. A
+/// frozen expansion without a result (exit below the species data) is not checked.
 fn physical(o: &RocketOutput<f64>) -> Result<(), crate::EvalError> {
     let mut checks = vec![
         ("chamber temperature, K".to_string(), o.chamber.props.t),
         ("chamber pressure, Pa".to_string(), o.chamber.props.p),
     ];
-    for (name, e) in [("shifting", &o.shifting), ("frozen", &o.frozen)] {
+    let mut expansions = vec![("shifting", &o.shifting)];
+    if let Ok(f) = &o.frozen {
+        expansions.push(("frozen", f));
+    }
+    for (name, e) in expansions {
         for (what, v) in [
             ("C*, m/s", e.cstar),
             ("Cf", e.cf),
@@ -267,10 +292,11 @@ fn physical(o: &RocketOutput<f64>) -> Result<(), crate::EvalError> {
     Ok(())
 }
 
+/// One CSV row; a frozen expansion without a result leaves its columns empty and gives its
+/// reason in `frozen_unavailable`.
 fn csv_row(ox: &str, fu: &str, pc: f64, of: f64, o: &RocketOutput<f64>) -> String {
     let c = &o.chamber.props;
     let s = &o.shifting;
-    let f = &o.frozen;
     let v = [
         pc,
         of,
@@ -290,11 +316,18 @@ fn csv_row(ox: &str, fu: &str, pc: f64, of: f64, o: &RocketOutput<f64>) -> Strin
         s.exit.props.p,
         s.exit.mach,
         s.exit.props.t,
-        f.cstar,
-        f.isp,
-        f.isp_vacuum,
     ];
-    let vals: Vec<String> = v.iter().map(|x| format!("{x:.8e}")).collect();
+    let mut vals: Vec<String> = v.iter().map(|x| format!("{x:.8e}")).collect();
+    match &o.frozen {
+        Ok(f) => {
+            vals.extend([f.cstar, f.isp, f.isp_vacuum].map(|x| format!("{x:.8e}")));
+            vals.push(String::new());
+        }
+        Err(e) => {
+            vals.extend(std::iter::repeat_n(String::new(), 3));
+            vals.push(format!("\"{e}\""));
+        }
+    }
     format!("{ox},{fu},{},", vals.join(","))
 }
 
@@ -335,7 +368,8 @@ fn json_case(
         "oxidizer": ox, "fuel": fu, "chamber_pressure_pa": pc, "of": of, "ambient_pressure_pa": ambient,
         "chamber": station_json(&o.chamber, threshold),
         "shifting": expansion_json(&o.shifting, threshold),
-        "frozen": expansion_json(&o.frozen, threshold),
+        "frozen": o.frozen.as_ref().ok().map(|f| expansion_json(f, threshold)),
+        "frozen_unavailable": o.frozen.as_ref().err().map(|e| e.to_string()),
     })
 }
 
@@ -382,12 +416,11 @@ fn text_table(
     row("Mach", &|x| x.mach, 4);
     let _ = writeln!(s, "\nPERFORMANCE                     SHIFTING       FROZEN");
     let perf = |name: &str, f: &dyn Fn(&Expansion<f64>) -> f64, prec: usize, s: &mut String| {
-        let _ = writeln!(
-            s,
-            "{name:<28} {:>12.prec$} {:>12.prec$}",
-            f(&o.shifting),
-            f(&o.frozen)
-        );
+        let frozen = match &o.frozen {
+            Ok(e) => format!("{:.prec$}", f(e)),
+            Err(_) => "n/a".to_string(),
+        };
+        let _ = writeln!(s, "{name:<28} {:>12.prec$} {frozen:>12}", f(&o.shifting));
     };
     perf("Ae/At", &|e| e.exit.area_ratio, 4, &mut s);
     perf("pe, MPa", &|e| e.exit.props.p / 1e6, 5, &mut s);
@@ -404,6 +437,9 @@ fn text_table(
         1,
         &mut s,
     );
+    if let Err(e) = &o.frozen {
+        let _ = writeln!(s, "FROZEN n/a: {e}");
+    }
     let _ = writeln!(
         s,
         "\nMOLE FRACTIONS (> {threshold:.0e})       CHAMBER       THROAT         EXIT"

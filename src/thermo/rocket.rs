@@ -161,8 +161,12 @@ pub struct RocketOutput<D> {
     pub chamber: Station<D>,
     /// Shifting-equilibrium expansion.
     pub shifting: Expansion<D>,
-    /// Frozen expansion (chamber composition).
-    pub frozen: Expansion<D>,
+    /// Frozen expansion (chamber composition), or why there is none: when the frozen exit would
+    /// lie below the lower end of the species data (thermo.md Eq. 31a), an
+    /// [`EvalErrorKind::OutOfValidity`](crate::error::EvalErrorKind::OutOfValidity) of the area
+    /// (or pressure) ratio whose upper end is the largest ratio with a frozen result. The
+    /// shifting result stands either way.
+    pub frozen: Result<Expansion<D>, EvalError>,
 }
 
 /// Rocket-performance solver for one propellant pair, holding warm starts.
@@ -184,6 +188,28 @@ pub struct Rocket {
 enum Mode {
     Shifting,
     Frozen,
+}
+
+/// Why an expansion gave no result.
+enum Failure {
+    /// The frozen exit lies below the species data: no frozen result, the point stands.
+    BelowData(EvalError),
+    /// Any other failure: the point fails.
+    Error(EvalError),
+}
+
+impl From<EvalError> for Failure {
+    fn from(e: EvalError) -> Self {
+        Failure::Error(e)
+    }
+}
+
+impl Failure {
+    fn into_error(self) -> EvalError {
+        match self {
+            Failure::BelowData(e) | Failure::Error(e) => e,
+        }
+    }
 }
 
 struct Chamber<D> {
@@ -411,18 +437,7 @@ impl Rocket {
         // Start from the previous solve's pressure ratio (warm) or the ideal-gas ratio.
         let mut lnp = pc.ln()
             + self.throat_warm[mode as usize].unwrap_or(-g / (g - 1.0) * ((g + 1.0) / 2.0).ln());
-        let ch_re = Chamber {
-            b0: ch.b0.iter().map(|x| x.val()).collect::<Vec<f64>>(),
-            h: ch.h.val(),
-            s: ch.s.val(),
-            lifted: Lifted {
-                t: ch.lifted.t.val(),
-                p: ch.lifted.p.val(),
-                nj: ch.lifted.nj.iter().map(|v| v.val()).collect(),
-                nc: ch.lifted.nc.iter().map(|v| v.val()).collect(),
-                n: ch.lifted.n.val(),
-            },
-        };
+        let ch_re = Self::real_chamber(ch);
         // Safeguarded Newton on f(ln p) = u^2 - a^2, decreasing in ln p: f > 0 below the throat.
         let (mut lo, mut hi) = (pc.ln() - 4.0, pc.ln() - 1e-6);
         let mut ok = false;
@@ -527,7 +542,9 @@ impl Rocket {
         self.station(mode, ch, lnp_d.exp(), slot)
     }
 
-    /// Exit at an area ratio (Eq. 28) or a pressure ratio.
+    /// Exit at an area ratio (Eq. 28) or a pressure ratio. The exit-pressure iterates stay
+    /// above `ln_p_min` (the frozen data floor of Eq. 31a; `-inf` for shifting).
+    #[allow(clippy::too_many_arguments)] // one station solve: chamber, throat and exit data
     fn exit<D: Scalar>(
         &mut self,
         mode: Mode,
@@ -536,6 +553,7 @@ impl Rocket {
         p_t: f64,
         gamma_t: f64,
         exit: Exit<D>,
+        ln_p_min: f64,
     ) -> Result<(MixtureProps<D>, Lifted<D>), EvalError> {
         let slot = 2;
         match exit {
@@ -596,24 +614,14 @@ impl Rocket {
                 let mut lnp = match self.exit_warm[mode as usize] {
                     Some((e_prev, r)) if e_prev == e => pc_ln + r,
                     _ => (p_t * pr0).ln(),
-                };
+                }
+                .max(ln_p_min);
                 let ft = flux_t.val().ln();
                 let ch_h = ch.h.val();
                 let mut ok = false;
                 let mut fprime = -1.0;
                 let mut resid = f64::NAN;
-                let ch_re = Chamber {
-                    b0: ch.b0.iter().map(|x| x.val()).collect::<Vec<f64>>(),
-                    h: ch_h,
-                    s: ch.s.val(),
-                    lifted: Lifted {
-                        t: ch.lifted.t.val(),
-                        p: ch.lifted.p.val(),
-                        nj: ch.lifted.nj.iter().map(|v| v.val()).collect(),
-                        nc: ch.lifted.nc.iter().map(|v| v.val()).collect(),
-                        n: ch.lifted.n.val(),
-                    },
-                };
+                let ch_re = Self::real_chamber(ch);
                 let mut last: Option<(MixtureProps<f64>, Lifted<f64>)> = None;
                 let mut last_lnp = f64::NAN;
                 for _ in 0..50 {
@@ -630,7 +638,7 @@ impl Rocket {
                         step = 0.5;
                     }
                     lnp -= step.clamp(-1.0, 1.0);
-                    lnp = lnp.min(p_t.ln() - 1e-3);
+                    lnp = lnp.min(p_t.ln() - 1e-3).max(ln_p_min);
                     resid = f.abs();
                     if step.abs() < 1e-12 || resid < 1e-13 {
                         ok = true;
@@ -666,13 +674,100 @@ impl Rocket {
         }
     }
 
+    /// Lower end of the frozen expansion (thermo.md Eq. 31a): ln p [Pa] where the chamber
+    /// composition reaches, along the chamber isentrope, the lowest temperature with data for
+    /// every gas. At fixed T and composition s is linear in ln p (Eq. 31), so two entropies at
+    /// that temperature give it exactly.
+    fn frozen_floor(&self, ch: &Chamber<f64>) -> f64 {
+        let (t_lo, _) = self.eq.products.valid_range;
+        let (nj, nc) = (&ch.lifted.nj, &ch.lifted.nc);
+        let lnp0 = ch.lifted.p.ln();
+        let (_, s0, _) = self.eq.h_s_cp(nj, nc, t_lo, ch.lifted.p);
+        let (_, s1, _) = self.eq.h_s_cp(nj, nc, t_lo, (lnp0 - 1.0).exp());
+        lnp0 + (ch.s - s0) / (s0 - s1)
+    }
+
+    /// Refuse a frozen exit below the species data (Eq. 31a) before solving for it: the largest
+    /// area ratio (or pressure ratio) with data is the one at the floor pressure, the exit
+    /// iterates are kept above it. Returns the floor ln p for [`Rocket::exit`].
+    fn frozen_exit_limit<D: Scalar>(
+        &mut self,
+        ch: &Chamber<D>,
+        flux_t: f64,
+        p_t: f64,
+        exit: Exit<D>,
+    ) -> Result<f64, Failure> {
+        let ch_re = Self::real_chamber(ch);
+        // A hair above the floor, so that the station at it lies inside the data.
+        let ln_floor = self.frozen_floor(&ch_re) + 1e-9;
+        let t_lo = self.eq.products.valid_range.0;
+        let why = format!(
+            "(beyond it the frozen exit temperature falls below {t_lo} K, the lower end of the \
+             species data)"
+        );
+        let pc = ch_re.lifted.p;
+        if ln_floor >= p_t.ln() {
+            return Err(Failure::BelowData(EvalError::out_of_validity(
+                DISC,
+                format!("frozen throat pressure [Pa] {why}"),
+                p_t,
+                ln_floor.exp(),
+                pc,
+            )));
+        }
+        match exit {
+            Exit::PressureRatio(r) => {
+                let r_max = pc / ln_floor.exp();
+                if r.val() >= r_max {
+                    return Err(Failure::BelowData(EvalError::out_of_validity(
+                        DISC,
+                        format!("frozen-expansion pressure ratio pc/pe {why}"),
+                        r.val(),
+                        1.0,
+                        r_max,
+                    )));
+                }
+            }
+            Exit::AreaRatio(e) => {
+                let (pr, _) = self.station(Mode::Frozen, &ch_re, ln_floor.exp(), 2)?;
+                let u = (2.0 * (ch_re.h - pr.h)).sqrt();
+                let e_max = flux_t / (pr.rho * u);
+                if e.val() >= e_max {
+                    return Err(Failure::BelowData(EvalError::out_of_validity(
+                        DISC,
+                        format!("frozen-expansion area ratio {why}"),
+                        e.val(),
+                        1.0,
+                        e_max,
+                    )));
+                }
+            }
+        }
+        Ok(ln_floor)
+    }
+
+    fn real_chamber<D: Scalar>(ch: &Chamber<D>) -> Chamber<f64> {
+        Chamber {
+            b0: ch.b0.iter().map(|x| x.val()).collect::<Vec<f64>>(),
+            h: ch.h.val(),
+            s: ch.s.val(),
+            lifted: Lifted {
+                t: ch.lifted.t.val(),
+                p: ch.lifted.p.val(),
+                nj: ch.lifted.nj.iter().map(|v| v.val()).collect(),
+                nc: ch.lifted.nc.iter().map(|v| v.val()).collect(),
+                n: ch.lifted.n.val(),
+            },
+        }
+    }
+
     fn expansion<D: Scalar>(
         &mut self,
         mode: Mode,
         ch: &Chamber<D>,
         cham: &MixtureProps<D>,
         inp: &RocketInputs<D>,
-    ) -> Result<Expansion<D>, EvalError> {
+    ) -> Result<Expansion<D>, Failure> {
         let gamma_c = match mode {
             Mode::Shifting => cham.gamma_s.val(),
             Mode::Frozen => cham.gamma_frozen.val(),
@@ -681,7 +776,11 @@ impl Rocket {
         let (at, gt) = Self::sound(mode, &tp);
         let ut = ((ch.h - tp.h) * 2.0).sqrt();
         let flux_t = tp.rho * ut;
-        let (ep, el) = self.exit(mode, ch, flux_t, tp.p.val(), gt.val(), inp.exit)?;
+        let ln_p_min = match mode {
+            Mode::Shifting => f64::NEG_INFINITY,
+            Mode::Frozen => self.frozen_exit_limit(ch, flux_t.val(), tp.p.val(), inp.exit)?,
+        };
+        let (ep, el) = self.exit(mode, ch, flux_t, tp.p.val(), gt.val(), inp.exit, ln_p_min)?;
         let (ae, _) = Self::sound(mode, &ep);
         let ue = ((ch.h - ep.h) * 2.0).sqrt();
         let flux_e = ep.rho * ue;
@@ -719,7 +818,7 @@ impl Rocket {
             out.exit.props.gamma_s,
         ];
         if vals.iter().any(|v| !v.is_finite_all()) {
-            return Err(EvalError::non_finite(DISC, "rocket performance"));
+            return Err(EvalError::non_finite(DISC, "rocket performance").into());
         }
         Ok(out)
     }
@@ -777,9 +876,17 @@ impl Rocket {
             area_ratio: D::zero(),
             composition: self.composition(&ch.lifted),
         };
-        let shifting = self.expansion(Mode::Shifting, &ch, &cham, inp)?;
+        let shifting = self
+            .expansion(Mode::Shifting, &ch, &cham, inp)
+            .map_err(Failure::into_error)?;
         self.frozen_t = None;
-        let frozen = self.expansion(Mode::Frozen, &ch, &cham, inp)?;
+        // A frozen exit below the species data leaves the shifting result standing (Eq. 31a);
+        // any other failure fails the point (and so is retried cold).
+        let frozen = match self.expansion(Mode::Frozen, &ch, &cham, inp) {
+            Ok(f) => Ok(f),
+            Err(Failure::BelowData(e)) => Err(e),
+            Err(Failure::Error(e)) => return Err(e),
+        };
         Ok(RocketOutput {
             chamber,
             shifting,
@@ -849,7 +956,9 @@ impl Rocket {
             area_ratio: D::zero(),
             composition: self.composition(&ch.lifted),
         };
-        let shifting = self.expansion(Mode::Shifting, &ch, &cham, inp)?;
+        let shifting = self
+            .expansion(Mode::Shifting, &ch, &cham, inp)
+            .map_err(Failure::into_error)?;
         Ok((chamber, shifting))
     }
 }
