@@ -9,7 +9,7 @@ use crate::scalar::Scalar;
 pub struct Damping<D> {
     /// Pitch-damping derivative `C_mq` per `q d / (2V)`, -.
     pub cmq: D,
-    /// Its named contributions (nose, afterbody, boat tail, fins), -.
+    /// Its named contributions (nose, afterbody, transitions, fins), -.
     pub cmq_parts: Vec<(&'static str, D)>,
     /// Roll-damping derivative `C_lp` per `p d / (2V)`, -.
     pub clp: D,
@@ -34,20 +34,31 @@ impl<D: Scalar> AeroModel<D> {
     }
 
     /// [`AeroModel::damping`] from the slope contributions at the flow condition:
-    /// `(C_mq, its contributions, C_lp)`.
+    /// `(C_mq, its contributions, C_lp)`. Each transition and each fin set counts at its own
+    /// CP; the contributions are summed per part of [`SLOPE_PARTS`].
     pub(crate) fn damping_of(&self, p: &SlopeParts<D>, x_cg: D) -> (D, [D; 4], D) {
         let d = self.diameter;
-        let mut terms = [D::zero(); 4];
-        let mut cmq = D::zero();
-        for ((term, cna), x) in terms.iter_mut().zip(p.cna).zip(p.x) {
+        let term = |cna: D, x: D| {
             let a = (x - x_cg) / d;
-            *term = cna * (a * a) * -2.0;
-            cmq += *term;
+            cna * (a * a) * -2.0
+        };
+        let mut terms = [
+            term(p.cna[0], p.x[0]),
+            term(p.cna[1], p.x[1]),
+            D::zero(),
+            D::zero(),
+        ];
+        for &(cna, x) in &self.transitions {
+            terms[2] += term(cna, x);
         }
-        // roll: slope per planform area of one isolated panel
-        let cla = p.fin_single * self.ref_area / self.fin_area * p.fin_bl;
-        let clp =
-            cla * self.fin_roll_integral * (self.fin_count as f64) * -2.0 / self.roll_reference;
+        let mut clp = D::zero();
+        for (f, &[cna, x, single, bl]) in self.fins.iter().zip(&p.fins[..p.fin_sets]) {
+            terms[3] += term(cna, x);
+            // roll: slope per planform area of one isolated panel
+            let cla = single * self.ref_area / f.area * bl;
+            clp += cla * f.roll_integral * (f.count as f64) * -2.0 / self.roll_reference;
+        }
+        let cmq = terms[0] + terms[1] + terms[2] + terms[3];
         (cmq, terms, clp)
     }
 }

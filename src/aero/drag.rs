@@ -1,6 +1,6 @@
 //! Zero-lift drag build-up (docs/models/aerodynamics.md, section 3, Eqs. 22-33).
 
-use super::{AeroModel, FlowCondition, PowerState};
+use super::{AeroModel, Edge, FlowCondition, PowerState};
 use crate::scalar::{Scalar, smooth_max, smoothstep};
 
 /// Skin-friction coefficient of a surface of length `len` (m) at Reynolds number `re`
@@ -85,6 +85,23 @@ fn edge_wave_drag<D: Scalar>(mach: D, cos_sweep: D, thickness: D, wedge: D) -> D
     (linear.powi(-4) + blunt.powi(-4)).sqrt().sqrt().recip() * w
 }
 
+/// [`edge_wave_drag`] of an edge (Eq. 1.11): a wedge; a blunt edge at its limit for a
+/// vanishing wedge, `q_stag(M_n) cos^2(L)` faded in over normal Mach 0.9-1.2; or none.
+fn edge_drag<D: Scalar>(mach: D, cos_sweep: D, thickness: D, edge: Edge<D>) -> D {
+    match edge {
+        Edge::Wedge(wedge) => edge_wave_drag(mach, cos_sweep, thickness, wedge),
+        Edge::Blunt => {
+            let mn = mach * cos_sweep;
+            let w = smoothstep(mn, 0.9, 1.2);
+            if w.val() == 0.0 {
+                return D::zero();
+            }
+            stagnation_pressure(mn) * cos_sweep * cos_sweep * w
+        }
+        Edge::None => D::zero(),
+    }
+}
+
 impl<D: Scalar> AeroModel<D> {
     /// Zero-lift drag coefficient and its named contributions.
     pub fn zero_lift_drag(
@@ -106,20 +123,28 @@ impl<D: Scalar> AeroModel<D> {
         power: PowerState,
     ) -> [(&'static str, D); 7] {
         let mach = flow.mach;
-        let (rough_body, rough_fin) = match self.cf_rough {
-            Some((b, f)) => (Some(b), Some(f)),
-            None => (None, None),
-        };
-        let cf_body = skin_friction_with(re_m * self.length, mach, rough_body);
-        let cf_fin = skin_friction_with(re_m * self.fin_mac, mach, rough_fin);
-        let friction_body = cf_body * self.body_wet_factor;
-        let friction_fins = cf_fin * self.fin_wet_factor;
-        // nose pressure drag: subsonic shoulder term, supersonic tangent-cone wave drag
+        // Eq. 25: friction of the body components (one term per roughness height) and of
+        // every fin set at its own MAC
+        let re_body = re_m * self.length;
+        let friction_body = self
+            .body_friction
+            .iter()
+            .fold(D::zero(), |acc, &(rough, wet)| {
+                acc + skin_friction_with(re_body, mach, rough) * wet
+            });
+        let (mut friction_fins, mut le, mut te) = (D::zero(), D::zero(), D::zero());
+        for f in &self.fins {
+            friction_fins += skin_friction_with(re_m * f.mac, mach, f.cf_rough) * f.wet_factor;
+            le += edge_drag(mach, f.le_cos, f.thickness, f.le_edge) * f.edge_frontal;
+            te += edge_drag(mach, f.te_cos, f.thickness, f.te_edge) * f.edge_frontal;
+        }
+        // forward-facing pressure drag (nose and shoulders): subsonic joint term,
+        // supersonic tangent-cone wave drag
         let nose_sup = || {
             let me = smooth_max(mach, D::one(), 0.2);
-            (me.powi(-2) * 1.834 + 1.586) * self.nose_wave_integral
+            (me.powi(-2) * 1.834 + 1.586) * self.forward_wave_integral
         };
-        let nose = blend(mach, 0.8, 1.1, || self.nose_joint_sin2 * 0.8, nose_sup);
+        let nose = blend(mach, 0.8, 1.1, || self.forward_joint_sin2 * 0.8, nose_sup);
         let cdb = base_drag(mach, friction_body + nose, self.base_diameter_ratio);
         let base_area = match power {
             PowerState::Off => self.base_area_ratio,
@@ -127,10 +152,6 @@ impl<D: Scalar> AeroModel<D> {
         };
         let base = cdb * base_area;
         let boat_tail = cdb * self.boat_tail_factor;
-        let le = edge_wave_drag(mach, self.fin_le_cos, self.fin_thickness, self.fin_le_wedge)
-            * self.fin_edge_frontal;
-        let te = edge_wave_drag(mach, self.fin_te_cos, self.fin_thickness, self.fin_te_wedge)
-            * self.fin_edge_frontal;
         // Eq. 34: the calibration multiplier (1 by default)
         let k = self.options.drag_factor;
         [

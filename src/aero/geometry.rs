@@ -7,9 +7,10 @@
 //! input with a named error; [`Geometry::constraints`] returns the geometric design
 //! constraints (paper Eqs. 14-15 and the fit checks) as named values `g <= 0`.
 
+use super::shape;
 use crate::config::Range;
 use crate::error::EvalError;
-use crate::scalar::{Scalar, smooth_min};
+use crate::scalar::Scalar;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -232,35 +233,51 @@ const fn gauss16() -> [(f64, f64); 16] {
 }
 
 /// Radius, slope and x of the nose profile at parameter `u` in (0, 1), sampled as
-/// `x = L u^2` so that the tip singularity of blunt profiles is integrable by quadrature.
+/// `x = L u^2` ([`shape::nose_profile`] of the nose with base radius `radius`).
 /// Returns `(x, r, dr/dx, dx/du)`.
 pub(crate) fn nose_profile<D: Scalar>(nose: &Nose<D>, radius: D, u: f64) -> (D, D, D, D) {
-    let l = nose.length;
-    let x = l * (u * u);
-    let dxdu = l * (2.0 * u);
-    let (r, slope) = match nose.shape {
-        NoseShape::PowerSeries => {
-            // r = R u^(2n); dr/dx = n r / x
-            let r = (nose.power * (2.0 * u.ln())).exp() * radius;
-            (r, r * nose.power / x)
+    shape::nose_profile(&nose.to_cone(radius * 2.0), u)
+}
+
+impl<D: Scalar> Nose<D> {
+    /// The general nose cone of this nose with base diameter `base_diameter` (von Karman as
+    /// Haack C = 0).
+    pub fn to_cone(&self, base_diameter: D) -> shape::NoseCone<D> {
+        let (kind, parameter) = match self.shape {
+            NoseShape::PowerSeries => (shape::NoseKind::PowerSeries, self.power),
+            NoseShape::TangentOgive => (shape::NoseKind::TangentOgive, D::zero()),
+            NoseShape::VonKarman => (shape::NoseKind::Haack, D::zero()),
+            NoseShape::Conical => (shape::NoseKind::Conical, D::zero()),
+        };
+        shape::NoseCone {
+            kind,
+            length: self.length,
+            base_diameter,
+            parameter,
+            surface: None,
         }
-        NoseShape::Conical => (radius * (u * u), radius / l),
-        NoseShape::TangentOgive => {
-            let rho = (radius * radius + l * l) / (radius * 2.0);
-            let a = l - x;
-            let root = (rho * rho - a * a).sqrt();
-            (root + radius - rho, a / root)
+    }
+}
+
+impl<D: Scalar> FinSet<D> {
+    /// The general fin set of these fins: double-wedge section with a sharp trailing edge.
+    pub fn to_fins(&self) -> shape::TrapezoidalFins<D> {
+        shape::TrapezoidalFins {
+            count: self.count,
+            root_chord: self.root_chord,
+            tip_chord: self.tip_chord,
+            span: self.span,
+            sweep_length: self.sweep_length,
+            root_le_position: self.root_le_position,
+            thickness: self.thickness,
+            section: shape::FinSection::DoubleWedge {
+                leading_bevel: self.le_wedge_length,
+                trailing_bevel: self.te_wedge_length,
+            },
+            trailing_edge: shape::TrailingEdge::Sharp,
+            surface: None,
         }
-        NoseShape::VonKarman => {
-            // theta = acos(1 - 2x/L) with x/L = u^2
-            let th = (1.0 - 2.0 * u * u).acos();
-            let g = th - (2.0 * th).sin() * 0.5;
-            let gs = g.sqrt();
-            let c = radius / PI.sqrt();
-            (c * gs, c * (th.sin() * 2.0) / (l * gs))
-        }
-    };
-    (x, r, slope, dxdu)
+    }
 }
 
 impl<D: Scalar> Geometry<D> {
@@ -280,37 +297,15 @@ impl<D: Scalar> Geometry<D> {
     pub fn body_end(&self) -> D {
         self.nose.length + self.body_length
     }
-    /// Nose volume, m^3 (closed forms, Eqs. 5).
+    /// Nose volume, m^3 (closed forms, Eqs. 1.8).
     pub fn nose_volume(&self) -> D {
-        let r = self.radius();
-        let l = self.nose.length;
-        let cyl = r * r * l * PI;
-        match self.nose.shape {
-            NoseShape::PowerSeries => cyl / (self.nose.power * 2.0 + 1.0),
-            NoseShape::Conical => cyl / 3.0,
-            NoseShape::VonKarman => cyl * 0.5,
-            NoseShape::TangentOgive => {
-                let rho = (r * r + l * l) / (r * 2.0);
-                (l * rho * rho - l * l * l / 3.0 - (rho - r) * rho * rho * (l / rho).asin()) * PI
-            }
-        }
+        self.nose.to_cone(self.diameter).volume()
     }
-    /// Nose integrals in one 16-point Gauss pass: wetted area (m^2), planform area (m^2),
-    /// planform first moment about the tip (m^3), and the tangent-cone wave-drag integral
-    /// `int theta_c^1.69 2 pi r r' dx` (m^2; aerodynamics.md Eq. 27, theta capped at 45 deg).
+    /// Nose integrals in one 16-point Gauss pass ([`shape::NoseCone::integrals`]): wetted
+    /// area (m^2), planform area (m^2), planform first moment about the tip (m^3), and the
+    /// tangent-cone wave-drag integral (m^2; aerodynamics.md Eq. 27).
     pub fn nose_integrals(&self) -> [D; 4] {
-        let r0 = self.radius();
-        let mut out = [D::zero(); 4];
-        for &(u, w) in GAUSS16.iter() {
-            let (x, r, dr, dxdu) = nose_profile(&self.nose, r0, u);
-            let rw = r * dxdu * w;
-            out[0] += rw * (dr * dr + 1.0).sqrt() * (2.0 * PI);
-            out[1] += rw * 2.0;
-            out[2] += rw * x * 2.0;
-            let theta = smooth_min(dr.atan(), D::cst(PI / 4.0), 0.05);
-            out[3] += theta.powf(1.69) * rw * dr * (2.0 * PI);
-        }
-        out
+        self.nose.to_cone(self.diameter).integrals()
     }
     /// Nose wetted (lateral) area, m^2.
     pub fn nose_wetted_area(&self) -> D {
@@ -349,40 +344,25 @@ impl<D: Scalar> Geometry<D> {
     }
     /// Fin planform area of one fin, m^2.
     pub fn fin_area(&self) -> D {
-        let f = &self.fins;
-        (f.root_chord + f.tip_chord) * f.span * 0.5
+        self.fins.to_fins().area()
     }
     /// Mean aerodynamic chord of one fin, m, and the axial offset of its leading edge from
     /// the root leading edge, m (Eqs. 20-21).
     pub fn fin_mac(&self) -> (D, D) {
-        let f = &self.fins;
-        let (cr, ct) = (f.root_chord, f.tip_chord);
-        let sum = cr + ct;
-        let mac = (sum - cr * ct / sum) * (2.0 / 3.0);
-        let x_le = f.sweep_length * (cr + ct * 2.0) / (sum * 3.0);
-        (mac, x_le)
+        self.fins.to_fins().mac()
     }
     /// Axial position of the fin planform centroid from the root leading edge, m, and its
     /// spanwise distance from the root, m.
     pub fn fin_centroid(&self) -> (D, D) {
-        let f = &self.fins;
-        let (cr, ct, xt) = (f.root_chord, f.tip_chord, f.sweep_length);
-        let sum = cr + ct;
-        let x = (xt * (cr + ct * 2.0) + cr * cr + cr * ct + ct * ct) / (sum * 3.0);
-        let y = f.span * (cr + ct * 2.0) / (sum * 3.0);
-        (x, y)
+        self.fins.to_fins().centroid()
     }
     /// Mid-chord sweep angle, rad.
     pub fn fin_midchord_sweep(&self) -> D {
-        let f = &self.fins;
-        ((f.sweep_length + (f.tip_chord - f.root_chord) * 0.5) / f.span).atan()
+        self.fins.to_fins().midchord_sweep()
     }
     /// Leading- and trailing-edge sweep angles, rad.
     pub fn fin_edge_sweeps(&self) -> (D, D) {
-        let f = &self.fins;
-        let le = (f.sweep_length / f.span).atan();
-        let te = ((f.sweep_length + f.tip_chord - f.root_chord) / f.span).atan();
-        (le, te)
+        self.fins.to_fins().edge_sweeps()
     }
 
     /// Reject non-physical geometry with a named error: every dimension finite and positive
@@ -520,12 +500,6 @@ impl<D: Scalar> Geometry<D> {
                 f.le_wedge_length + f.te_wedge_length - f.tip_chord,
             ),
         ]
-    }
-
-    /// Smooth approximation of the fin leading-edge sweep angle clipped at 85 deg (used to
-    /// keep tangents finite), rad.
-    pub(crate) fn fin_le_sweep_clipped(&self) -> D {
-        smooth_min(self.fin_edge_sweeps().0, D::cst(85f64.to_radians()), 0.02)
     }
 
     /// Radius of the outer mould line at axial station `x`, m (0 outside the vehicle).

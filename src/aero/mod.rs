@@ -11,13 +11,15 @@ pub mod drag;
 pub mod flutter;
 pub mod geometry;
 pub mod normal_force;
+pub mod shape;
 pub mod stability;
 
 use crate::config::{Range, number};
 use crate::error::EvalError;
-use crate::scalar::{Scalar, smooth_max, smoothstep};
-use geometry::{Geometry, nose_profile};
+use crate::scalar::{Scalar, smooth_max, smooth_min, smoothstep};
+use geometry::Geometry;
 use serde::{Deserialize, Serialize};
+use shape::{BodySegment, FinSection, Shape, TrailingEdge, TrapezoidalFins, roughness_of};
 use std::f64::consts::PI;
 
 pub(crate) const DISCIPLINE: &str = "aero";
@@ -150,7 +152,8 @@ impl AeroOptions {
     }
 }
 
-/// Geometry-only quantities of the build-up, computed once per geometry by [`AeroModel::new`].
+/// Geometry-only quantities of the build-up, computed once per shape by [`AeroModel::new`] or
+/// [`AeroModel::from_shape`].
 #[derive(Debug, Clone)]
 pub struct AeroModel<D> {
     pub(crate) options: AeroOptions,
@@ -160,56 +163,151 @@ pub struct AeroModel<D> {
     // normal force
     pub(crate) nose_cna: D,
     pub(crate) nose_xcp: D,
-    pub(crate) bt_cna: D,
-    pub(crate) bt_moment: D,
+    /// Slope (1/rad) and CP (m) of each transition (Eqs. 8-9), front to back.
+    pub(crate) transitions: Vec<(D, D)>,
+    /// Their summed slope, 1/rad, and moment about the tip, m/rad.
+    pub(crate) transition_cna: D,
+    pub(crate) transition_moment: D,
     pub(crate) plan_area: D,
     pub(crate) afterbody_start: D,
     pub(crate) afterbody_length: D,
     pub(crate) plan_centroid: D,
-    pub(crate) fin_count: usize,
-    pub(crate) fin_count_factor: f64,
-    pub(crate) fin_area: D,
-    pub(crate) fin_span: D,
-    pub(crate) fin_tip_chord: D,
-    pub(crate) fin_root_chord: D,
-    pub(crate) fin_root_mid_x: D,
-    pub(crate) fin_sub_k: D,
-    pub(crate) fin_sub_x: D,
-    pub(crate) fin_cot_le: D,
-    pub(crate) fin_interference: D,
-    pub(crate) fin_xcp_sub: D,
-    pub(crate) fin_xcp_sup: D,
+    /// The fin sets.
+    pub(crate) fins: Vec<FinModel<D>>,
     // drag
-    pub(crate) body_wet_factor: D,
-    pub(crate) fin_wet_factor: D,
-    pub(crate) fin_mac: D,
-    pub(crate) nose_wave_integral: D,
-    pub(crate) nose_joint_sin2: D,
+    /// Roughness-limited skin friction (Eq. 23; `None`: smooth) and wetted-area factor
+    /// `S_wet (1 + 1/(2 f_B)) / A_ref` of the body components, one entry per roughness height.
+    pub(crate) body_friction: Vec<(Option<D>, D)>,
+    /// `sum sin^2(phi) A_frontal / A_ref` of the forward-facing components (nose, shoulders).
+    pub(crate) forward_joint_sin2: D,
+    /// Tangent-cone wave-drag integral of the forward-facing components over A_ref (Eq. 27).
+    pub(crate) forward_wave_integral: D,
     pub(crate) base_area_ratio: D,
+    /// Sum over the aft-facing transitions of Eq. 31's `(A_fore - A_aft)/A_ref ramp(L/dd)`.
     pub(crate) boat_tail_factor: D,
-    pub(crate) fin_edge_frontal: D,
-    pub(crate) fin_thickness: D,
-    pub(crate) fin_le_cos: D,
-    pub(crate) fin_te_cos: D,
-    pub(crate) fin_le_wedge: D,
-    pub(crate) fin_te_wedge: D,
     /// Base diameter over the reference diameter.
     pub(crate) base_diameter_ratio: D,
     /// Base area minus the nozzle exit over the reference area (power-on base drag, smoothly
     /// limited to >= 0).
     pub(crate) powered_base_area_ratio: D,
-    /// Roughness-limited skin friction of the body and of the fins (Eq. 23), `None` for
-    /// smooth surfaces.
-    pub(crate) cf_rough: Option<(D, D)>,
     // damping
-    pub(crate) fin_roll_integral: D,
     pub(crate) roll_reference: D,
+}
+
+/// Drag term of one fin edge (Eq. 1.11): a wedge of the given streamwise length (Eq. 33), a
+/// blunt edge (the stagnation limit of Eq. 33), or none.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Edge<D> {
+    Wedge(D),
+    Blunt,
+    None,
+}
+
+/// Geometry-only quantities of one fin set.
+#[derive(Debug, Clone)]
+pub(crate) struct FinModel<D> {
+    pub(crate) count: usize,
+    pub(crate) count_factor: f64,
+    pub(crate) area: D,
+    pub(crate) span: D,
+    pub(crate) tip_chord: D,
+    pub(crate) root_chord: D,
+    pub(crate) root_mid_x: D,
+    pub(crate) sub_k: D,
+    pub(crate) sub_x: D,
+    pub(crate) cot_le: D,
+    pub(crate) interference: D,
+    pub(crate) xcp_sub: D,
+    pub(crate) xcp_sup: D,
+    pub(crate) wet_factor: D,
+    pub(crate) mac: D,
+    pub(crate) edge_frontal: D,
+    pub(crate) thickness: D,
+    pub(crate) le_cos: D,
+    pub(crate) te_cos: D,
+    pub(crate) le_edge: Edge<D>,
+    pub(crate) te_edge: Edge<D>,
+    /// Roughness-limited skin friction at the MAC (Eq. 23), `None` for a smooth surface.
+    pub(crate) cf_rough: Option<D>,
+    pub(crate) roll_integral: D,
     /// Tip Mach-cone parameter `c_t^2 / (4 A_f)` and planform scale `4 A_f / A_ref` of the
     /// supersonic fin slope (Eqs. 13-14).
-    pub(crate) fin_tip_k: D,
-    pub(crate) fin_sup_scale: D,
+    pub(crate) tip_k: D,
+    pub(crate) sup_scale: D,
     /// Single-fin slope and its Mach slope at the ends of the transonic bridge.
-    pub(crate) fin_bridge: [D; 4],
+    pub(crate) bridge: [D; 4],
+}
+
+impl<D: Scalar> FinModel<D> {
+    /// The fin set `f` of `shape` (validated), with the body interference factor (Eq. 17) and
+    /// the roll integral (Eq. 35) at the largest body radius along its root chord.
+    fn new(
+        shape: &Shape<D>,
+        f: &TrapezoidalFins<D>,
+        a_ref: D,
+        rough: impl Fn(D, f64) -> Option<D>,
+        k_default: f64,
+    ) -> Self {
+        let r = shape.max_radius_between(f.root_le_position, f.root_le_position + f.root_chord);
+        let area = f.area();
+        let s = f.span;
+        let gamma_c = f.midchord_sweep();
+        let (mac, mac_le) = f.mac();
+        let (xc, _) = f.centroid();
+        let (le, te) = f.edge_sweeps();
+        let le_clipped = smooth_min(le, D::cst(85f64.to_radians()), 0.02);
+        // Eq. 35: int_0^s (cr - (cr-ct) y/s) (r+y)^2 dy
+        let (cr, ct) = (f.root_chord, f.tip_chord);
+        let dc = (cr - ct) / s;
+        let roll_integral = (r * r * s + r * s * s + s * s * s / 3.0) * cr
+            - (r * r * s * s / 2.0 + r * s * s * s * (2.0 / 3.0) + s * s * s * s / 4.0) * dc;
+        // Eq. 1.11: the edges of each cross-section
+        let le_edge = match f.section {
+            FinSection::Square | FinSection::Rounded => Edge::Blunt,
+            FinSection::Airfoil => Edge::Wedge(mac * 0.5),
+            FinSection::DoubleWedge { leading_bevel, .. } => Edge::Wedge(leading_bevel),
+        };
+        let te_edge = match (f.trailing_edge, f.section) {
+            (TrailingEdge::Blunt, _) => Edge::None,
+            (TrailingEdge::Sharp, FinSection::Airfoil) => Edge::Wedge(mac * 0.5),
+            (TrailingEdge::Sharp, FinSection::DoubleWedge { trailing_bevel, .. }) => {
+                Edge::Wedge(trailing_bevel)
+            }
+            // refused by Shape::validate
+            (TrailingEdge::Sharp, _) => Edge::None,
+        };
+        let n = f.count as f64;
+        let mut m = FinModel {
+            count: f.count,
+            count_factor: normal_force::fin_count_factor(f.count),
+            area,
+            span: s,
+            tip_chord: ct,
+            root_chord: cr,
+            root_mid_x: f.root_le_position + cr * 0.5,
+            sub_k: s * s * (2.0 * PI) / a_ref,
+            sub_x: s * s / (area * gamma_c.cos()),
+            cot_le: le_clipped.tan().recip(),
+            interference: r / (s + r) + 1.0,
+            xcp_sub: f.root_le_position + mac_le + mac * 0.25,
+            xcp_sup: f.root_le_position + xc,
+            wet_factor: area * (2.0 * n) * (f.thickness * 2.0 / mac + 1.0) / a_ref,
+            mac,
+            edge_frontal: s * f.thickness * n / a_ref,
+            thickness: f.thickness,
+            le_cos: le.cos(),
+            te_cos: te.cos(),
+            le_edge,
+            te_edge,
+            cf_rough: rough(mac, roughness_of(f.surface, k_default)),
+            roll_integral,
+            tip_k: ct * ct / (area * 4.0),
+            sup_scale: area / a_ref * 4.0,
+            bridge: [D::zero(); 4],
+        };
+        m.bridge = m.bridge_ends();
+        m
+    }
 }
 
 /// The coefficients the flight uses at one flow condition, zero incidence (reference area
@@ -255,124 +353,147 @@ pub struct AeroCoefficients<D> {
 }
 
 impl<D: Scalar> AeroModel<D> {
-    /// Precompute the geometry-dependent quantities; validates the geometry.
+    /// Precompute the geometry-dependent quantities of the Table-3 layout `g` (validates it):
+    /// the build-up of its [`Geometry::to_shape`].
     pub fn new(g: &Geometry<D>, options: AeroOptions) -> Result<Self, EvalError> {
         g.validate()?;
+        Self::from_shape(&g.to_shape(), options)
+    }
+
+    /// Precompute the geometry-dependent quantities of a general shape (validates it):
+    /// Barrowman normal force of the nose and of every transition, body planform over all
+    /// segments, every fin set at its local body radius, friction per component with its own
+    /// roughness (aerodynamics.md sections 1.2-3).
+    pub fn from_shape(shape: &Shape<D>, options: AeroOptions) -> Result<Self, EvalError> {
+        shape.validate()?;
         if let Some((key, v, range)) = options.invalid() {
             return Err(EvalError::unphysical(
                 DISCIPLINE,
                 format!("{key} = {} outside the valid range {range}", number(v)),
             ));
         }
-        let f = &g.fins;
-        let r = g.radius();
-        let a_ref = g.reference_area();
-        let length = g.total_length();
-        // Eq. 6: nose CN_alpha = 2 A_base / A_ref = 2; Eq. 7: x_cp = L - V / A_base
-        let nose_xcp = g.nose.length - g.nose_volume() / a_ref;
-        // Eqs. 8-9: boat tail as a conical frustum
-        let r2 = g.boat_tail.aft_diameter * 0.5;
-        let a2 = r2 * r2 * PI;
-        let bt_len = g.boat_tail.length;
-        let bt_vol = (r * r + r * r2 + r2 * r2) * bt_len * (PI / 3.0);
-        let x0 = g.body_end();
-        let bt_cna = (a2 - a_ref) * 2.0 / a_ref;
-        let bt_moment = ((x0 + bt_len) * a2 - x0 * a_ref - bt_vol) * 2.0 / a_ref;
-        let nose_int = g.nose_integrals();
-        let (plan_area, plan_centroid) = g.body_planform_with(nose_int[1], nose_int[2]);
-        // fins
-        let fin_area = g.fin_area();
-        let s = f.span;
-        let gamma_c = g.fin_midchord_sweep();
-        let fin_sub_k = s * s * (2.0 * PI) / a_ref;
-        let fin_sub_x = s * s / (fin_area * gamma_c.cos());
-        let fin_cot_le = g.fin_le_sweep_clipped().tan().recip();
-        let fin_interference = r / (s + r) + 1.0;
-        let fin_count_factor = normal_force::fin_count_factor(f.count);
-        let (mac, mac_le) = g.fin_mac();
-        let (xc, _) = g.fin_centroid();
-        // drag geometry
-        let body_wet = nose_int[0] + g.diameter * g.body_length * PI + g.boat_tail_wetted_area();
-        let fineness = length / g.diameter;
-        let body_wet_factor = body_wet * (fineness.recip() * 0.5 + 1.0) / a_ref;
-        let fin_wet_factor =
-            fin_area * (2.0 * f.count as f64) * (f.thickness * 2.0 / mac + 1.0) / a_ref;
+        let d = shape.reference_diameter;
+        let a_ref = shape.reference_area();
+        let length = shape.total_length();
+        let k_default = options.surface_roughness;
+        let rough = |len: D, k: f64| (k > 0.0).then(|| (len.recip() * k).powf(0.2) * 0.032);
+        // friction groups: (roughness, wetted area)
+        let mut wet: Vec<(f64, D)> = Vec::new();
+        let mut add_wet = |k: f64, area: D| match wet.iter_mut().find(|g| g.0 == k) {
+            Some(g) => g.1 += area,
+            None => wet.push((k, area)),
+        };
+        // nose: Eq. 6 CN_alpha = 2 A_b / A_ref; Eq. 7 x_cp = L - V / A_b
+        let nose = &shape.nose;
+        let nose_ratio = nose.base_diameter / d;
+        let nose_area_ratio = nose_ratio * nose_ratio;
+        let a_nose = nose.base_diameter * nose.base_diameter * (PI / 4.0);
+        let nose_xcp = nose.length - nose.volume() / a_nose;
+        let nose_int = nose.integrals();
+        add_wet(roughness_of(nose.surface, k_default), nose_int[0]);
+        let slope_base = nose.base_slope();
+        let mut forward_joint_sin2 =
+            slope_base * slope_base / (slope_base * slope_base + 1.0) * nose_area_ratio;
         // Eq. 27: tangent-cone integral of the nose wave drag
-        let nose_wave_integral = nose_int[3] / a_ref;
-        let (_, _, slope_base, _) = nose_profile(&g.nose, r, 1.0);
-        let nose_joint_sin2 = slope_base * slope_base / (slope_base * slope_base + 1.0);
-        let exit_area = g.nozzle_exit_diameter * g.nozzle_exit_diameter * (PI / 4.0);
-        let dd = g.diameter - g.boat_tail.aft_diameter;
-        // Eq. 31: boat-tail pressure drag factor (A_fore - A_aft)/A_ref * ramp(length/dd)
-        let boat_tail_factor = if dd.val() > 1e-9 * g.diameter.val() {
-            let ratio = bt_len / dd;
-            (a_ref - a2) / a_ref * (D::one() - smoothstep(ratio, 1.0, 3.0))
-        } else {
-            D::zero()
-        };
-        let (le, te) = g.fin_edge_sweeps();
-        let k = options.surface_roughness;
-        let rough = |len: D| (len.recip() * k).powf(0.2) * 0.032;
-        let cf_rough = if k > 0.0 {
-            Some((rough(length), rough(mac)))
-        } else {
-            None
-        };
-        // Eq. 35: int_0^s (cr - (cr-ct) y/s) (r+y)^2 dy
-        let (cr, ct) = (f.root_chord, f.tip_chord);
-        let dc = (cr - ct) / s;
-        let fin_roll_integral = (r * r * s + r * s * s + s * s * s / 3.0) * cr
-            - (r * r * s * s / 2.0 + r * s * s * s * (2.0 / 3.0) + s * s * s * s / 4.0) * dc;
-        let mut model = AeroModel {
+        let mut forward_wave_integral = nose_int[3] / a_ref;
+        let (mut plan_area, mut plan_moment) = (nose_int[1], nose_int[2]);
+        let mut transitions = Vec::new();
+        let (mut transition_cna, mut transition_moment) = (D::zero(), D::zero());
+        let mut boat_tail_factor = D::zero();
+        let mut afterbody_length = D::zero();
+        let mut afterbody_open = true;
+        let mut x0 = nose.length;
+        for seg in &shape.body {
+            let l = seg.length();
+            add_wet(roughness_of(seg.surface(), k_default), seg.wetted_area());
+            let (ap, xp) = seg.planform();
+            plan_area += ap;
+            plan_moment += ap * (x0 + xp);
+            match seg {
+                BodySegment::Tube(_) => {
+                    if afterbody_open {
+                        afterbody_length += l;
+                    }
+                }
+                BodySegment::Transition(t) => {
+                    afterbody_open = false;
+                    // Eqs. 8-9: conical frustum x0 -> x0 + l
+                    let (r1, r2) = (t.fore_diameter * 0.5, t.aft_diameter * 0.5);
+                    let (a1, a2) = (r1 * r1 * PI, r2 * r2 * PI);
+                    let cna = (a2 - a1) * 2.0 / a_ref;
+                    let moment = ((x0 + l) * a2 - x0 * a1 - seg.volume()) * 2.0 / a_ref;
+                    let x = if cna.val().abs() > 1e-12 {
+                        moment / cna
+                    } else {
+                        x0 + l
+                    };
+                    transitions.push((cna, x));
+                    transition_cna += cna;
+                    transition_moment += moment;
+                    let dd = t.fore_diameter - t.aft_diameter;
+                    if dd.val() > 1e-9 * d.val() {
+                        // Eq. 31: boat-tail pressure drag (A_fore - A_aft)/A_ref ramp(l/dd)
+                        let ratio = l / dd;
+                        boat_tail_factor +=
+                            (a1 - a2) / a_ref * (D::one() - smoothstep(ratio, 1.0, 3.0));
+                    } else if -dd.val() > 1e-9 * d.val() {
+                        // a shoulder faces the flow like a nose: its joint angle and cone
+                        // wave drag on its frontal annulus (Eqs. 26-27)
+                        let slope = -dd * 0.5 / l;
+                        let sin2 = slope * slope / (slope * slope + 1.0);
+                        let annulus = (a2 - a1) / a_ref;
+                        forward_joint_sin2 += sin2 * annulus;
+                        let theta = smooth_min(slope.atan(), D::cst(PI / 4.0), 0.05);
+                        forward_wave_integral += theta.powf(1.69) * annulus;
+                    }
+                }
+            }
+            x0 += l;
+        }
+        let plan_centroid = plan_moment / plan_area;
+        // drag geometry
+        let fineness = length / d;
+        let shape_factor = (fineness.recip() * 0.5 + 1.0) / a_ref;
+        let body_friction = wet
+            .into_iter()
+            .map(|(k, area)| (rough(length, k), area * shape_factor))
+            .collect();
+        let r_base = shape.base_diameter() * 0.5;
+        let a_base = r_base * r_base * PI;
+        let exit_area = shape.nozzle_exit_diameter * shape.nozzle_exit_diameter * (PI / 4.0);
+        let fins = shape
+            .fins
+            .iter()
+            .map(|f| FinModel::new(shape, f, a_ref, rough, k_default))
+            .collect();
+        Ok(AeroModel {
             options,
-            diameter: g.diameter,
+            diameter: d,
             ref_area: a_ref,
             length,
-            nose_cna: D::cst(2.0),
+            nose_cna: nose_area_ratio * 2.0,
             nose_xcp,
-            bt_cna,
-            bt_moment,
+            transitions,
+            transition_cna,
+            transition_moment,
             plan_area,
-            afterbody_start: g.nose.length,
-            afterbody_length: g.body_length,
+            afterbody_start: nose.length,
+            afterbody_length,
             plan_centroid,
-            fin_count: f.count,
-            fin_count_factor,
-            fin_area,
-            fin_span: s,
-            fin_tip_chord: f.tip_chord,
-            fin_root_chord: f.root_chord,
-            fin_root_mid_x: f.root_le_position + f.root_chord * 0.5,
-            fin_sub_k,
-            fin_sub_x,
-            fin_cot_le,
-            fin_interference,
-            fin_xcp_sub: f.root_le_position + mac_le + mac * 0.25,
-            fin_xcp_sup: f.root_le_position + xc,
-            body_wet_factor,
-            fin_wet_factor,
-            fin_mac: mac,
-            nose_wave_integral,
-            nose_joint_sin2,
-            base_area_ratio: a2 / a_ref,
+            fins,
+            body_friction,
+            forward_joint_sin2,
+            forward_wave_integral,
+            base_area_ratio: a_base / a_ref,
             boat_tail_factor,
-            fin_edge_frontal: s * f.thickness * (f.count as f64) / a_ref,
-            fin_thickness: f.thickness,
-            fin_le_cos: le.cos(),
-            fin_te_cos: te.cos(),
-            fin_le_wedge: f.le_wedge_length,
-            fin_te_wedge: f.te_wedge_length,
-            base_diameter_ratio: (a2 / a_ref).sqrt(),
-            powered_base_area_ratio: smooth_max(a2 / a_ref - exit_area / a_ref, D::zero(), 1e-3),
-            cf_rough,
-            fin_roll_integral,
-            roll_reference: a_ref * g.diameter * g.diameter,
-            fin_tip_k: f.tip_chord * f.tip_chord / (fin_area * 4.0),
-            fin_sup_scale: fin_area / a_ref * 4.0,
-            fin_bridge: [D::zero(); 4],
-        };
-        model.fin_bridge = model.fin_bridge_ends();
-        Ok(model)
+            base_diameter_ratio: (a_base / a_ref).sqrt(),
+            powered_base_area_ratio: smooth_max(
+                a_base / a_ref - exit_area / a_ref,
+                D::zero(),
+                1e-3,
+            ),
+            roll_reference: a_ref * d * d,
+        })
     }
 
     /// Reference diameter, m.

@@ -1,7 +1,8 @@
 //! Normal-force slope and centre of pressure by component build-up
 //! (docs/models/aerodynamics.md, section 2, Eqs. 6-19).
 
-use super::AeroModel;
+use super::shape::MAX_FIN_SETS;
+use super::{AeroModel, FinModel};
 use crate::scalar::{Scalar, smooth_min, smoothstep};
 
 /// Asymptotic supersonic afterbody-lift increment `K_ab` of Eq. 18, 1/rad. Semi-empirical:
@@ -46,8 +47,9 @@ pub struct NormalForce<D> {
     pub x_cp_alpha: D,
 }
 
-/// Names of the zero-incidence slope contributions, in the order of [`SlopeParts`].
-pub(crate) const SLOPE_PARTS: [&str; 4] = ["nose", "afterbody", "boat_tail", "fins"];
+/// Names of the zero-incidence slope contributions, in the order of [`SlopeParts`]: the nose,
+/// the supersonic afterbody lift, all transitions (shoulders and boat tails), all fin sets.
+pub(crate) const SLOPE_PARTS: [&str; 4] = ["nose", "afterbody", "transitions", "fins"];
 
 /// The zero-incidence normal-force build-up at one flow condition, without allocation.
 #[derive(Debug, Clone, Copy)]
@@ -56,14 +58,15 @@ pub(crate) struct SlopeParts<D> {
     pub cna: [D; 4],
     /// Their CPs, m from the nose tip.
     pub x: [D; 4],
+    /// Each fin set's slope (1/rad), CP (m), isolated single-panel slope (1/rad) and
+    /// boundary-layer factor; the first `fin_sets` entries are used.
+    pub fins: [[D; 4]; MAX_FIN_SETS],
+    /// Number of fin sets.
+    pub fin_sets: usize,
     /// CN_alpha, 1/rad.
     pub cn_alpha: D,
     /// Its moment about the nose tip, m/rad (CP = moment / CN_alpha).
     pub moment: D,
-    /// Slope of one isolated fin panel (reference area), 1/rad.
-    pub fin_single: D,
-    /// Boundary-layer immersion factor of the fins (Eq. 19).
-    pub fin_bl: D,
 }
 
 /// Complete elliptic integral of the second kind `E(k)` as a function of the complementary
@@ -72,17 +75,17 @@ fn elliptic_e_complementary<D: Scalar>(m1: D) -> D {
     m1 * (m1 * 0.1077812 + 0.4630151) + 1.0 - m1 * (m1 * 0.0412496 + 0.2452727) * m1.ln()
 }
 
-impl<D: Scalar> AeroModel<D> {
+impl<D: Scalar> FinModel<D> {
     /// Single-fin normal-force slope (reference area A_ref, isolated panel), subsonic
     /// lifting-surface form, Eq. 12; returns the value and its derivative in Mach.
-    fn fin_cna_subsonic(&self, mach: f64) -> (D, D) {
+    fn cna_subsonic(&self, mach: f64) -> (D, D) {
         let beta = (1.0 - mach * mach).sqrt();
-        let x2 = self.fin_sub_x * self.fin_sub_x;
+        let x2 = self.sub_x * self.sub_x;
         let root = (x2 * (beta * beta) + 1.0).sqrt();
         let den = root + 1.0;
-        let f = self.fin_sub_k / den;
+        let f = self.sub_k / den;
         // df/dM = -k / den^2 * (beta X^2 / root) * dbeta/dM, dbeta/dM = -M / beta
-        let df = self.fin_sub_k / (den * den) * x2 * beta / root * (mach / beta);
+        let df = self.sub_k / (den * den) * x2 * beta / root * (mach / beta);
         (f, df)
     }
 
@@ -91,14 +94,14 @@ impl<D: Scalar> AeroModel<D> {
     /// `pi m / (2 E(sqrt(1 - m^2)))`, `m = beta cot(sweep_LE)` (smoothly limited to 1), and
     /// for the tip Mach cone `1/(1 + c_t^2/(4 beta A_f))`. Generic in Mach for the
     /// supersonic branch; `slope` also returns d/dM (analytic, for the transonic bridge).
-    fn fin_cna_supersonic(&self, mach: D, slope: bool) -> (D, D) {
+    fn cna_supersonic(&self, mach: D, slope: bool) -> (D, D) {
         let beta = (mach * mach - 1.0).sqrt();
-        let raw = beta * self.fin_cot_le;
+        let raw = beta * self.cot_le;
         let m = smooth_min(raw, D::one(), 0.1);
         let m1 = m * m;
         let e = elliptic_e_complementary(m1);
         let g = m * (std::f64::consts::PI / 2.0) / e;
-        let (k, scale) = (self.fin_tip_k, self.fin_sup_scale);
+        let (k, scale) = (self.tip_k, self.sup_scale);
         let tip = (k / beta + 1.0).recip();
         let f = beta.recip() * g * tip * scale;
         if !slope {
@@ -106,7 +109,7 @@ impl<D: Scalar> AeroModel<D> {
         }
         let dbeta = mach / beta;
         let dd = raw - 1.0;
-        let dm = (-(dd / (dd * dd + 0.01).sqrt()) + 1.0) * 0.5 * self.fin_cot_le * dbeta;
+        let dm = (-(dd / (dd * dd + 0.01).sqrt()) + 1.0) * 0.5 * self.cot_le * dbeta;
         let de_dm1 = m1 * (0.1077812 * 2.0) + 0.4630151
             - (m1 * (0.0412496 * 2.0) + 0.2452727) * m1.ln()
             - (m1 * 0.0412496 + 0.2452727);
@@ -119,27 +122,27 @@ impl<D: Scalar> AeroModel<D> {
     }
 
     /// Values and Mach slopes of the single-fin slope at the ends of the transonic bridge,
-    /// `[f(0.9), f'(0.9), f(1.5), f'(1.5)]` (geometry only: computed once by [`AeroModel::new`]).
-    pub(crate) fn fin_bridge_ends(&self) -> [D; 4] {
+    /// `[f(0.9), f'(0.9), f(1.5), f'(1.5)]` (geometry only: computed once by `FinModel::new`).
+    pub(crate) fn bridge_ends(&self) -> [D; 4] {
         let (a, b) = TRANSONIC_BRIDGE;
-        let (fa, da) = self.fin_cna_subsonic(a);
-        let (fb, db) = self.fin_cna_supersonic(D::cst(b), true);
+        let (fa, da) = self.cna_subsonic(a);
+        let (fb, db) = self.cna_supersonic(D::cst(b), true);
         [fa, da, fb, db]
     }
 
     /// Single-fin slope over the whole Mach range: subsonic below 0.9, supersonic above 1.5,
     /// a cubic Hermite bridge matching value and slope in between (Eq. 15).
-    pub(crate) fn fin_cna_single(&self, mach: D) -> D {
+    pub(crate) fn cna_single(&self, mach: D) -> D {
         let (a, b) = TRANSONIC_BRIDGE;
         if mach.val() <= a {
             let beta = (-(mach * mach) + 1.0).sqrt();
-            let bx = beta * self.fin_sub_x;
-            return self.fin_sub_k / ((bx * bx + 1.0).sqrt() + 1.0);
+            let bx = beta * self.sub_x;
+            return self.sub_k / ((bx * bx + 1.0).sqrt() + 1.0);
         }
         if mach.val() >= b {
-            return self.fin_cna_supersonic(mach, false).0;
+            return self.cna_supersonic(mach, false).0;
         }
-        let [fa, da, fb, db] = self.fin_bridge;
+        let [fa, da, fb, db] = self.bridge;
         let w = b - a;
         let t = (mach - a) / w;
         let t2 = t * t;
@@ -156,36 +159,51 @@ impl<D: Scalar> AeroModel<D> {
     /// `delta = 0.37 x Re_x^-0.2` at the root mid-chord, integrated over the trapezoid:
     /// loss `= (c_r delta (2/9) - k delta^2 / 16) / A_f`, `k = (c_r - c_t)/s`, with delta
     /// smoothly limited to the span (2 mm width).
-    pub(crate) fn fin_boundary_layer_factor(&self, reynolds_per_metre: D) -> D {
-        let x = self.fin_root_mid_x;
+    pub(crate) fn boundary_layer_factor(&self, reynolds_per_metre: D) -> D {
+        let x = self.root_mid_x;
         let delta = x * 0.37 * (reynolds_per_metre * x).powf(-0.2);
-        let s = self.fin_span;
+        let s = self.span;
         let de = smooth_min(delta, s, 2e-3);
-        let k = (self.fin_root_chord - self.fin_tip_chord) / s;
-        let loss = (self.fin_root_chord * de * (2.0 / 9.0) - k * de * de / 16.0) / self.fin_area;
+        let k = (self.root_chord - self.tip_chord) / s;
+        let loss = (self.root_chord * de * (2.0 / 9.0) - k * de * de / 16.0) / self.area;
         -loss + 1.0
     }
+}
 
+impl<D: Scalar> AeroModel<D> {
     /// The zero-incidence slope contributions and their CPs at Mach `mach` and Reynolds
     /// number per metre `reynolds_per_metre` (1/m): the part of the build-up shared by
     /// [`AeroModel::normal_force`], [`AeroModel::damping`] and the flight's coefficients.
     pub(crate) fn slope_parts(&self, mach: D, reynolds_per_metre: D) -> SlopeParts<D> {
         // fins: count factor, body interference (Eq. 17), boundary-layer immersion (Eq. 19)
-        let fin_single = self.fin_cna_single(mach);
-        let fin_bl = self.fin_boundary_layer_factor(reynolds_per_metre);
-        let fins = fin_single * self.fin_interference * self.fin_count_factor * fin_bl;
         let wcp = smoothstep(mach, 0.5, 2.0);
-        let x_fin = self.fin_xcp_sub * (-wcp + 1.0) + self.fin_xcp_sup * wcp;
+        let mut fins = [[D::zero(); 4]; MAX_FIN_SETS];
+        let (mut fin_cna, mut fin_moment) = (D::zero(), D::zero());
+        for (out, f) in fins.iter_mut().zip(&self.fins) {
+            let single = f.cna_single(mach);
+            let bl = f.boundary_layer_factor(reynolds_per_metre);
+            let cna = single * f.interference * f.count_factor * bl;
+            let x = f.xcp_sub * (-wcp + 1.0) + f.xcp_sup * wcp;
+            *out = [cna, x, single, bl];
+            fin_cna += cna;
+            fin_moment += cna * x;
+        }
+        let x_fin = if self.fins.len() == 1 {
+            fins[0][1]
+        } else {
+            fin_moment / fin_cna
+        };
         let (ab_cna, ab_x) = self.afterbody_lift(mach);
-        let cn_alpha = self.nose_cna + ab_cna + self.bt_cna + fins;
-        let moment = self.nose_cna * self.nose_xcp + ab_cna * ab_x + self.bt_moment + fins * x_fin;
+        let cn_alpha = self.nose_cna + ab_cna + self.transition_cna + fin_cna;
+        let moment =
+            self.nose_cna * self.nose_xcp + ab_cna * ab_x + self.transition_moment + fin_moment;
         SlopeParts {
-            cna: [self.nose_cna, ab_cna, self.bt_cna, fins],
-            x: [self.nose_xcp, ab_x, self.boat_tail_xcp(), x_fin],
+            cna: [self.nose_cna, ab_cna, self.transition_cna, fin_cna],
+            x: [self.nose_xcp, ab_x, self.transitions_xcp(), x_fin],
+            fins,
+            fin_sets: self.fins.len(),
             cn_alpha,
             moment,
-            fin_single,
-            fin_bl,
         }
     }
 
@@ -227,16 +245,18 @@ impl<D: Scalar> AeroModel<D> {
         }
     }
 
-    /// Boat-tail CP, m (its moment over its slope; the base position when it carries none).
-    pub(crate) fn boat_tail_xcp(&self) -> D {
-        if self.bt_cna.val().abs() > 1e-12 {
-            self.bt_moment / self.bt_cna
+    /// CP of all transitions together, m (their moment over their slope; the base position
+    /// when they carry none).
+    pub(crate) fn transitions_xcp(&self) -> D {
+        if self.transition_cna.val().abs() > 1e-12 {
+            self.transition_moment / self.transition_cna
         } else {
             self.length
         }
     }
 
-    /// Supersonic afterbody lift (Eq. 18): the cylinder behind the nose carries part of the
+    /// Supersonic afterbody lift (Eq. 18): the cylinder behind the nose (the body tubes
+    /// directly behind it, up to the first transition) carries part of the
     /// nose's cross-flow load once the flow is supersonic,
     /// `dCN_alpha = K_ab w(M) (1 - exp(-l_a / (beta d)))`, acting `min(beta d, l_a)/2`
     /// behind the nose base; `w` a smoothstep over M 1-2. `K_ab` = [`AFTERBODY_LIFT`].
