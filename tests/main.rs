@@ -15,6 +15,7 @@ mod propulsion;
 mod repository;
 mod rocketpy;
 mod run_folder;
+mod shape;
 mod study;
 mod thermo;
 mod validation;

@@ -16,7 +16,8 @@ use std::f64::consts::PI;
 
 const DISCIPLINE: &str = "geometry";
 
-/// Nose cone profile family (docs/models/aerodynamics.md, Eqs. 1-4).
+/// Nose cone profile family of the Table-3 layout (docs/models/aerodynamics.md, Eqs. 1.1,
+/// 1.2, 1.5, 1.7; the general shape has more: [`shape::NoseKind`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NoseShape {

@@ -438,7 +438,7 @@ impl<D: Scalar> AeroModel<D> {
                             (a1 - a2) / a_ref * (D::one() - smoothstep(ratio, 1.0, 3.0));
                     } else if -dd.val() > 1e-9 * d.val() {
                         // a shoulder faces the flow like a nose: its joint angle and cone
-                        // wave drag on its frontal annulus (Eqs. 26-27)
+                        // wave drag on its frontal annulus (Eq. 27)
                         let slope = -dd * 0.5 / l;
                         let sin2 = slope * slope / (slope * slope + 1.0);
                         let annulus = (a2 - a1) / a_ref;

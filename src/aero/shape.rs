@@ -395,10 +395,12 @@ pub fn nose_profile<D: Scalar>(nose: &NoseCone<D>, u: f64) -> (D, D, D, D) {
             (root + radius - rho, a / root)
         }
         NoseKind::SecantOgive => {
+            // r = S + y_c, S = sqrt(rho^2 - (x_c - x)^2), written as x (2 x_c - x)/(S - y_c)
+            // (rho^2 = x_c^2 + y_c^2), free of the cancellation of S + y_c for rho >> R
             let (xc, yc) = secant_centre(radius, l, p);
             let a = xc - x;
             let root = (p * p - a * a).sqrt();
-            (root + yc, a / root)
+            (x * (xc * 2.0 - x) / (root - yc), a / root)
         }
         NoseKind::Elliptical => {
             // x/L = u^2: r = R u sqrt(2 - u^2), dr/dx = R (1 - u^2) / (L u sqrt(2 - u^2))
@@ -439,7 +441,7 @@ impl<D: Scalar> NoseCone<D> {
     pub fn base_radius(&self) -> D {
         self.base_diameter * 0.5
     }
-    /// Volume, m^3, in closed form (Eqs. 1.8).
+    /// Volume, m^3, in closed form (Eqs. 1.8; the secant ogive by quadrature).
     pub fn volume(&self) -> D {
         let r = self.base_radius();
         let l = self.length;
@@ -459,14 +461,13 @@ impl<D: Scalar> NoseCone<D> {
                 (l * rho * rho - l * l * l / 3.0 - (rho - r) * rho * rho * (l / rho).asin()) * PI
             }
             NoseKind::SecantOgive => {
-                // pi int_0^L (S + y_c)^2 dx, S = sqrt(rho^2 - (x - x_c)^2)
-                let rho = p;
-                let (xc, yc) = secant_centre(r, l, rho);
-                let f =
-                    |t: D| ((rho * rho - t * t).sqrt() * t + rho * rho * (t / rho).asin()) * 0.5;
-                let t1 = l - xc;
-                let cube = (t1 * t1 * t1 + xc * xc * xc) / 3.0;
-                ((rho * rho + yc * yc) * l - cube + yc * 2.0 * (f(t1) - f(-xc))) * PI
+                // the closed form pi [(rho^2 + y_c^2) L - ((L - x_c)^3 + x_c^3)/3
+                // + 2 y_c (F(L - x_c) - F(-x_c))] cancels catastrophically for rho >> R:
+                // 16-point Gauss of pi r^2 in u instead (the integrand is analytic in u)
+                GAUSS16.iter().fold(D::zero(), |acc, &(u, w)| {
+                    let (_, r, _, dxdu) = nose_profile(self, u);
+                    acc + r * r * dxdu * (w * PI)
+                })
             }
         }
     }
