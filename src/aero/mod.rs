@@ -385,8 +385,14 @@ impl<D: Scalar> AeroModel<D> {
         };
         // nose: Eq. 6 CN_alpha = 2 A_b / A_ref; Eq. 7 x_cp = L - V / A_b
         let nose = &shape.nose;
-        let nose_ratio = nose.base_diameter / d;
-        let nose_area_ratio = nose_ratio * nose_ratio;
+        // exactly 1 when the nose base is the reference (a dual's d/d keeps a rounding
+        // residue in its derivative)
+        let nose_area_ratio = if nose.base_diameter.identical(&d) {
+            D::one()
+        } else {
+            let ratio = nose.base_diameter / d;
+            ratio * ratio
+        };
         let a_nose = nose.base_diameter * nose.base_diameter * (PI / 4.0);
         let nose_xcp = nose.length - nose.volume() / a_nose;
         let nose_int = nose.integrals();
@@ -453,10 +459,10 @@ impl<D: Scalar> AeroModel<D> {
         let plan_centroid = plan_moment / plan_area;
         // drag geometry
         let fineness = length / d;
-        let shape_factor = (fineness.recip() * 0.5 + 1.0) / a_ref;
+        let form = fineness.recip() * 0.5 + 1.0;
         let body_friction = wet
             .into_iter()
-            .map(|(k, area)| (rough(length, k), area * shape_factor))
+            .map(|(k, area)| (rough(length, k), area * form / a_ref))
             .collect();
         let r_base = shape.base_diameter() * 0.5;
         let a_base = r_base * r_base * PI;
