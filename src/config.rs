@@ -216,14 +216,19 @@ impl<'a> Source<'a> {
     }
 
     /// The 1-based line that sets dotted `key` (`launch.elevation_deg`, also when written as a
-    /// dotted key or an inline table); when the key is absent (a default), the line of its
+    /// dotted key or an inline table; `fins[1].span` for the second `[[fins]]` table); when the key is absent (a default), the line of its
     /// nearest written parent; 0 when none is written.
     pub fn line_of(&self, key: &str) -> usize {
         let (doc, _) = toml::de::DeTable::parse_recoverable(self.text);
         let mut table = doc.get_ref();
         let mut line = 0;
         for part in key.split('.') {
-            let Some((k, v)) = table.iter().find(|(k, _)| k.get_ref() == part) else {
+            // `fins[1]`: the second table of an array of tables
+            let (name, index) = match part.strip_suffix(']').and_then(|p| p.split_once('[')) {
+                Some((n, i)) => (n, i.parse::<usize>().ok()),
+                None => (part, None),
+            };
+            let Some((k, v)) = table.iter().find(|(k, _)| k.get_ref() == name) else {
                 break;
             };
             let span = if v.span().is_empty() {
@@ -232,6 +237,18 @@ impl<'a> Source<'a> {
                 v.span()
             };
             line = line_at(self.text, span.start);
+            let v = match (v.get_ref(), index) {
+                (toml::de::DeValue::Array(a), Some(i)) => match a.get(i) {
+                    Some(e) => {
+                        if !e.span().is_empty() {
+                            line = line_at(self.text, e.span().start);
+                        }
+                        e
+                    }
+                    None => break,
+                },
+                _ => v,
+            };
             match v.get_ref() {
                 toml::de::DeValue::Table(t) => table = t,
                 _ => break,

@@ -19,3 +19,4 @@ mod shape;
 mod study;
 mod thermo;
 mod validation;
+mod vehicle_shape;

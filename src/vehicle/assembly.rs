@@ -28,6 +28,7 @@
 
 use crate::aero::flutter::{FlutterModel, flutter_velocity};
 use crate::aero::geometry::Geometry;
+use crate::aero::shape::Shape;
 use crate::aero::{AeroModel, AeroOptions, FlowCondition, PowerState};
 use crate::error::EvalError;
 use crate::propulsion::engine::{EngineDesign, EngineHistory, EngineParams};
@@ -329,22 +330,7 @@ impl<D: Scalar> Aerodynamics<D> for AirframeAero<D> {
         flow: &Flow<D>,
         powered: bool,
     ) -> Result<AeroCoefficients<D>, EvalError> {
-        let c = self.model.flight_coefficients(
-            &flow_condition(flow),
-            flow.x_cg,
-            if powered {
-                PowerState::On
-            } else {
-                PowerState::Off
-            },
-        );
-        Ok(AeroCoefficients {
-            axial: c.cd0,
-            normal_slope: c.cn_alpha,
-            cp: c.x_cp,
-            pitch_damping: c.cmq,
-            roll_damping: c.clp,
-        })
+        Ok(build_up_coefficients(&self.model, flow, powered))
     }
     fn center_of_pressure(&self, flow: &Flow<D>, _powered: bool) -> Result<D, EvalError> {
         Ok(self
@@ -361,6 +347,71 @@ impl<D: Scalar> Aerodynamics<D> for AirframeAero<D> {
             air.speed_of_sound,
         )
         .ok()
+    }
+}
+
+/// The build-up of a general component [`Shape`] (a vehicle file's `[nose]`, `[[body]]`,
+/// `[[fins]]`, ...): implements the flight's [`Aerodynamics`] at the local Mach and Reynolds
+/// number, as [`AirframeAero`]; no flutter check (the fin material is not described).
+#[derive(Debug, Clone)]
+pub struct ShapeAero<D> {
+    /// Outer shape.
+    pub shape: Shape<D>,
+    /// The build-up model of that shape.
+    pub model: AeroModel<D>,
+}
+
+impl<D: Scalar> ShapeAero<D> {
+    /// Prepare the build-up of `shape` (validates it).
+    pub fn new(shape: Shape<D>, options: AeroOptions) -> Result<Self, EvalError> {
+        let model = AeroModel::from_shape(&shape, options)?;
+        Ok(ShapeAero { shape, model })
+    }
+}
+
+impl<D: Scalar> Aerodynamics<D> for ShapeAero<D> {
+    fn reference_area(&self) -> D {
+        self.model.reference_area()
+    }
+    fn reference_length(&self) -> D {
+        self.model.reference_diameter()
+    }
+    fn coefficients(
+        &self,
+        flow: &Flow<D>,
+        powered: bool,
+    ) -> Result<AeroCoefficients<D>, EvalError> {
+        Ok(build_up_coefficients(&self.model, flow, powered))
+    }
+    fn center_of_pressure(&self, flow: &Flow<D>, _powered: bool) -> Result<D, EvalError> {
+        Ok(self
+            .model
+            .center_of_pressure(flow.mach, flow_condition(flow).reynolds_per_metre()))
+    }
+}
+
+/// Zero-incidence build-up (CN_alpha, CP, CD0, damping about the flow's CG) at the flow's
+/// Mach and Reynolds number: the flight's force model is linear in incidence (flight.md Eq. 4).
+fn build_up_coefficients<D: Scalar>(
+    model: &AeroModel<D>,
+    flow: &Flow<D>,
+    powered: bool,
+) -> AeroCoefficients<D> {
+    let c = model.flight_coefficients(
+        &flow_condition(flow),
+        flow.x_cg,
+        if powered {
+            PowerState::On
+        } else {
+            PowerState::Off
+        },
+    );
+    AeroCoefficients {
+        axial: c.cd0,
+        normal_slope: c.cn_alpha,
+        cp: c.x_cp,
+        pitch_damping: c.cmq,
+        roll_damping: c.clp,
     }
 }
 

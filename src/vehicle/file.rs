@@ -7,7 +7,13 @@
 //! power on and off) replace the axial coefficient; plus launch, wind and recovery settings.
 
 use super::assembly::{
-    Airframe, AirframeAero, AirframeWithCurve, AssembledVehicle, FlutterCheck, engine_input,
+    Airframe, AirframeAero, AirframeWithCurve, AssembledVehicle, FlutterCheck, ShapeAero,
+    engine_input,
+};
+use crate::aero::AeroOptions;
+use crate::aero::shape::{
+    BodySegment, BodyTube, FinSection, Finish, LaunchLugs, NoseCone, NoseKind, RailButtons,
+    Shape, Surface, TrailingEdge, Transition, TrapezoidalFins,
 };
 use crate::config::{Range, Source, Table, parse_toml, read_text, resolve};
 use crate::error::{Error, EvalError};
@@ -54,6 +60,24 @@ pub struct VehicleFile {
     /// Aerodynamic tables (replace the airframe's build-up when both are given).
     #[serde(default)]
     pub aero: Option<AeroSpec>,
+    /// The outer shape as a whole (reference and nozzle exit diameters, default finish).
+    #[serde(default)]
+    pub shape: Option<ShapeSpec>,
+    /// Nose cone of an outer shape by components.
+    #[serde(default)]
+    pub nose: Option<NoseSpec>,
+    /// Body segments behind the nose, in order.
+    #[serde(default)]
+    pub body: Vec<BodySpec>,
+    /// Fin sets.
+    #[serde(default)]
+    pub fins: Vec<FinsSpec>,
+    /// Rail buttons.
+    #[serde(default)]
+    pub rail_buttons: Vec<RailButtonsSpec>,
+    /// Launch lugs.
+    #[serde(default)]
+    pub launch_lugs: Vec<LaunchLugsSpec>,
     /// Drag curves: CD against Mach, power off and on (replace the axial coefficient).
     #[serde(default)]
     pub drag: Option<DragSpec>,
@@ -555,6 +579,29 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
         },
     };
 
+    if spec.has_shape() {
+        if spec.airframe.is_some() {
+            return Err(src.error(
+                "airframe",
+                "give the outer shape either by components ([nose], [[body]], [[fins]], ...) \
+                 or by [airframe], not both",
+            ));
+        }
+        if spec.aero.is_some() {
+            return Err(src.error(
+                "aero",
+                "give the aerodynamics either by an outer shape by components ([nose], \
+                 [[body]], [[fins]], ...) or by [aero] coefficient tables, not both",
+            ));
+        }
+        if spec.engine.is_some() {
+            return Err(src.error(
+                "engine",
+                "an [engine] model needs an [airframe] to carry it; an outer shape by \
+                 components flies with a [motor] thrust curve",
+            ));
+        }
+    }
     let mut engine_history = None;
     let (aero_build, mass, propulsion): (Option<BoxedAero>, Option<BoxedMass>, BoxedPropulsion) =
         match (&spec.motor, &spec.engine) {
@@ -623,22 +670,38 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                     Some(a) => Some(build_airframe(path, a, None)?),
                     None => None,
                 };
-                let exit_area = match (m.exit_area, &built) {
-                    (Some(a), _) => a,
-                    (None, Some(b)) => {
+                let shape = if spec.has_shape() {
+                    let exit_d = m
+                        .exit_area
+                        .map(|a| (a * 4.0 / std::f64::consts::PI).sqrt());
+                    Some(shape_from_spec(&src, &spec, exit_d)?)
+                } else {
+                    None
+                };
+                let exit_area = match (m.exit_area, &built, &shape) {
+                    (Some(a), _, _) => a,
+                    (None, Some(b), _) => {
                         std::f64::consts::PI / 4.0 * b.file.engine.exit_diameter.powi(2)
                     }
-                    (None, None) => {
-                        return Err(src.error("motor.exit_area", "required without an [airframe]"));
+                    (None, None, Some((s, _))) if s.nozzle_exit_diameter > 0.0 => {
+                        std::f64::consts::PI / 4.0 * s.nozzle_exit_diameter.powi(2)
+                    }
+                    (None, None, _) => {
+                        return Err(src.error(
+                            "motor.exit_area",
+                            "required without an [airframe] or a [shape] nozzle_exit_diameter",
+                        ));
                     }
                 };
-                let exit_position = match (m.exit_position, &built) {
-                    (Some(x), _) => x,
-                    (None, Some(b)) => b.airframe.geometry.total_length(),
-                    (None, None) => {
-                        return Err(
-                            src.error("motor.exit_position", "required without an [airframe]")
-                        );
+                let exit_position = match (m.exit_position, &built, &shape) {
+                    (Some(x), _, _) => x,
+                    (None, Some(b), _) => b.airframe.geometry.total_length(),
+                    (None, None, Some((s, _))) => s.total_length(),
+                    (None, None, None) => {
+                        return Err(src.error(
+                            "motor.exit_position",
+                            "required without an [airframe] or an outer shape",
+                        ));
                     }
                 };
                 src.check("motor.exit_area", exit_area, EXIT_AREA)?;
@@ -665,11 +728,23 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                             })),
                         )
                     }
-                    None => (None, None),
+                    None => match shape {
+                        Some((s, options)) => {
+                            let a = ShapeAero::new(s, options)
+                                .map_err(|e| src.error("shape", e.to_string()))?;
+                            (Some(Box::new(a)), None)
+                        }
+                        None => (None, None),
+                    },
+                };
+                let diameter = match (&aero, &spec.aero) {
+                    (Some(a), _) => Some(a.reference_length()),
+                    (None, Some(a)) => Some(a.diameter),
+                    (None, None) => None,
                 };
                 let mass = match (mass, &spec.mass) {
                     (Some(m), _) => m,
-                    (None, Some(ms)) => mass_from_spec(&src, path, ms, &motor, spec.aero.as_ref())?,
+                    (None, Some(ms)) => mass_from_spec(&src, path, ms, &motor, diameter)?,
                     (None, None) => {
                         return Err(
                             src.error("mass", "give [mass] (data) or [airframe] (build-up)")
@@ -685,7 +760,11 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
         (Some(a), _) => Box::new(aero_table(&src, path, a)?),
         (None, Some(b)) => b,
         (None, None) => {
-            return Err(src.error("aero", "give [aero] (tables) or [airframe] (build-up)"));
+            return Err(src.error(
+                "aero",
+                "give [aero] (tables), [airframe] (build-up) or an outer shape by components \
+                 ([nose], [[body]], [[fins]])",
+            ));
         }
     };
     if let Some(d) = &spec.drag {
@@ -755,7 +834,7 @@ fn mass_from_spec(
     path: &Path,
     ms: &MassSpec,
     motor: &ThrustCurve,
-    aero: Option<&AeroSpec>,
+    diameter: Option<f64>,
 ) -> Result<Box<dyn MassModel<f64> + Send + Sync>, Error> {
     Ok(match ms {
         MassSpec::Table {
@@ -775,8 +854,8 @@ fn mass_from_spec(
             ] {
                 check_column(src, &t, (key, col), 1.0, range)?;
             }
-            if let Some(a) = aero {
-                check_gyration(src, &t, (mass, inertia_axial), a.diameter)?;
+            if let Some(d) = diameter {
+                check_gyration(src, &t, (mass, inertia_axial), d)?;
             }
             let time = ("mass.time", time.as_str());
             Box::new(MassTable {
@@ -906,6 +985,7 @@ const WIND_SPEED: Range = Range::closed(0.0, 100.0, "m/s");
 /// naming the line and key; data files are checked where they are read.
 fn check_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
     src.check_all("launch", &v.launch.ranges())?;
+    check_shape_ranges(src, v)?;
     src.check_all("options", &v.options.ranges())?;
     if let Some(r) = &v.recovery {
         src.check_all("recovery", &r.ranges())?;
@@ -1041,6 +1121,573 @@ fn repeated_rows_dropped(
         .collect();
     let pick = |c: &[f64]| keep.iter().map(|&i| c[i]).collect();
     (pick(&z), pick(&v), pick(&dir))
+}
+
+/// A component's surface: a named finish or a roughness height (one of them, or neither for
+/// the `[shape]` default).
+fn surface(
+    src: &Source<'_>,
+    key: &str,
+    finish: Option<Finish>,
+    roughness: Option<f64>,
+) -> Result<Option<Surface>, Error> {
+    match (finish, roughness) {
+        (Some(_), Some(_)) => Err(src.error(
+            format!("{key}.roughness"),
+            "give either `finish` or `roughness`, not both",
+        )),
+        (Some(f), None) => Ok(Some(Surface::Finish(f))),
+        (None, Some(k)) => Ok(Some(Surface::Roughness(k))),
+        (None, None) => Ok(None),
+    }
+}
+
+/// `[shape]`: what belongs to the outer shape as a whole.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeSpec {
+    /// Reference diameter of the coefficients, m (default: the largest diameter of the nose
+    /// and body, as OpenRocket).
+    #[serde(default)]
+    pub reference_diameter: Option<f64>,
+    /// Nozzle exit diameter, m (default: from `motor.exit_area`).
+    #[serde(default)]
+    pub nozzle_exit_diameter: Option<f64>,
+    /// Finish of every component that names none.
+    #[serde(default)]
+    pub finish: Option<Finish>,
+    /// Roughness height of every component that names none, m (default 20e-6).
+    #[serde(default)]
+    pub roughness: Option<f64>,
+}
+
+/// `[nose]`: the nose cone.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoseSpec {
+    /// Profile family.
+    pub kind: NoseKind,
+    /// Axial length, m.
+    pub length: f64,
+    /// Base diameter, m.
+    pub diameter: f64,
+    /// Shape parameter of the family (power, K', Haack C, secant-ogive radius in m).
+    #[serde(default)]
+    pub shape_parameter: f64,
+    /// Finish.
+    #[serde(default)]
+    pub finish: Option<Finish>,
+    /// Roughness height, m.
+    #[serde(default)]
+    pub roughness: Option<f64>,
+}
+
+/// `[[body]]`: one body segment, in order from the nose.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum BodySpec {
+    /// Body tube.
+    Tube {
+        /// Length, m.
+        length: f64,
+        /// Outer diameter, m.
+        diameter: f64,
+        /// Finish.
+        #[serde(default)]
+        finish: Option<Finish>,
+        /// Roughness height, m.
+        #[serde(default)]
+        roughness: Option<f64>,
+    },
+    /// Conical transition (shoulder or boat tail).
+    Transition {
+        /// Length, m.
+        length: f64,
+        /// Fore diameter, m.
+        fore_diameter: f64,
+        /// Aft diameter, m.
+        aft_diameter: f64,
+        /// Finish.
+        #[serde(default)]
+        finish: Option<Finish>,
+        /// Roughness height, m.
+        #[serde(default)]
+        roughness: Option<f64>,
+    },
+}
+
+/// Fin cross-section as written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CrossSection {
+    /// Flat plate, square edges.
+    Square,
+    /// Flat plate, rounded edges.
+    Rounded,
+    /// Symmetric airfoil.
+    Airfoil,
+    /// Bevelled (wedge) edges.
+    DoubleWedge,
+}
+
+/// `[[fins]]`: one set of trapezoidal fins.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FinsSpec {
+    /// Number of fins (3 to 8).
+    pub count: usize,
+    /// Root chord, m.
+    pub root_chord: f64,
+    /// Tip chord, m.
+    pub tip_chord: f64,
+    /// Exposed semispan, m.
+    pub span: f64,
+    /// Axial distance from the root to the tip leading edge, m (one of this and
+    /// `sweep_angle_deg`).
+    #[serde(default)]
+    pub sweep_length: Option<f64>,
+    /// Leading-edge sweep angle, deg.
+    #[serde(default)]
+    pub sweep_angle_deg: Option<f64>,
+    /// Root leading edge from the nose tip, m.
+    pub position: f64,
+    /// Thickness, m.
+    pub thickness: f64,
+    /// Cross-section.
+    pub cross_section: CrossSection,
+    /// Leading-edge bevel length of a double wedge, m.
+    #[serde(default)]
+    pub bevel_length: Option<f64>,
+    /// Trailing-edge bevel length of a double wedge, m (default `bevel_length`).
+    #[serde(default)]
+    pub trailing_bevel_length: Option<f64>,
+    /// Trailing edge (default: sharp for airfoil and double wedge, blunt otherwise).
+    #[serde(default)]
+    pub trailing_edge: Option<TrailingEdge>,
+    /// Finish.
+    #[serde(default)]
+    pub finish: Option<Finish>,
+    /// Roughness height, m.
+    #[serde(default)]
+    pub roughness: Option<f64>,
+}
+
+/// `[[rail_buttons]]`: a row of rail buttons.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RailButtonsSpec {
+    /// Number of buttons.
+    pub count: usize,
+    /// Outer diameter, m.
+    pub outer_diameter: f64,
+    /// Height above the body surface, m.
+    pub height: f64,
+    /// Foremost button from the nose tip, m.
+    pub position: f64,
+    /// Finish.
+    #[serde(default)]
+    pub finish: Option<Finish>,
+    /// Roughness height, m.
+    #[serde(default)]
+    pub roughness: Option<f64>,
+}
+
+/// `[[launch_lugs]]`: launch lugs.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaunchLugsSpec {
+    /// Number of lugs.
+    pub count: usize,
+    /// Outer diameter, m.
+    pub outer_diameter: f64,
+    /// Inner diameter, m.
+    pub inner_diameter: f64,
+    /// Length of one lug, m.
+    pub length: f64,
+    /// Fore end of the foremost lug from the nose tip, m.
+    pub position: f64,
+    /// Finish.
+    #[serde(default)]
+    pub finish: Option<Finish>,
+    /// Roughness height, m.
+    #[serde(default)]
+    pub roughness: Option<f64>,
+}
+
+/// A component length, m.
+const LENGTH: Range = Range::open_closed(0.0, 100.0, "m");
+/// A component diameter, m.
+const DIAMETER: Range = Range::open_closed(0.0, 10.0, "m");
+/// A roughness height, m.
+const ROUGHNESS: Range = Range::closed(0.0, 1e-2, "m");
+
+impl VehicleFile {
+    /// Whether the file describes its outer shape by components.
+    pub fn has_shape(&self) -> bool {
+        self.shape.is_some()
+            || self.nose.is_some()
+            || !self.body.is_empty()
+            || !self.fins.is_empty()
+            || !self.rail_buttons.is_empty()
+            || !self.launch_lugs.is_empty()
+    }
+}
+
+/// Range checks of the component keys (docs/vehicle-file.md, "Outer shape").
+fn check_shape_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
+    let rough = |c: &mut Vec<(&'static str, f64, Range)>, k: Option<f64>| {
+        if let Some(k) = k {
+            c.push(("roughness", k, ROUGHNESS));
+        }
+    };
+    if let Some(s) = &v.shape {
+        let mut c = Vec::new();
+        if let Some(d) = s.reference_diameter {
+            c.push(("reference_diameter", d, DIAMETER));
+        }
+        if let Some(d) = s.nozzle_exit_diameter {
+            c.push(("nozzle_exit_diameter", d, Range::closed(0.0, 10.0, "m")));
+        }
+        rough(&mut c, s.roughness);
+        src.check_all("shape", &c)?;
+    }
+    if let Some(n) = &v.nose {
+        let mut c = vec![
+            ("length", n.length, LENGTH),
+            ("diameter", n.diameter, DIAMETER),
+            (
+                "shape_parameter",
+                n.shape_parameter,
+                Range::closed(0.0, 1e3, ""),
+            ),
+        ];
+        rough(&mut c, n.roughness);
+        src.check_all("nose", &c)?;
+    }
+    for (i, b) in v.body.iter().enumerate() {
+        let mut c = Vec::new();
+        match b {
+            BodySpec::Tube {
+                length,
+                diameter,
+                roughness,
+                ..
+            } => {
+                c.push(("length", *length, LENGTH));
+                c.push(("diameter", *diameter, DIAMETER));
+                rough(&mut c, *roughness);
+            }
+            BodySpec::Transition {
+                length,
+                fore_diameter,
+                aft_diameter,
+                roughness,
+                ..
+            } => {
+                c.push(("length", *length, LENGTH));
+                c.push(("fore_diameter", *fore_diameter, DIAMETER));
+                c.push(("aft_diameter", *aft_diameter, DIAMETER));
+                rough(&mut c, *roughness);
+            }
+        }
+        src.check_all(&format!("body[{i}]"), &c)?;
+    }
+    for (i, f) in v.fins.iter().enumerate() {
+        let mut c = vec![
+            ("count", f.count as f64, Range::closed(3.0, 8.0, "fins")),
+            ("root_chord", f.root_chord, Range::open_closed(0.0, 10.0, "m")),
+            ("tip_chord", f.tip_chord, Range::closed(0.0, 10.0, "m")),
+            ("span", f.span, Range::open_closed(0.0, 10.0, "m")),
+            ("position", f.position, Range::closed(0.0, 100.0, "m")),
+            ("thickness", f.thickness, Range::open_closed(0.0, 1.0, "m")),
+        ];
+        if let Some(x) = f.sweep_length {
+            c.push(("sweep_length", x, Range::closed(-10.0, 10.0, "m")));
+        }
+        if let Some(a) = f.sweep_angle_deg {
+            c.push(("sweep_angle_deg", a, Range::open(-90.0, 90.0, "deg")));
+        }
+        if let Some(b) = f.bevel_length {
+            c.push(("bevel_length", b, Range::open_closed(0.0, 10.0, "m")));
+        }
+        if let Some(b) = f.trailing_bevel_length {
+            c.push((
+                "trailing_bevel_length",
+                b,
+                Range::open_closed(0.0, 10.0, "m"),
+            ));
+        }
+        rough(&mut c, f.roughness);
+        src.check_all(&format!("fins[{i}]"), &c)?;
+    }
+    for (i, b) in v.rail_buttons.iter().enumerate() {
+        let mut c = vec![
+            ("count", b.count as f64, Range::closed(1.0, 16.0, "")),
+            ("outer_diameter", b.outer_diameter, Range::open_closed(0.0, 1.0, "m")),
+            ("height", b.height, Range::open_closed(0.0, 1.0, "m")),
+            ("position", b.position, Range::closed(0.0, 100.0, "m")),
+        ];
+        rough(&mut c, b.roughness);
+        src.check_all(&format!("rail_buttons[{i}]"), &c)?;
+    }
+    for (i, l) in v.launch_lugs.iter().enumerate() {
+        let mut c = vec![
+            ("count", l.count as f64, Range::closed(1.0, 16.0, "")),
+            ("outer_diameter", l.outer_diameter, Range::open_closed(0.0, 1.0, "m")),
+            ("inner_diameter", l.inner_diameter, Range::closed_open(0.0, 1.0, "m")),
+            ("length", l.length, Range::open_closed(0.0, 10.0, "m")),
+            ("position", l.position, Range::closed(0.0, 100.0, "m")),
+        ];
+        rough(&mut c, l.roughness);
+        src.check_all(&format!("launch_lugs[{i}]"), &c)?;
+    }
+    Ok(())
+}
+
+/// The vehicle file's key that a shape validation message (`aero::shape`) is about.
+fn shape_error_key(message: &str) -> String {
+    let index = |rest: &str| -> usize {
+        rest.trim_start()
+            .split(|c: char| !c.is_ascii_digit())
+            .next()
+            .and_then(|n| n.parse::<usize>().ok())
+            .map_or(0, |n| n.saturating_sub(1))
+    };
+    let m = message
+        .split_once(": ")
+        .map_or(message, |(_, rest)| rest)
+        .trim_start();
+    let m = m.strip_prefix("unphysical: ").unwrap_or(m);
+    if let Some(rest) = m.strip_prefix("body segment") {
+        let i = index(rest);
+        let field = if m.contains("does not join") {
+            if m.contains("(tube)") { "diameter" } else { "fore_diameter" }
+        } else {
+            "length"
+        };
+        return format!("body[{i}].{field}");
+    }
+    if m.contains("fin sets") {
+        return "fins".into();
+    }
+    if let Some(rest) = m.strip_prefix("fin set") {
+        let i = index(rest);
+        let field = if m.contains("do not fit") {
+            "position"
+        } else if m.contains("bevel") {
+            "bevel_length"
+        } else if m.contains("sharp trailing edge") {
+            "trailing_edge"
+        } else if m.contains("thickness") {
+            "thickness"
+        } else if m.contains("count") {
+            "count"
+        } else {
+            "root_chord"
+        };
+        return format!("fins[{i}].{field}");
+    }
+    if let Some(rest) = m.strip_prefix("rail buttons") {
+        return format!("rail_buttons[{}].position", index(rest));
+    }
+    if let Some(rest) = m.strip_prefix("launch lugs") {
+        let i = index(rest);
+        let field = if m.contains("inner diameter") {
+            "inner_diameter"
+        } else {
+            "position"
+        };
+        return format!("launch_lugs[{i}].{field}");
+    }
+    if m.contains("secant") || m.starts_with("nose power") || m.contains("K'") || m.contains("Haack")
+    {
+        return "nose.shape_parameter".into();
+    }
+    if m.starts_with("nose") {
+        return "nose".into();
+    }
+    if m.contains("nozzle exit") {
+        return "shape.nozzle_exit_diameter".into();
+    }
+    "shape.reference_diameter".into()
+}
+
+/// The outer shape described by components, and its build-up options; `exit_diameter` is the
+/// motor's when `[shape]` names none.
+fn shape_from_spec(
+    src: &Source<'_>,
+    v: &VehicleFile,
+    exit_diameter: Option<f64>,
+) -> Result<(Shape<f64>, AeroOptions), Error> {
+    let Some(n) = &v.nose else {
+        return Err(src.error(
+            "nose",
+            "an outer shape by components needs a [nose] (kind, length, diameter)",
+        ));
+    };
+    if v.body.is_empty() {
+        return Err(src.error(
+            "body",
+            "an outer shape by components needs at least one [[body]] segment",
+        ));
+    }
+    if v.fins.is_empty() {
+        return Err(src.error(
+            "fins",
+            "an outer shape by components needs at least one [[fins]] set",
+        ));
+    }
+    let s = v.shape.clone().unwrap_or_default();
+    let mut options = AeroOptions::default();
+    if let Some(d) = surface(src, "shape", s.finish, s.roughness)? {
+        options.surface_roughness = d.roughness();
+    }
+    let nose = NoseCone {
+        kind: n.kind,
+        length: n.length,
+        base_diameter: n.diameter,
+        parameter: n.shape_parameter,
+        surface: surface(src, "nose", n.finish, n.roughness)?,
+    };
+    let mut body = Vec::new();
+    for (i, b) in v.body.iter().enumerate() {
+        let key = format!("body[{i}]");
+        body.push(match b {
+            BodySpec::Tube {
+                length,
+                diameter,
+                finish,
+                roughness,
+            } => BodySegment::Tube(BodyTube {
+                length: *length,
+                diameter: *diameter,
+                surface: surface(src, &key, *finish, *roughness)?,
+            }),
+            BodySpec::Transition {
+                length,
+                fore_diameter,
+                aft_diameter,
+                finish,
+                roughness,
+            } => BodySegment::Transition(Transition {
+                length: *length,
+                fore_diameter: *fore_diameter,
+                aft_diameter: *aft_diameter,
+                surface: surface(src, &key, *finish, *roughness)?,
+            }),
+        });
+    }
+    let mut fins = Vec::new();
+    for (i, f) in v.fins.iter().enumerate() {
+        let key = format!("fins[{i}]");
+        let sweep_length = match (f.sweep_length, f.sweep_angle_deg) {
+            (Some(_), Some(_)) => {
+                return Err(src.error(
+                    format!("{key}.sweep_angle_deg"),
+                    "give either `sweep_length` or `sweep_angle_deg`, not both",
+                ));
+            }
+            (Some(x), None) => x,
+            (None, Some(a)) => f.span * a.to_radians().tan(),
+            (None, None) => {
+                return Err(src.error(
+                    format!("{key}.sweep_length"),
+                    "give `sweep_length` (m) or `sweep_angle_deg` (leading edge)",
+                ));
+            }
+        };
+        let trailing_edge = f.trailing_edge.unwrap_or(match f.cross_section {
+            CrossSection::Airfoil | CrossSection::DoubleWedge => TrailingEdge::Sharp,
+            CrossSection::Square | CrossSection::Rounded => TrailingEdge::Blunt,
+        });
+        let section = match f.cross_section {
+            CrossSection::Square => FinSection::Square,
+            CrossSection::Rounded => FinSection::Rounded,
+            CrossSection::Airfoil => FinSection::Airfoil,
+            CrossSection::DoubleWedge => {
+                let Some(b) = f.bevel_length else {
+                    return Err(src.error(
+                        format!("{key}.bevel_length"),
+                        "a double-wedge cross-section needs its `bevel_length` (m)",
+                    ));
+                };
+                FinSection::DoubleWedge {
+                    leading_bevel: b,
+                    trailing_bevel: f.trailing_bevel_length.unwrap_or(b),
+                }
+            }
+        };
+        if f.cross_section != CrossSection::DoubleWedge
+            && (f.bevel_length.is_some() || f.trailing_bevel_length.is_some())
+        {
+            return Err(src.error(
+                format!("{key}.bevel_length"),
+                "a bevel length belongs to a double-wedge cross-section only",
+            ));
+        }
+        fins.push(TrapezoidalFins {
+            count: f.count,
+            root_chord: f.root_chord,
+            tip_chord: f.tip_chord,
+            span: f.span,
+            sweep_length,
+            root_le_position: f.position,
+            thickness: f.thickness,
+            section,
+            trailing_edge,
+            surface: surface(src, &key, f.finish, f.roughness)?,
+        });
+    }
+    let mut rail_buttons = Vec::new();
+    for (i, b) in v.rail_buttons.iter().enumerate() {
+        rail_buttons.push(RailButtons {
+            count: b.count,
+            outer_diameter: b.outer_diameter,
+            height: b.height,
+            position: b.position,
+            surface: surface(src, &format!("rail_buttons[{i}]"), b.finish, b.roughness)?,
+        });
+    }
+    let mut launch_lugs = Vec::new();
+    for (i, l) in v.launch_lugs.iter().enumerate() {
+        launch_lugs.push(LaunchLugs {
+            count: l.count,
+            outer_diameter: l.outer_diameter,
+            inner_diameter: l.inner_diameter,
+            length: l.length,
+            position: l.position,
+            surface: surface(src, &format!("launch_lugs[{i}]"), l.finish, l.roughness)?,
+        });
+    }
+    let largest = body
+        .iter()
+        .map(|b| {
+            let (a, b) = b.diameters();
+            a.max(b)
+        })
+        .fold(nose.base_diameter, f64::max);
+    let nozzle_exit_diameter = match (s.nozzle_exit_diameter, exit_diameter) {
+        (Some(d), _) | (None, Some(d)) => d,
+        (None, None) => {
+            return Err(src.error(
+                "shape.nozzle_exit_diameter",
+                "required when [motor] gives no `exit_area`",
+            ));
+        }
+    };
+    let shape = Shape {
+        reference_diameter: s.reference_diameter.unwrap_or(largest),
+        nose,
+        body,
+        fins,
+        rail_buttons,
+        launch_lugs,
+        nozzle_exit_diameter,
+    };
+    shape
+        .validate()
+        .map_err(|e| src.error(shape_error_key(&e.to_string()), e.to_string()))?;
+    Ok((shape, options))
 }
 
 #[cfg(test)]
