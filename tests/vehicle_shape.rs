@@ -194,6 +194,7 @@ fn error_of(name: &str, find: &str, replace: &str) -> String {
         Err(e) => e.to_string(),
     };
     let _ = std::fs::remove_dir_all(&d);
+    eprintln!("{name}: {e}");
     e
 }
 
@@ -245,4 +246,22 @@ fn bad_shapes_name_file_line_and_key() {
     // both an airframe and components
     let e = error_of("both", "[shape]\n", "[airframe]\nfile = \"x.toml\"\n\n[shape]\n");
     assert!(e.contains("[airframe]") && e.contains("components"), "{e}");
+}
+
+#[test]
+fn the_example_shape_vehicle_flies_stably_with_its_defaults() {
+    let v = load(&repo("problems/vehicles/min-diameter-shape.toml")).unwrap();
+    // defaults: reference diameter the largest body diameter, nozzle exit from [shape], at
+    // the aft end of the body (0.762 m nose + 3.5 m tube)
+    assert_eq!(v.aero.reference_length(), 0.1524);
+    let p = v.propulsion.as_ref();
+    assert!(rel(p.nozzle_exit_radius(), 0.045) < 1e-12);
+    assert!(rel(p.nozzle_exit_position(), 4.262) < 1e-12);
+    let r = v.fly().unwrap();
+    let ap = r.apogee.unwrap().altitude;
+    // drag-free vertical bound from the impulse: burnout at 22.1 kN s over the mean mass
+    // (48 -> 30 kg), then a ballistic coast: well above any flight with drag
+    let dv = 22_140.0 / 39.0;
+    let bound = dv * dv / (2.0 * 9.79) + 0.5 * dv * 20.0;
+    assert!(ap > 1_000.0 && ap < bound, "{ap} vs {bound}");
 }
