@@ -18,7 +18,7 @@ fn dir(name: &str) -> PathBuf {
 
 /// The UXO outer shape as karman's `[airframe]` build-up makes it (uxo.toml).
 fn uxo_shape() -> Shape<f64> {
-    let af = AirframeFile::load(&repo("problems/validation/uxo.toml")).unwrap();
+    let af = AirframeFile::load(repo("problems/validation/uxo.toml")).unwrap();
     let db = MaterialDb::builtin().unwrap();
     let input = af.engine_input(&db).unwrap();
     let design = AirframeDesign {
@@ -137,10 +137,7 @@ fn a_shape_vehicle_reproduces_the_airframe_route_aerodynamics_and_apogee() {
     let d = dir("uxo");
     let shape = load(&uxo_by_components(&d)).unwrap();
     let airframe = load(&repo("problems/vehicles/uxo-sf2.toml")).unwrap();
-    assert_eq!(
-        shape.aero.reference_area(),
-        airframe.aero.reference_area()
-    );
+    assert_eq!(shape.aero.reference_area(), airframe.aero.reference_area());
     // at two altitudes (Reynolds numbers) and Mach 0.1-2.5, power off and on
     for (rho, mu, a) in [(1.1, 1.8e-5, 338.0), (0.4, 1.5e-5, 300.0)] {
         for i in 1..=25 {
@@ -161,8 +158,20 @@ fn a_shape_vehicle_reproduces_the_airframe_route_aerodynamics_and_apogee() {
                 let s = shape.aero.coefficients(&flow, powered).unwrap();
                 let r = airframe.aero.coefficients(&flow, powered).unwrap();
                 assert_eq!(
-                    (s.axial, s.normal_slope, s.cp, s.pitch_damping, s.roll_damping),
-                    (r.axial, r.normal_slope, r.cp, r.pitch_damping, r.roll_damping),
+                    (
+                        s.axial,
+                        s.normal_slope,
+                        s.cp,
+                        s.pitch_damping,
+                        s.roll_damping
+                    ),
+                    (
+                        r.axial,
+                        r.normal_slope,
+                        r.cp,
+                        r.pitch_damping,
+                        r.roll_damping
+                    ),
                     "Mach {mach}, rho {rho}, powered {powered}"
                 );
                 assert_eq!(
@@ -202,7 +211,9 @@ fn error_of(name: &str, find: &str, replace: &str) -> String {
 fn line_of(name: &str, find: &str, replace: &str, what: &str, nth: usize) -> usize {
     let d = dir(&format!("{name}-lines"));
     let p = uxo_by_components(&d);
-    let text = std::fs::read_to_string(&p).unwrap().replacen(find, replace, 1);
+    let text = std::fs::read_to_string(&p)
+        .unwrap()
+        .replacen(find, replace, 1);
     let _ = std::fs::remove_dir_all(&d);
     text.lines()
         .enumerate()
@@ -229,7 +240,13 @@ fn bad_shapes_name_file_line_and_key() {
     );
     // a body that does not join: the second segment (the boat tail) is widened
     let e = error_of("join", "fore_diameter = ", "fore_diameter = 1.0 #");
-    let l = line_of("join", "fore_diameter = ", "fore_diameter = 1.0 #", "fore_diameter", 1);
+    let l = line_of(
+        "join",
+        "fore_diameter = ",
+        "fore_diameter = 1.0 #",
+        "fore_diameter",
+        1,
+    );
     assert!(
         e.contains(&format!(":{l}"))
             && e.contains("body[1].fore_diameter")
@@ -244,7 +261,11 @@ fn bad_shapes_name_file_line_and_key() {
         "{e}"
     );
     // both an airframe and components
-    let e = error_of("both", "[shape]\n", "[airframe]\nfile = \"x.toml\"\n\n[shape]\n");
+    let e = error_of(
+        "both",
+        "[shape]\n",
+        "[airframe]\nfile = \"x.toml\"\n\n[shape]\n",
+    );
     assert!(e.contains("[airframe]") && e.contains("components"), "{e}");
 }
 

@@ -12,8 +12,8 @@ use super::assembly::{
 };
 use crate::aero::AeroOptions;
 use crate::aero::shape::{
-    BodySegment, BodyTube, FinSection, Finish, LaunchLugs, NoseCone, NoseKind, RailButtons,
-    Shape, Surface, TrailingEdge, Transition, TrapezoidalFins,
+    BodySegment, BodyTube, FinSection, Finish, LaunchLugs, NoseCone, NoseKind, RailButtons, Shape,
+    Surface, TrailingEdge, Transition, TrapezoidalFins,
 };
 use crate::config::{Range, Source, Table, parse_toml, read_text, resolve};
 use crate::error::{Error, EvalError};
@@ -671,9 +671,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                     None => None,
                 };
                 let shape = if spec.has_shape() {
-                    let exit_d = m
-                        .exit_area
-                        .map(|a| (a * 4.0 / std::f64::consts::PI).sqrt());
+                    let exit_d = m.exit_area.map(|a| (a * 4.0 / std::f64::consts::PI).sqrt());
                     Some(shape_from_spec(&src, &spec, exit_d)?)
                 } else {
                     None
@@ -1395,7 +1393,11 @@ fn check_shape_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
     for (i, f) in v.fins.iter().enumerate() {
         let mut c = vec![
             ("count", f.count as f64, Range::closed(3.0, 8.0, "fins")),
-            ("root_chord", f.root_chord, Range::open_closed(0.0, 10.0, "m")),
+            (
+                "root_chord",
+                f.root_chord,
+                Range::open_closed(0.0, 10.0, "m"),
+            ),
             ("tip_chord", f.tip_chord, Range::closed(0.0, 10.0, "m")),
             ("span", f.span, Range::open_closed(0.0, 10.0, "m")),
             ("position", f.position, Range::closed(0.0, 100.0, "m")),
@@ -1423,7 +1425,11 @@ fn check_shape_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
     for (i, b) in v.rail_buttons.iter().enumerate() {
         let mut c = vec![
             ("count", b.count as f64, Range::closed(1.0, 16.0, "")),
-            ("outer_diameter", b.outer_diameter, Range::open_closed(0.0, 1.0, "m")),
+            (
+                "outer_diameter",
+                b.outer_diameter,
+                Range::open_closed(0.0, 1.0, "m"),
+            ),
             ("height", b.height, Range::open_closed(0.0, 1.0, "m")),
             ("position", b.position, Range::closed(0.0, 100.0, "m")),
         ];
@@ -1433,8 +1439,16 @@ fn check_shape_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
     for (i, l) in v.launch_lugs.iter().enumerate() {
         let mut c = vec![
             ("count", l.count as f64, Range::closed(1.0, 16.0, "")),
-            ("outer_diameter", l.outer_diameter, Range::open_closed(0.0, 1.0, "m")),
-            ("inner_diameter", l.inner_diameter, Range::closed_open(0.0, 1.0, "m")),
+            (
+                "outer_diameter",
+                l.outer_diameter,
+                Range::open_closed(0.0, 1.0, "m"),
+            ),
+            (
+                "inner_diameter",
+                l.inner_diameter,
+                Range::closed_open(0.0, 1.0, "m"),
+            ),
             ("length", l.length, Range::open_closed(0.0, 10.0, "m")),
             ("position", l.position, Range::closed(0.0, 100.0, "m")),
         ];
@@ -1461,7 +1475,11 @@ fn shape_error_key(message: &str) -> String {
     if let Some(rest) = m.strip_prefix("body segment") {
         let i = index(rest);
         let field = if m.contains("does not join") {
-            if m.contains("(tube)") { "diameter" } else { "fore_diameter" }
+            if m.contains("(tube)") {
+                "diameter"
+            } else {
+                "fore_diameter"
+            }
         } else {
             "length"
         };
@@ -1499,7 +1517,10 @@ fn shape_error_key(message: &str) -> String {
         };
         return format!("launch_lugs[{i}].{field}");
     }
-    if m.contains("secant") || m.starts_with("nose power") || m.contains("K'") || m.contains("Haack")
+    if m.contains("secant")
+        || m.starts_with("nose power")
+        || m.contains("K'")
+        || m.contains("Haack")
     {
         return "nose.shape_parameter".into();
     }
