@@ -267,6 +267,47 @@ fn bad_shapes_name_file_line_and_key() {
         "[airframe]\nfile = \"x.toml\"\n\n[shape]\n",
     );
     assert!(e.contains("[airframe]") && e.contains("components"), "{e}");
+    // both [aero] tables and components
+    let e = error_of(
+        "aero",
+        "[shape]\n",
+        "[aero]\ndiameter = 0.15\nfile = \"a.csv\"\ndrag_power_off = \"cd\"\n\
+         normal_slope = \"cn\"\ncp = \"cp\"\n\n[shape]\n",
+    );
+    assert!(
+        e.contains("`aero`") && e.contains("[aero] coefficient tables"),
+        "{e}"
+    );
+    // a nose parameter outside its family's range
+    let e = error_of(
+        "power",
+        "kind = \"tangent_ogive\"",
+        "kind = \"power_series\"",
+    );
+    assert!(
+        e.contains("nose.shape_parameter") && e.contains("(0, 1]"),
+        "{e}"
+    );
+    // a rail button behind the base
+    let e = error_of(
+        "button",
+        "[[fins]]",
+        "[[rail_buttons]]\ncount = 2\nouter_diameter = 0.01\nheight = 0.01\nposition = 8.0\n\n[[fins]]",
+    );
+    assert!(
+        e.contains("rail_buttons[0].position") && e.contains("behind"),
+        "{e}"
+    );
+    // a finish and a roughness on one component
+    let e = error_of(
+        "finish",
+        "[nose]\n",
+        "[nose]\nfinish = \"polished\"\nroughness = 1e-6\n",
+    );
+    assert!(
+        e.contains("nose.roughness") && e.contains("not both"),
+        "{e}"
+    );
 }
 
 #[test]
