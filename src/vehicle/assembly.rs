@@ -355,17 +355,15 @@ impl<D: Scalar> Aerodynamics<D> for AirframeAero<D> {
 /// number, as [`AirframeAero`]; no flutter check (the fin material is not described).
 #[derive(Debug, Clone)]
 pub struct ShapeAero<D> {
-    /// Outer shape.
-    pub shape: Shape<D>,
-    /// The build-up model of that shape.
+    /// The build-up model of the shape.
     pub model: AeroModel<D>,
 }
 
 impl<D: Scalar> ShapeAero<D> {
     /// Prepare the build-up of `shape` (validates it).
-    pub fn new(shape: Shape<D>, options: AeroOptions) -> Result<Self, EvalError> {
-        let model = AeroModel::from_shape(&shape, options)?;
-        Ok(ShapeAero { shape, model })
+    pub fn new(shape: &Shape<D>, options: AeroOptions) -> Result<Self, EvalError> {
+        let model = AeroModel::from_shape(shape, options)?;
+        Ok(ShapeAero { model })
     }
 }
 

@@ -728,7 +728,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                     }
                     None => match shape {
                         Some((s, options)) => {
-                            let a = ShapeAero::new(s, options)
+                            let a = ShapeAero::new(&s, options)
                                 .map_err(|e| src.error("shape", e.to_string()))?;
                             (Some(Box::new(a)), None)
                         }
