@@ -44,7 +44,8 @@ pub struct Nsga2Options {
     /// Per-variable mutation probability (`None`: `1/n`).
     pub mutation_probability: Option<f64>,
     /// Share of mutated variables redrawn uniformly over their range instead of by polynomial
-    /// mutation, at the first generation (docs/optimisation.md section 2, Eq. 2.3). Checkpoints
+    /// mutation, at the first generation (docs/optimisation.md section 2, Eq. 2.3), on problems
+    /// with constraints (without, the share is 0: no infeasible region to cross). Checkpoints
     /// written before the option existed read it as 0, so they resume to the run they started.
     #[serde(default)]
     pub mutation_uniform: f64,
@@ -577,7 +578,12 @@ impl Nsga2 {
         rng: &mut ChaCha8Rng,
     ) -> Vec<Vec<f64>> {
         let o = &self.options;
-        let share = uniform_share(o, generation);
+        // (a problem without constraints has no infeasible gap for a redraw to cross)
+        let share = if nlp.spec().constraints.is_empty() {
+            0.0
+        } else {
+            uniform_share(o, generation)
+        };
         let n = nlp.n();
         let (lo, hi) = nlp.bounds();
         let pm = o.mutation_probability.unwrap_or(1.0 / n as f64);

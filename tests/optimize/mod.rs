@@ -158,6 +158,123 @@ fn nsga2_osy_101_seeds_reach_every_region() {
     assert!(median >= 16680.0, "median HV {median}");
 }
 
+/// Without constraints the uniform share of the mutation is off (docs/optimisation.md section
+/// 2, Eq. 2.3: it exists to cross infeasible regions): a ZDT1 run with the default share is
+/// bit-identical to one with share 0, so the unconstrained benchmarks keep their polynomial-
+/// mutation results (before the gate the share cost ZDT1-3 0.03-0.06 % of median HV).
+#[test]
+fn nsga2_uniform_share_is_off_without_constraints() {
+    let problem = ModelProblem::new(moo::Zdt(1, 30)).unwrap();
+    let run = |share: f64| {
+        Nsga2::new(Nsga2Options {
+            population: 40,
+            generations: 30,
+            seed: 5,
+            mutation_uniform: share,
+            ..Default::default()
+        })
+        .run(&problem)
+        .unwrap()
+    };
+    assert!(Nsga2Options::default().mutation_uniform > 0.0);
+    assert_eq!(
+        bits(&run(Nsga2Options::default().mutation_uniform)),
+        bits(&run(0.0))
+    );
+    // (and it does act on a constrained problem)
+    let osy = ModelProblem::new(moo::Osy).unwrap();
+    let on_osy = |share: f64| {
+        Nsga2::new(Nsga2Options {
+            population: 40,
+            generations: 30,
+            seed: 5,
+            mutation_uniform: share,
+            ..Default::default()
+        })
+        .run(&osy)
+        .unwrap()
+    };
+    assert_ne!(bits(&on_osy(0.3)), bits(&on_osy(0.0)));
+}
+
+/// Issue 20 item 14's "no worse than now" on the constrained benchmarks the share acts on:
+/// over seeds 1-101 at 100 x 250, BNH's and TNK's hypervolumes with the default share against
+/// share 0 (the algorithm before the share), by a one-sided Mann-Whitney rank-sum test (normal
+/// approximation): the default must not be worse at the 5 % level. (ZDT1-3 and DTLZ2 are
+/// bit-identical, `nsga2_uniform_share_is_off_without_constraints`.) Measured: BNH median
+/// 5958.07 against 5957.93 (z = +1.40), TNK 0.650604 against 0.650674 (z = -0.84).
+#[test]
+#[ignore = "2 x 202 runs of 25 000 evaluations: about a minute; run with --ignored"]
+fn nsga2_uniform_share_costs_bnh_and_tnk_nothing() {
+    fn hvs<M: karman::optimize::Model>(model: M, share: f64, reference: &[f64]) -> Vec<f64> {
+        let problem = ModelProblem::new(model).unwrap();
+        (1..=101)
+            .map(|seed| {
+                let r = Nsga2::new(Nsga2Options {
+                    seed,
+                    mutation_uniform: share,
+                    ..Default::default()
+                })
+                .run(&problem)
+                .unwrap();
+                let pts: Vec<Vec<f64>> = r.front.iter().map(|i| i.objectives(2).to_vec()).collect();
+                karman::optimize::hypervolume(&pts, reference)
+            })
+            .collect()
+    }
+    // rank-sum z of `a` against `b` (positive: `a` tends larger), ties by mid-ranks
+    fn z(a: &[f64], b: &[f64]) -> f64 {
+        let mut all: Vec<(f64, bool)> = a
+            .iter()
+            .map(|&v| (v, true))
+            .chain(b.iter().map(|&v| (v, false)))
+            .collect();
+        all.sort_by(|p, q| p.0.total_cmp(&q.0));
+        let mut rank_a = 0.0;
+        let mut i = 0;
+        while i < all.len() {
+            let j = (i..all.len())
+                .find(|&j| all[j].0 != all[i].0)
+                .unwrap_or(all.len());
+            let mid = (i + j + 1) as f64 / 2.0;
+            rank_a += mid * all[i..j].iter().filter(|p| p.1).count() as f64;
+            i = j;
+        }
+        let (n, m) = (a.len() as f64, b.len() as f64);
+        let u = rank_a - n * (n + 1.0) / 2.0;
+        (u - n * m / 2.0) / (n * m * (n + m + 1.0) / 12.0).sqrt()
+    }
+    let share = Nsga2Options::default().mutation_uniform;
+    let median = |v: &[f64]| {
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        s[s.len() / 2]
+    };
+    for (name, with, without) in [
+        (
+            "BNH",
+            hvs(moo::Bnh, share, &[140.0, 55.0]),
+            hvs(moo::Bnh, 0.0, &[140.0, 55.0]),
+        ),
+        (
+            "TNK",
+            hvs(moo::Tnk, share, &[1.2, 1.2]),
+            hvs(moo::Tnk, 0.0, &[1.2, 1.2]),
+        ),
+    ] {
+        let z = z(&with, &without);
+        println!(
+            "{name}: median {:.6} with the share, {:.6} without, z = {z:+.2}",
+            median(&with),
+            median(&without)
+        );
+        assert!(
+            z > -1.645,
+            "{name}: worse with the share at the 5 % level (z = {z:.2})"
+        );
+    }
+}
+
 fn bits(r: &karman::optimize::Nsga2Result) -> Vec<(Vec<u64>, Vec<u64>, u64, u64)> {
     r.population
         .iter()
