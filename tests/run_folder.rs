@@ -138,6 +138,19 @@ fn a_new_run_into_another_runs_folder_is_refused_unless_forced() {
         "old run untouched"
     );
     assert_eq!(json(&r.join("manifest.json"))["seed"], 2);
+    // `study` follows the same rule (refused before any work)
+    let (file, out) = (paraffin(), s(&r));
+    let study = karman(&["study", &file, "--out", &out, "--seed", "1", "--quiet"]);
+    assert_eq!(study.code, 2, "{study}");
+    assert!(
+        study.stderr.contains("another run") && study.stderr.contains("--force"),
+        "{study}"
+    );
+    assert_eq!(
+        bytes(&r.join("population.json")),
+        seed2,
+        "old run untouched"
+    );
     let forced = optimise_ga(&r, 1, 8, 1, &["--force"]);
     assert_eq!(forced.code, 0, "{forced}");
     assert_eq!(json(&r.join("manifest.json"))["seed"], 1);
@@ -441,6 +454,28 @@ fn refine_keeps_refined_designs_unless_forced_and_csv_columns_are_unique() {
     assert_eq!(forced.code, 0, "{forced}");
     let set = json(&r.join("refined.json"));
     assert_eq!(set["designs"][0]["seed"][0], 12.0, "{set}");
+    // (issue 20 item 12) the refine summary and the run's report print statuses as words;
+    // two SQP iterations end short of a certificate, so the uncertified statuses appear
+    let report = karman(&["report", "constraints", &from]);
+    assert_eq!(report.code, 0, "{report}");
+    let report_md = String::from_utf8(bytes(&r.join("report.md"))).unwrap();
+    for (what, text) in [
+        ("refine", first.stdout.as_str()),
+        ("refine --force", forced.stdout.as_str()),
+        ("report", report.stdout.as_str()),
+        ("report.md", report_md.as_str()),
+    ] {
+        for name in [
+            "KeptSeed",
+            "MaxIterations",
+            "LineSearchFailure",
+            "QpFailure",
+            "EvaluationFailure",
+            "InvalidInput",
+        ] {
+            assert!(!text.contains(name), "{what}: `{name}` in:\n{text}");
+        }
+    }
     for f in ["population.csv", "front.csv", "refined.csv"] {
         let text = String::from_utf8(bytes(&r.join(f))).unwrap();
         let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();

@@ -747,6 +747,8 @@ impl Sqp {
         self.finish(ctx, pt, cert, kkt, status, message, iterations, log)
     }
 
+    // (the iterate, its QP and the merit function's values at the step's start: the state
+    // of one iteration, passed as it is)
     #[allow(clippy::too_many_arguments)]
     fn line_search<P: Problem + ?Sized>(
         &self,
@@ -910,6 +912,7 @@ impl Sqp {
         }
     }
 
+    // (every field of the result a run ends with, from the iteration loop's locals)
     #[allow(clippy::too_many_arguments)]
     fn finish<P: Problem + ?Sized>(
         &self,

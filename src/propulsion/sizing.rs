@@ -112,6 +112,8 @@ const STAR_BURNBACK_STEPS: usize = 200;
 /// for `burn_time` s at the constant oxidiser flow `oxidiser_flow` [kg/s]; returns the grain
 /// (length from the fuel flow, Eq. S6 with the star's perimeter; casing whose burnout web,
 /// `GrainGeometry::burnout_web`, is the web burned, times 1 + `margin`) and the fuel mass.
+// (the star's two shape numbers and the circular sizing's own inputs, each a distinct
+// quantity of Eq. S6; a struct would only be built here)
 #[allow(clippy::too_many_arguments)]
 fn size_star<D: Scalar>(
     params: &EngineParams,

@@ -813,6 +813,7 @@ fn nose_shell<D: Scalar>(g: &Geometry<D>, rho: f64, t: f64) -> Component<D> {
 }
 
 /// Place every dry component; returns (components, sections, tank interior aft x, grain x0).
+// (a private helper's tuple, named in the doc comment above; a struct would be used once)
 #[allow(clippy::type_complexity)]
 fn assemble<D: Scalar>(
     g: &Geometry<D>,

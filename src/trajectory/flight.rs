@@ -823,6 +823,8 @@ pub fn fly_scheduled<D: Scalar, A: AtmosphereModel<D>>(
     result
 }
 
+// (the flight's read-only context and its two mutable states, integrator and state vector:
+// bundling them would only rename the same arguments)
 #[allow(clippy::too_many_arguments)]
 fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     vehicle: &Vehicle<'_, D>,
@@ -1105,6 +1107,8 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     Ok(result)
 }
 
+// (as `fly_phases`, plus the apogee state it starts from and the sample and step tallies it
+// extends)
 #[allow(clippy::too_many_arguments)]
 fn descend<D: Scalar, A: AtmosphereModel<D>>(
     vehicle: &Vehicle<'_, D>,
