@@ -265,8 +265,14 @@ fn one_evaluation_gives_every_named_response() {
 fn response_derivatives_match_central_differences() {
     let m = model();
     let x = m.study.design("table4_10kg").unwrap().to_vec();
-    let f = FrozenSteps::record(m, &x).unwrap();
-    let c = check_derivatives(&f, &x, 1e-6, 1e-300).unwrap();
+    assert_response_derivatives(m, &x, "table4_10kg");
+}
+
+/// Dual derivatives of every response at `x` against central differences on the step
+/// schedules recorded there.
+fn assert_response_derivatives(m: &StudyModel, x: &[f64], what: &str) {
+    let f = FrozenSteps::record(m, x).unwrap();
+    let c = check_derivatives(&f, x, 1e-6, 1e-300).unwrap();
     // relative error, floored at 1e-3 of the typical derivative magnitude (response scale over
     // variable scale): below it central differences are round-off. The static-margin extrema
     // are interior extrema located on the dense output (golden section + Newton): their
@@ -295,7 +301,7 @@ fn response_derivatives_match_central_differences() {
     }
     let (i, j) = at;
     eprintln!(
-        "study responses: max relative error {worst:.2e} ({} wrt {})",
+        "study responses at {what}: max relative error {worst:.2e} ({} wrt {})",
         RESPONSES[i].name, m.study.variables[j].name
     );
     assert!(
@@ -925,4 +931,211 @@ fn check_gradients_works_at_a_refined_design_on_its_bounds() {
     );
     assert!(text.contains("one-sided differences (second order) for chamber_pressure (backward), tank_pressure (forward)"), "{text}");
     assert!(text.contains("static_margin_min (kink: tie)"), "{text}");
+}
+
+/// Issue 20 item 18: of 10 000 uniform random designs in the paraffin study's bounds (ChaCha8,
+/// seed 20), at most 10 % fail to evaluate; a limit a design variable crosses smoothly (the
+/// chamber's width, the tank's supercharge, the burn outlasting the ascent) is a constraint
+/// response, not a failure. Prints the failures by reason (numbers blanked).
+#[test]
+#[ignore = "10 000 evaluations: ~10 s on 2 cores; run with --ignored"]
+fn random_designs_mostly_evaluate() {
+    use rand::{Rng, SeedableRng};
+    use rayon::prelude::*;
+    let m = model();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20);
+    let designs: Vec<Vec<f64>> = (0..10_000)
+        .map(|_| {
+            m.study
+                .variables
+                .iter()
+                .map(|v| v.lower + (v.upper - v.lower) * rng.random::<f64>())
+                .collect()
+        })
+        .collect();
+    let outcomes: Vec<Result<Vec<f64>, String>> = designs
+        .par_iter()
+        .map(|x| {
+            m.evaluate::<f64>(x)
+                .map(|e| e.responses)
+                .map_err(|e| failure_reason(&e.to_string()))
+        })
+        .collect();
+    // failures by reason, with the first design of each
+    let mut count = std::collections::BTreeMap::<String, (usize, usize)>::new();
+    for (k, r) in outcomes.iter().enumerate() {
+        if let Err(r) = r {
+            count.entry(r.clone()).or_insert((0, k)).0 += 1;
+        }
+    }
+    let failed: usize = count.values().map(|c| c.0).sum();
+    let mut by_count: Vec<_> = count.iter().collect();
+    by_count.sort_by_key(|b| std::cmp::Reverse(b.1.0));
+    eprintln!("{failed} of {} random designs failed:", designs.len());
+    for (reason, (n, first)) in &by_count {
+        eprintln!(
+            "{n:6}  {reason}  (first: design {first} = {:?})",
+            designs[*first]
+        );
+    }
+    // the evaluated designs beyond the graded limits
+    let beyond = |r: R, out: &dyn Fn(f64) -> bool| {
+        let k: Vec<usize> = (0..designs.len())
+            .filter(|&k| outcomes[k].as_ref().is_ok_and(|v| out(v[r as usize])))
+            .collect();
+        eprintln!(
+            "{:6}  evaluated with {} beyond its limit (first: {:?})",
+            k.len(),
+            RESPONSES[r as usize].name,
+            k.first().map(|&k| &designs[k])
+        );
+    };
+    let wall = m.study.construction.body_wall_thickness;
+    beyond(R::ChamberFits, &|v| v > wall);
+    beyond(R::TankSupercharge, &|v| v < 0.0);
+    beyond(R::CoastTime, &|v| v < 0.0);
+    assert!(failed <= designs.len() / 10, "{failed} failures");
+}
+
+/// An evaluation error with its numbers blanked, to count failures by reason.
+fn failure_reason(message: &str) -> String {
+    message
+        .split(' ')
+        .map(|w| {
+            let t = w.trim_matches(|c: char| !c.is_ascii_alphanumeric() && c != '.');
+            if !t.is_empty() && t.parse::<f64>().is_ok() {
+                w.replace(t, "#")
+            } else {
+                w.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Issue 20 item 18: a tank pressure below the N2O vapour pressure at the fill temperature
+/// (the paraffin study's bounds start at 4.7 MPa, below its 5.05 MPa) was a failure of the
+/// sizing; with `tank_supercharge >= 0` constrained it is evaluated as the self-pressurised
+/// tank at the vapour pressure, and `tank_supercharge` (the requested pressure minus the vapour
+/// pressure) is the violation, with exact derivatives. Without the constraint the failure stays.
+#[test]
+fn a_tank_below_the_vapour_pressure_is_a_graded_violation() {
+    let m = model();
+    let mut x = m.study.design("table4_10kg").unwrap().to_vec();
+    let p_sat = karman::propulsion::nitrous::saturation(m.study.fixed.tank_temperature)
+        .unwrap()
+        .pressure;
+    x[4] = 4.8e6;
+    let below = m.evaluate::<f64>(&x).unwrap().responses;
+    x[4] = p_sat;
+    let at = m.evaluate::<f64>(&x).unwrap().responses;
+    for (i, info) in RESPONSES.iter().enumerate() {
+        if i == R::TankSupercharge as usize {
+            assert!((below[i] - (4.8e6 - p_sat)).abs() < 1e-6, "{}", below[i]);
+            assert!(at[i].abs() < 1e-6);
+        } else {
+            assert!(
+                (below[i] - at[i]).abs() <= 1e-12 * at[i].abs(),
+                "{}: {} below the vapour pressure, {} at it",
+                info.name,
+                below[i],
+                at[i]
+            );
+        }
+    }
+    x[4] = 4.8e6;
+    assert_response_derivatives(m, &x, "a tank pressure of 4.8 MPa");
+    // the study's tank_supercharge derivative: 1 in the tank pressure, 0 elsewhere
+    let f = FrozenSteps::record(m, &x).unwrap();
+    let (_, jac) = karman::ad::jacobian(&f, &x).unwrap();
+    for j in 0..x.len() {
+        assert_eq!(jac[(R::TankSupercharge as usize, j)], f64::from(j == 4));
+    }
+    // unconstrained, the tank is refused by name
+    let mut study = m.study.clone();
+    study
+        .constraints
+        .retain(|c| c.response != R::TankSupercharge as usize);
+    let strict = StudyModel::with_table(study, m.thermo.clone()).unwrap();
+    let e = strict.evaluate::<f64>(&x).unwrap_err().to_string();
+    assert!(e.contains("below the N2O vapour pressure"), "{e}");
+}
+
+/// Issue 20 item 18: a combustion chamber wider than the body (a high thrust in a thin body)
+/// was a failure of the structures; with `chamber_fits <= 0` constrained the vehicle is built
+/// as it is and `chamber_fits` (chamber outer radius minus body inner radius) is the
+/// violation, with exact derivatives. Without the constraint the failure stays.
+#[test]
+fn a_chamber_wider_than_the_body_is_a_graded_violation() {
+    let m = model();
+    let mut x = m.study.design("table4_10kg").unwrap().to_vec();
+    x[1] = 40.0e3;
+    x[6] = 0.25;
+    let e = m.evaluate::<f64>(&x).unwrap();
+    let wall = m.study.construction.body_wall_thickness;
+    let fits = e.get(R::ChamberFits);
+    assert!(fits > wall, "chamber_fits {fits}");
+    // the chamber's outer radius: the grain's casing plus liner plus wall
+    let c = &m.study.construction.chamber;
+    let casing = e.engine.design.grain.casing_radius;
+    assert!(
+        fits > casing + c.liner_thickness - 0.5 * x[6] + wall,
+        "{fits} {casing}"
+    );
+    assert_response_derivatives(m, &x, "a chamber wider than the body");
+    let mut study = m.study.clone();
+    study
+        .constraints
+        .retain(|c| c.response != R::ChamberFits as usize);
+    let strict = StudyModel::with_table(study, m.thermo.clone()).unwrap();
+    let e = strict.evaluate::<f64>(&x).unwrap_err().to_string();
+    assert!(e.contains("combustion chamber wider than the body"), "{e}");
+}
+
+/// Issue 20 item 18: a burn that outlasts the ascent (a high thrust and long burn in a light
+/// vehicle: apogee at 74 s in the tail-off) ended the flight before its burnout event, and the
+/// missing burnout state failed the evaluation; now `coast_time` (apogee time minus burnout
+/// time, constrained >= 0 by the studies) is negative there with exact derivatives, and the
+/// burnout altitude is the apogee's.
+#[test]
+fn apogee_before_burnout_is_a_graded_violation() {
+    let m = model();
+    // (design 2 of `random_designs_mostly_evaluate` with apogee before burnout)
+    let x = [
+        8.344493252637125,
+        40131.78431714377,
+        26.34579699515669,
+        2113263.6145215677,
+        6940912.949416637,
+        6.972251551900696,
+        0.4117319300120108,
+        5.714765895325601,
+        0.7900411702632033,
+        0.7925982511922092,
+        74.56207575546847,
+        59.94559797290068,
+        0.46234215345443325,
+        0.4174208557086137,
+        0.24508198970969147,
+        0.01892791473306804,
+        0.3929647775329743,
+        0.3990254856425171,
+        0.055048072645950075,
+    ];
+    let e = m.evaluate::<f64>(&x).unwrap();
+    let apogee = e.flight.apogee.unwrap();
+    assert!(e.flight.burnout.is_none());
+    assert!(e.get(R::CoastTime) < 0.0, "{}", e.get(R::CoastTime));
+    assert_eq!(
+        e.get(R::CoastTime),
+        apogee.time - e.vehicle.engine().burn_time
+    );
+    assert_eq!(e.get(R::BurnoutAltitude), apogee.altitude);
+    assert_response_derivatives(m, &x, "apogee before burnout");
+    // a design that burns out first: coast_time is the time from the burnout event to apogee
+    let t4 = m.study.design("table4_10kg").unwrap();
+    let e = m.evaluate::<f64>(t4).unwrap();
+    let (b, a) = (e.flight.burnout.unwrap(), e.flight.apogee.unwrap());
+    assert!((e.get(R::CoastTime) - (a.time - b.time)).abs() < 1e-9 * a.time);
+    assert!(e.get(R::CoastTime) > 60.0);
 }

@@ -385,7 +385,10 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
             })?,
     };
     let x = parse_design(&model.study, &name)?;
-    let f = crate::study::FrozenSteps::record(&model, &x).map_err(crate::Error::from)?;
+    // (confined to the design's side of the vapour-pressure edge: one-sided differences there)
+    let f = crate::study::FrozenSteps::record(&model, &x)
+        .and_then(|f| f.confined_to_its_side(&x))
+        .map_err(crate::Error::from)?;
     let (r0, dual) = crate::ad::jacobian(&f, &x).map_err(crate::Error::from)?;
     // (refined designs sit on bounds and on the edges of the model's domain: one-sided there)
     let (lower, upper): (Vec<f64>, Vec<f64>) = model

@@ -16,6 +16,10 @@ use std::f64::consts::PI;
 
 const DISCIPLINE: &str = "sizing";
 
+/// Relative amount by which a tank pressure may fall below the N2O vapour pressure and still
+/// be taken as self-pressurised (round-off); below it [`size`] refuses the tank.
+pub const VAPOUR_PRESSURE_TOLERANCE: f64 = 1e-12;
+
 /// Number of sizing inputs in [`SizingInputs::to_vec`] order.
 pub const SIZING_INPUTS: usize = 9;
 
@@ -301,7 +305,7 @@ pub fn size<D: Scalar>(
         inp.mixture_ratio,
     );
     let sat = saturation(inp.tank_temperature)?;
-    if inp.tank_pressure.val() < sat.pressure.val() * (1.0 - 1e-12) {
+    if inp.tank_pressure.val() < sat.pressure.val() * (1.0 - VAPOUR_PRESSURE_TOLERANCE) {
         return Err(EvalError::unphysical(
             DISCIPLINE,
             format!(

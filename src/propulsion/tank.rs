@@ -36,6 +36,17 @@ pub enum Wall {
     },
 }
 
+/// N2 outflow of a vapour outflow `outflow` whose N2O mass fraction is `y`: exactly zero from
+/// a tank without N2 (self-pressurised), where `1 - y` can round to 1e-16 and drive the N2 mass
+/// negative.
+fn n2_share<D: Scalar>(outflow: D, y: D, n2_mass: D) -> D {
+    if n2_mass.val() == 0.0 {
+        D::zero()
+    } else {
+        outflow * (-y + 1.0)
+    }
+}
+
 /// What leaves the tank.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TankPhase {
@@ -350,7 +361,7 @@ impl Tank {
                     st.internal_energy + st.density * st.du_drho,
                     m * st.cv,
                     outflow * y,
-                    outflow * (-y + 1.0),
+                    n2_share(outflow, y, state.n2_mass),
                     st.enthalpy,
                 )
             }
@@ -381,7 +392,7 @@ impl Tank {
                             du_dm,
                             du_dt,
                             outflow * y,
-                            outflow * (-y + 1.0),
+                            n2_share(outflow, y, state.n2_mass),
                             s.vapour_enthalpy,
                         )
                     }

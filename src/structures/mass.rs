@@ -332,13 +332,39 @@ struct Mats<'a> {
 }
 
 /// Size and stack the vehicle: returns the complete geometry and its mass model.
-/// Unknown materials are an [`Error::Unknown`]; non-physical input an [`EvalError`].
+/// Unknown materials are an [`Error::Unknown`]; non-physical input an [`EvalError`], among
+/// them a combustion chamber wider than the body.
 pub fn build_vehicle<D: Scalar>(
     design: &AirframeDesign<D>,
     c: &Construction,
     engine: &EngineInput<D>,
     payload_mass: D,
     db: &MaterialDb,
+) -> Result<(Geometry<D>, MassModel<D>), Error> {
+    build(design, c, engine, payload_mass, db, true)
+}
+
+/// [`build_vehicle`] that also builds a vehicle whose combustion chamber is wider than the
+/// body: the stack and its masses are computed as they are, and the `chamber_fits` constraint
+/// (chamber outer radius minus body inner radius, > 0 here) carries the violation (for an
+/// optimiser that constrains it; docs/study.md).
+pub fn build_vehicle_unfitted<D: Scalar>(
+    design: &AirframeDesign<D>,
+    c: &Construction,
+    engine: &EngineInput<D>,
+    payload_mass: D,
+    db: &MaterialDb,
+) -> Result<(Geometry<D>, MassModel<D>), Error> {
+    build(design, c, engine, payload_mass, db, false)
+}
+
+fn build<D: Scalar>(
+    design: &AirframeDesign<D>,
+    c: &Construction,
+    engine: &EngineInput<D>,
+    payload_mass: D,
+    db: &MaterialDb,
+    refuse_wide_chamber: bool,
 ) -> Result<(Geometry<D>, MassModel<D>), Error> {
     let mats = Mats {
         body: db.material(&c.body_material)?,
@@ -626,7 +652,7 @@ pub fn build_vehicle<D: Scalar>(
     let mut constraints = geometry.constraints();
     constraints.push(("stack_fits", nose_len + fwd_len - prop_start));
     constraints.push(("chamber_fits", r_co - r_in));
-    if r_co.val() > r.val() {
+    if refuse_wide_chamber && r_co.val() > r.val() {
         return Err(
             EvalError::unphysical(DISCIPLINE, "combustion chamber wider than the body").into(),
         );

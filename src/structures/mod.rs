@@ -10,6 +10,6 @@ pub use components::Component;
 pub use file::AirframeFile;
 pub use mass::{
     AirframeDesign, Construction, EngineInput, MassModel, MassProperties, PropellantLayout,
-    PropellantState, build_vehicle,
+    PropellantState, build_vehicle, build_vehicle_unfitted,
 };
 pub use materials::{Material, MaterialDb};

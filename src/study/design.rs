@@ -9,11 +9,14 @@ use crate::aero::AeroOptions;
 use crate::aero::geometry::Table3Design;
 use crate::atmosphere::Gravity;
 use crate::error::{Error, EvalError};
+use crate::optimize::Bound;
 use crate::optimize::{Model, Spec};
 use crate::propulsion::engine::EngineParams;
-use crate::propulsion::sizing::{SizedEngine, SizingInputs, SizingOptions, size_and_simulate};
+use crate::propulsion::sizing::{
+    SizedEngine, SizingInputs, SizingOptions, VAPOUR_PRESSURE_TOLERANCE, size_and_simulate,
+};
 use crate::scalar::Scalar;
-use crate::structures::{AirframeDesign, MaterialDb, build_vehicle};
+use crate::structures::{AirframeDesign, MaterialDb, build_vehicle, build_vehicle_unfitted};
 use crate::thermo::PerformanceTable;
 use crate::trajectory::vehicle::StandardEarth;
 use crate::trajectory::{FlightOptions, FlightResult, StepSchedule, Wind, fly_scheduled};
@@ -102,6 +105,7 @@ responses! {
     MaxDynamicPressure = "max_dynamic_pressure", "Pa", 1.0e5, "largest dynamic pressure";
     BurnoutAltitude = "burnout_altitude", "m", 3.0e4, "altitude at burnout above the site";
     TankSupercharge = "tank_supercharge", "Pa", 1.0e6, "design tank pressure minus the N2O vapour pressure at the fill temperature (the N2 share; >= 0 or the tank cannot be filled)";
+    CoastTime = "coast_time", "s", 100.0, "apogee time minus burnout time (>= 0: the burn ends before apogee)";
 }
 
 /// The design vector, typed (physics never indexes it).
@@ -182,6 +186,7 @@ pub struct StudyModel {
     pub materials: MaterialDb,
     fin_shear_modulus: f64,
     spec: Spec,
+    graded: Graded,
     /// Engine and flight step schedules recorded at an anchor design, per thread: while set,
     /// that thread's evaluations replay them (one smooth discrete map around the anchor, for
     /// the refinement); other threads (an NSGA-II run sharing the model) stay adaptive.
@@ -193,6 +198,39 @@ pub struct StudyModel {
 
 /// Recorded engine and flight step schedules.
 type Schedules = (Vec<f64>, Vec<f64>);
+
+/// The domain limits a study crosses gradedly (docs/study.md section 2): set where the study
+/// constrains the limit's response to its physical side, so the optimiser sees the violation;
+/// otherwise a design beyond the limit is a named failure.
+#[derive(Debug, Clone, Copy)]
+struct Graded {
+    /// `chamber_fits <= b <= 0`: a chamber wider than the body is built as it is.
+    chamber: bool,
+    /// `tank_supercharge >= b >= 0`: a tank pressure below the N2O vapour pressure is
+    /// evaluated at the vapour pressure (no N2).
+    tank: bool,
+}
+
+impl Graded {
+    fn of(study: &Study) -> Self {
+        let constrains = |r: R, physical: &dyn Fn(&Bound) -> bool| {
+            study
+                .constraints
+                .iter()
+                .any(|c| c.response == r as usize && physical(&c.bound))
+        };
+        Graded {
+            chamber: constrains(
+                R::ChamberFits,
+                &|b| matches!(*b, Bound::Upper(v) if v <= 0.0),
+            ),
+            tank: constrains(
+                R::TankSupercharge,
+                &|b| matches!(*b, Bound::Lower(v) if v >= 0.0),
+            ),
+        }
+    }
+}
 
 impl StudyModel {
     /// Build the thermochemistry table (a few seconds) and check the materials.
@@ -226,6 +264,7 @@ impl StudyModel {
                 .map_err(|e| Error::config(&fname, key, e.to_string()))?;
         }
         let spec = study.spec();
+        let graded = Graded::of(&study);
         let fin_shear_modulus = materials
             .material(&c.fin_material)
             .map_err(|e| Error::config(&fname, "construction.fin_material", e.to_string()))?
@@ -236,6 +275,7 @@ impl StudyModel {
             materials,
             fin_shear_modulus,
             spec,
+            graded,
             anchor: Mutex::new(HashMap::new()),
             fine: Mutex::new(HashSet::new()),
         })
@@ -387,10 +427,20 @@ impl StudyModel {
                 "body diameter not larger than the tank clearance",
             ));
         }
-        let supercharge = design.sizing.tank_pressure
-            - crate::propulsion::nitrous::saturation(design.sizing.tank_temperature)?.pressure;
+        let vapour_pressure =
+            crate::propulsion::nitrous::saturation(design.sizing.tank_temperature)?.pressure;
+        let supercharge = design.sizing.tank_pressure - vapour_pressure;
+        let mut sizing = design.sizing;
+        if self.graded.tank
+            && sizing.tank_pressure.val()
+                < vapour_pressure.val() * (1.0 - VAPOUR_PRESSURE_TOLERANCE)
+        {
+            // a tank filled at the fill temperature holds at least the vapour pressure: the
+            // engine is that of the self-pressurised tank, tank_supercharge < 0 the violation
+            sizing.tank_pressure = vapour_pressure;
+        }
         let (engine, history) =
-            size_and_simulate(params, &self.thermo, &design.sizing, &opts, engine_steps)?;
+            size_and_simulate(params, &self.thermo, &sizing, &opts, engine_steps)?;
         let input = engine_input(params, &engine.design, &history)?;
         let airframe = AirframeDesign {
             nose_shape: s.fixed.nose_shape,
@@ -398,7 +448,12 @@ impl StudyModel {
             geometry: design.airframe,
             body_tube_length: None,
         };
-        let (geometry, mass) = build_vehicle(
+        let build = if self.graded.chamber {
+            build_vehicle_unfitted
+        } else {
+            build_vehicle
+        };
+        let (geometry, mass) = build(
             &airframe,
             &s.construction,
             &input,
@@ -454,6 +509,8 @@ impl StudyModel {
         r[R::DryMass as usize] = dry_mass;
         r[R::Length as usize] = geometry.total_length();
         r[R::Apogee as usize] = flight.apogee_asl.ok_or_else(|| missing("apogee"))?;
+        let apogee = flight.apogee.as_ref().ok_or_else(|| missing("apogee"))?;
+        r[R::CoastTime as usize] = apogee.time - history.burn_time;
         r[R::StaticMarginMin as usize] = flight
             .min_static_margin
             .as_ref()
@@ -515,18 +572,9 @@ impl StudyModel {
             .ok_or_else(|| missing("dynamic pressure"))?
             .value;
         // the apogee event ends the flight: one during the burn (a long tail-off whose thrust
-        // fell below the weight) leaves no burnout state
-        let apogee_while_burning = || {
-            EvalError::unphysical(
-                "flight",
-                "apogee reached before engine burnout (the tail-off's thrust is below the weight)",
-            )
-        };
-        r[R::BurnoutAltitude as usize] = flight
-            .burnout
-            .as_ref()
-            .ok_or_else(apogee_while_burning)?
-            .altitude;
+        // fell below the weight; coast_time < 0) leaves no burnout state, and the altitude is
+        // the apogee's, where the burn's altitude stops growing
+        r[R::BurnoutAltitude as usize] = flight.burnout.as_ref().unwrap_or(apogee).altitude;
         r[R::TankSupercharge as usize] = supercharge;
         for (i, v) in r.iter().enumerate() {
             if !v.is_finite_all() {
@@ -539,6 +587,14 @@ impl StudyModel {
             vehicle,
             flight,
         })
+    }
+
+    /// Whether the tank pressure of `x` lies below the N2O vapour pressure at the fill
+    /// temperature (beyond round-off): the tank the design asks for cannot be filled.
+    pub fn below_vapour_pressure(&self, x: &[f64]) -> Result<bool, EvalError> {
+        let d = Design::from_vector(&self.study, x);
+        let p_sat = crate::propulsion::nitrous::saturation(d.sizing.tank_temperature)?.pressure;
+        Ok(d.sizing.tank_pressure < p_sat * (1.0 - VAPOUR_PRESSURE_TOLERANCE))
     }
 
     /// The optimiser's responses (objectives, then constraints, in spec order) from a full
@@ -583,6 +639,7 @@ pub struct FrozenSteps<'a> {
     model: &'a StudyModel,
     engine_steps: Vec<f64>,
     flight_steps: Vec<f64>,
+    confined: bool,
 }
 
 impl FrozenSteps<'_> {
@@ -601,6 +658,7 @@ impl FrozenSteps<'_> {
             steps: self.flight_steps.clone(),
             next: 0,
         };
+        self.check_side(x)?;
         Ok(self
             .model
             .evaluate_with(params, aero, x, &mut e, &mut f)?
@@ -627,7 +685,27 @@ impl<'a> FrozenSteps<'a> {
             model,
             engine_steps: take(e),
             flight_steps: take(f),
+            confined: false,
         })
+    }
+
+    /// Refuse, from now on, designs whose tank pressure lies below the N2O vapour pressure
+    /// (the study evaluates them at the vapour pressure: a kink on that edge) if the recorded
+    /// design `x` lies at or above it; finite differences then step around the edge to the
+    /// design's side (`ad::bounded_differences`, `karman check-gradients`).
+    pub fn confined_to_its_side(mut self, x: &[f64]) -> Result<Self, EvalError> {
+        self.confined = !self.model.below_vapour_pressure(x)?;
+        Ok(self)
+    }
+
+    fn check_side(&self, x: &[f64]) -> Result<(), EvalError> {
+        if self.confined && self.model.below_vapour_pressure(x)? {
+            return Err(EvalError::unphysical(
+                DISCIPLINE,
+                "tank pressure below the N2O vapour pressure (across the edge from the checked design)",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -637,6 +715,7 @@ impl crate::ad::Function for FrozenSteps<'_> {
         VARIABLES.len()
     }
     fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
+        self.check_side(&x.iter().map(|v| v.val()).collect::<Vec<_>>())?;
         let mut e = StepSchedule::Replay {
             steps: self.engine_steps.clone(),
             next: 0,
