@@ -110,6 +110,10 @@ impl<P: Problem + ?Sized> Problem for Frozen<'_, P> {
 /// Iteration limit of the polish on the frozen discretisation.
 const POLISH_ITERATIONS: usize = 50;
 
+/// Polish rounds at most ([`Refiner::refine_one`]): a round that leaves the point uncertified
+/// but lowers its residuals is followed by one anchored at its result.
+const POLISH_ROUNDS: usize = 3;
+
 /// Outcome of refining one seed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RefineStatus {
@@ -301,11 +305,22 @@ impl Refiner {
             r = Sqp::new(self.sqp.clone())
                 .solve(&EpsilonProblem::new(problem, self.objective, &eps), seed);
         }
-        if r.status != SqpStatus::Converged
-            && r.kkt.feasibility <= self.sqp.acceptable_tolerance
-            && let Some(p) = self.polish(&EpsilonProblem::new(problem, self.objective, &eps), &r)
-        {
-            r = p;
+        // polish rounds: each anchors at the last polished point, whose discretisation differs
+        // from the one before by the integrators' error; they end at a certificate or when a
+        // round no longer lowers the residuals
+        for round in 0..POLISH_ROUNDS {
+            let certified = if round == 0 {
+                r.status == SqpStatus::Converged
+            } else {
+                matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable)
+            };
+            if certified || !(r.kkt.feasibility <= self.sqp.acceptable_tolerance) {
+                break;
+            }
+            match self.polish(&EpsilonProblem::new(problem, self.objective, &eps), &r) {
+                Some(p) => r = p,
+                None => break,
+            }
         }
         // (the model as it is at the result, not at the SQP's last iterate)
         if let Err(e) = problem.anchor(&r.x) {
