@@ -207,6 +207,7 @@ struct Point {
     ce: Vec<f64>,
 }
 
+#[derive(Clone)]
 struct Deriv {
     g: DVector<f64>,
     ji: DMatrix<f64>,
@@ -455,7 +456,7 @@ impl Sqp {
         let mut stall = 0;
         // the best iterate feasible to the acceptable tolerance, returned when the run stops
         // short of convergence at a worse or infeasible one
-        let mut best: Option<(Point, Mult, Kkt)> = None;
+        let mut best: Option<(Point, Deriv, Mult, Kkt)> = None;
         let (mut since_progress, mut best_residual) = (0, f64::INFINITY);
         for k in 0..=o.max_iterations {
             iterations = k;
@@ -513,7 +514,7 @@ impl Sqp {
             let residuals_halved = kkt.max() < 0.5 * best_residual;
             best_residual = best_residual.min(kkt.max());
             match &best {
-                Some((b, _, _))
+                Some((b, _, _, _))
                     if !(residuals_halved
                         || feasible && pt.f < b.f - o.tolerance * b.f.abs().max(1.0)) =>
                 {
@@ -522,8 +523,8 @@ impl Sqp {
                 _ if feasible => since_progress = 0,
                 _ => {}
             }
-            if feasible && best.as_ref().is_none_or(|(b, _, _)| pt.f < b.f) {
-                best = Some((pt.clone(), cert.clone(), kkt));
+            if feasible && best.as_ref().is_none_or(|(b, _, _, _)| pt.f < b.f) {
+                best = Some((pt.clone(), d.clone(), cert.clone(), kkt));
             }
             let mut row = Iteration {
                 iteration: k,
@@ -706,10 +707,20 @@ impl Sqp {
             message = format!("{} iterations", o.max_iterations);
         }
         if !matches!(status, SqpStatus::Converged | SqpStatus::Acceptable)
-            && let Some((bp, bm, bk)) = best
+            && let Some((bp, bd, bm, bk)) = best
             && (kkt.feasibility > o.acceptable_tolerance || bp.f < pt.f)
         {
-            message = format!("{message}; the best feasible iterate is returned");
+            // the status is the returned point's: its own certificate (residuals and
+            // multipliers at that iterate) may be acceptable where the last iterate's is not
+            let status = if bk.max() <= o.acceptable_tolerance
+                && multiplier_growth(&bd, &bm) <= MAX_MULTIPLIER_GROWTH
+            {
+                message = format!("acceptable at the best feasible iterate ({status}: {message})");
+                SqpStatus::Acceptable
+            } else {
+                message = format!("{message}; the best feasible iterate is returned");
+                status
+            };
             return self.finish(ctx, bp, bm, bk, status, message, iterations, log);
         }
         self.finish(ctx, pt, cert, kkt, status, message, iterations, log)
