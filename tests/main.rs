@@ -1,6 +1,7 @@
 //! karman's integration tests: one test binary (faster CI). Slow validation cases are
 //! `#[ignore]` and run with `cargo test --profile ci -- --ignored`.
 
+mod aero_command;
 mod airframe;
 mod assembly;
 mod atmosphere;
@@ -10,6 +11,7 @@ mod cli_output;
 mod common;
 mod engine;
 mod flight;
+mod flights;
 mod optimize;
 mod propulsion;
 mod repository;
@@ -20,3 +22,5 @@ mod study;
 mod thermo;
 mod validation;
 mod vehicle_shape;
+mod vehicle_tables;
+mod weather;

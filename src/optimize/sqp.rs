@@ -207,7 +207,6 @@ struct Point {
     ce: Vec<f64>,
 }
 
-#[derive(Clone)]
 struct Deriv {
     g: DVector<f64>,
     ji: DMatrix<f64>,
@@ -455,8 +454,11 @@ impl Sqp {
         let mut iterations = 0;
         let mut stall = 0;
         // the best iterate feasible to the acceptable tolerance, returned when the run stops
-        // short of convergence at a worse or infeasible one
-        let mut best: Option<(Point, Deriv, Mult, Kkt)> = None;
+        // short of convergence at a worse or infeasible one; and the best certified one (its
+        // own residuals within the acceptable tolerance, multipliers bounded), preferred when
+        // its objective is within the objective's noise of the best
+        let mut best: Option<(Point, Mult, Kkt)> = None;
+        let mut certified: Option<(Point, Mult, Kkt, usize)> = None;
         let (mut since_progress, mut best_residual) = (0, f64::INFINITY);
         for k in 0..=o.max_iterations {
             iterations = k;
@@ -514,7 +516,7 @@ impl Sqp {
             let residuals_halved = kkt.max() < 0.5 * best_residual;
             best_residual = best_residual.min(kkt.max());
             match &best {
-                Some((b, _, _, _))
+                Some((b, _, _))
                     if !(residuals_halved
                         || feasible && pt.f < b.f - o.tolerance * b.f.abs().max(1.0)) =>
                 {
@@ -523,8 +525,17 @@ impl Sqp {
                 _ if feasible => since_progress = 0,
                 _ => {}
             }
-            if feasible && best.as_ref().is_none_or(|(b, _, _, _)| pt.f < b.f) {
-                best = Some((pt.clone(), d.clone(), cert.clone(), kkt));
+            if feasible && best.as_ref().is_none_or(|(b, _, _)| pt.f < b.f) {
+                best = Some((pt.clone(), cert.clone(), kkt));
+            }
+            if kkt.max() <= o.acceptable_tolerance
+                && multiplier_growth(&d, &cert) <= MAX_MULTIPLIER_GROWTH
+                && certified.as_ref().is_none_or(|(c, _, ck, _)| {
+                    pt.f < c.f - certified_slack(o, c.f)
+                        || pt.f <= c.f + certified_slack(o, c.f) && kkt.max() < ck.max()
+                })
+            {
+                certified = Some((pt.clone(), cert.clone(), kkt, k));
             }
             let mut row = Iteration {
                 iteration: k,
@@ -707,20 +718,30 @@ impl Sqp {
             message = format!("{} iterations", o.max_iterations);
         }
         if !matches!(status, SqpStatus::Converged | SqpStatus::Acceptable)
-            && let Some((bp, bd, bm, bk)) = best
+            && let Some((cp, cm, ck, ci)) = certified
+            && best
+                .as_ref()
+                .is_none_or(|(bp, _, _)| cp.f <= bp.f + certified_slack(o, bp.f))
+        {
+            // the run cycled at the accuracy of the derivatives after passing a certified
+            // point at least as good (to the objective's noise) as any feasible one
+            message = format!("acceptable at iterate {ci} ({status}: {message})");
+            return self.finish(
+                ctx,
+                cp,
+                cm,
+                ck,
+                SqpStatus::Acceptable,
+                message,
+                iterations,
+                log,
+            );
+        }
+        if !matches!(status, SqpStatus::Converged | SqpStatus::Acceptable)
+            && let Some((bp, bm, bk)) = best
             && (kkt.feasibility > o.acceptable_tolerance || bp.f < pt.f)
         {
-            // the status is the returned point's: its own certificate (residuals and
-            // multipliers at that iterate) may be acceptable where the last iterate's is not
-            let status = if bk.max() <= o.acceptable_tolerance
-                && multiplier_growth(&bd, &bm) <= MAX_MULTIPLIER_GROWTH
-            {
-                message = format!("acceptable at the best feasible iterate ({status}: {message})");
-                SqpStatus::Acceptable
-            } else {
-                message = format!("{message}; the best feasible iterate is returned");
-                status
-            };
+            message = format!("{message}; the best feasible iterate is returned");
             return self.finish(ctx, bp, bm, bk, status, message, iterations, log);
         }
         self.finish(ctx, pt, cert, kkt, status, message, iterations, log)
@@ -954,6 +975,13 @@ impl Sqp {
             counters: ctx.nlp.counters(),
         }
     }
+}
+
+/// Objective difference (scaled) below which two feasible iterates count as equally good when
+/// choosing the returned point: `acceptable_tolerance x max(1, |F|)`, the objective's
+/// first-order uncertainty at an acceptable certificate.
+fn certified_slack(o: &SqpOptions, f: f64) -> f64 {
+    o.acceptable_tolerance * f.abs().max(1.0)
 }
 
 /// Scaled distances within which constraints and bounds enter a least-squares multiplier

@@ -10,22 +10,23 @@ use super::assembly::{
     Airframe, AirframeAero, AirframeWithCurve, AssembledVehicle, FlutterCheck, ShapeAero,
     engine_input,
 };
-use crate::aero::AeroOptions;
+use super::atmosphere::{AtmosphereSpec, Earth};
 use crate::aero::shape::{
     BodySegment, BodyTube, FinSection, Finish, LaunchLugs, NoseCone, NoseKind, RailButtons, Shape,
     Surface, TrailingEdge, Transition, TrapezoidalFins,
 };
+use crate::aero::{AeroModel, AeroOptions};
 use crate::config::{Range, Source, Table, parse_toml, read_text, resolve};
 use crate::error::{Error, EvalError};
-use crate::interp::{Curve, Extrapolation};
+use crate::interp::{Curve, Extrapolation, Interpolation};
 use crate::propulsion::engine::{EngineHistory, simulate};
 use crate::propulsion::problem::EngineProblem;
 use crate::propulsion::sizing::size_and_simulate;
 use crate::structures::{AirframeDesign, AirframeFile, MaterialDb, build_vehicle};
 use crate::trajectory::integrator::StepSchedule;
 use crate::trajectory::vehicle::{
-    AeroCoefficients, AeroTable, Aerodynamics, Air, DryPlusMotor, Flow, MassModel, MassTable,
-    Propulsion, StandardEarth, ThrustCurve,
+    AeroCoefficients, AeroTable, Aerodynamics, Air, AtmosphereModel, DryPlusMotor, Flow, MassModel,
+    MassTable, Propulsion, ThrustCurve,
 };
 use crate::trajectory::{FlightOptions, Launch, Recovery, Wind};
 use serde::Deserialize;
@@ -84,6 +85,9 @@ pub struct VehicleFile {
     /// Wind (calm when absent).
     #[serde(default)]
     pub wind: Option<WindSpec>,
+    /// The atmosphere (US76 when absent): a profile CSV or a reanalysis file.
+    #[serde(default)]
+    pub atmosphere: Option<AtmosphereSpec>,
     /// Parachutes (for flights to landing).
     #[serde(default)]
     pub recovery: Option<Recovery>,
@@ -106,6 +110,13 @@ pub struct Recorded {
     /// The seed paper's own apogee error for this vehicle, percent (for comparison).
     #[serde(default)]
     pub paper_error_percent: Option<f64>,
+    /// The team's own drag curve, flown only for the supplied-curve comparison
+    /// ([`super::recorded`]); the vehicle's own flight never reads it.
+    #[serde(default)]
+    pub supplied_drag: Option<super::recorded::SuppliedDrag>,
+    /// Other codes' predictions of this flight: a row of a comparison table.
+    #[serde(default)]
+    pub comparison: Option<super::recorded::Comparison>,
 }
 
 /// `[airframe]`: a `karman/airframe/v1` file (geometry, construction).
@@ -142,6 +153,10 @@ pub struct DragSpec {
     /// Power-on drag coefficient column (defaults to the power-off one).
     #[serde(default)]
     pub power_on: Option<String>,
+    /// Interpolation of the curves: `cubic` (monotone C1, the default) or `linear` (as
+    /// RocketPy).
+    #[serde(default)]
+    pub interpolation: Interpolation,
 }
 
 /// A thrust curve file and the motor's data.
@@ -172,6 +187,10 @@ pub struct MotorSpec {
     /// `F + (p_ref - p_a) A_e`).
     #[serde(default)]
     pub reference_pressure: Option<f64>,
+    /// Interpolation of the curves: `cubic` (monotone C1, the default) or `linear` (as
+    /// RocketPy).
+    #[serde(default)]
+    pub interpolation: Interpolation,
 }
 
 fn default_time() -> String {
@@ -199,6 +218,9 @@ pub enum MassSpec {
         inertia_axial: String,
         /// Transverse inertia column, kg m^2.
         inertia_transverse: String,
+        /// Interpolation of the columns against time: `cubic` (default) or `linear`.
+        #[serde(default)]
+        interpolation: Interpolation,
     },
     /// A dry vehicle plus the motor's propellant, burned in proportion to impulse.
     DryPlusMotor {
@@ -254,6 +276,10 @@ pub struct AeroSpec {
     /// Roll-damping coefficient C_lp, per rad.
     #[serde(default)]
     pub roll_damping: f64,
+    /// Interpolation of the curves: `cubic` (monotone C1, the default) or `linear` (as
+    /// RocketPy).
+    #[serde(default)]
+    pub interpolation: Interpolation,
 }
 
 fn default_mach() -> String {
@@ -284,18 +310,20 @@ pub enum WindSpec {
         speed: String,
         /// From-direction column.
         from_deg: String,
+        /// Interpolation against altitude: `cubic` (default) or `linear`.
+        interpolation: Interpolation,
     },
 }
 
 /// The two forms of `[wind]`, for messages.
 const WIND_FORMS: &str = "give `speed` (m/s) and `from_deg` (deg, the direction it blows from) \
      for a constant wind, or `profile` (a CSV file) with the names of its `altitude`, `speed` \
-     and `from_deg` columns";
+     and `from_deg` columns (and optionally `interpolation`, `cubic` or `linear`)";
 
 impl TryFrom<toml::Table> for WindSpec {
     type Error = String;
     fn try_from(t: toml::Table) -> Result<Self, String> {
-        let known = ["speed", "from_deg", "profile", "altitude"];
+        let known = ["speed", "from_deg", "profile", "altitude", "interpolation"];
         let unknown: Vec<&str> = t
             .keys()
             .map(String::as_str)
@@ -321,14 +349,27 @@ impl TryFrom<toml::Table> for WindSpec {
             )),
         };
         if t.contains_key("profile") {
+            let interpolation = match t.get("interpolation").map(|v| v.as_str()) {
+                None => Interpolation::Cubic,
+                Some(Some("cubic")) => Interpolation::Cubic,
+                Some(Some("linear")) => Interpolation::Linear,
+                Some(_) => {
+                    return Err(
+                        "`interpolation` of a wind profile must be \"cubic\" or \"linear\"".into(),
+                    );
+                }
+            };
             Ok(WindSpec::Profile {
                 profile: text("profile")?,
                 altitude: text("altitude")?,
                 speed: text("speed")?,
                 from_deg: text("from_deg")?,
+                interpolation,
             })
-        } else if t.contains_key("altitude") {
-            Err(format!("`altitude` without `profile`; {WIND_FORMS}"))
+        } else if t.contains_key("altitude") || t.contains_key("interpolation") {
+            Err(format!(
+                "`altitude` or `interpolation` without `profile`; {WIND_FORMS}"
+            ))
         } else {
             Ok(WindSpec::Constant {
                 speed: num("speed")?,
@@ -338,11 +379,12 @@ impl TryFrom<toml::Table> for WindSpec {
     }
 }
 
-/// Drag curves in place of another model's axial coefficient.
-struct WithDragCurves {
-    inner: Box<dyn Aerodynamics<f64> + Send + Sync>,
-    power_off: Curve,
-    power_on: Curve,
+/// Drag curves in place of another model's axial coefficient (`[drag]`, and the supplied
+/// curve of `[recorded]`), held beyond their ends.
+pub(super) struct WithDragCurves {
+    pub(super) inner: Box<dyn Aerodynamics<f64> + Send + Sync>,
+    pub(super) power_off: Curve,
+    pub(super) power_on: Curve,
 }
 
 impl Aerodynamics<f64> for WithDragCurves {
@@ -366,6 +408,9 @@ impl Aerodynamics<f64> for WithDragCurves {
         .eval(flow.mach, Extrapolation::Hold);
         Ok(c)
     }
+    fn center_of_pressure(&self, flow: &Flow<f64>, powered: bool) -> Result<f64, EvalError> {
+        self.inner.center_of_pressure(flow, powered)
+    }
     fn flutter_speed(&self, air: &Air<f64>) -> Option<f64> {
         self.inner.flutter_speed(air)
     }
@@ -377,6 +422,9 @@ pub struct LoadedVehicle {
     pub spec: VehicleFile,
     /// Aerodynamics.
     pub aero: Box<dyn Aerodynamics<f64> + Send + Sync>,
+    /// The component build-up behind `aero` (an `[airframe]` or an outer shape by components),
+    /// with its named parts; `None` with `[aero]` tables (`karman aero` prints its breakdown).
+    pub build_up: Option<AeroModel<f64>>,
     /// Mass properties against time.
     pub mass: Box<dyn MassModel<f64> + Send + Sync>,
     /// Thrust.
@@ -386,7 +434,7 @@ pub struct LoadedVehicle {
     /// Wind.
     pub wind: Wind,
     /// Atmosphere and gravity.
-    pub earth: StandardEarth,
+    pub earth: Earth,
 }
 
 type BoxedAero = Box<dyn Aerodynamics<f64> + Send + Sync>;
@@ -432,10 +480,16 @@ fn curve(
     (kx, x): (&str, &str),
     (ky, y): (&str, &str),
     scale: f64,
+    interpolation: Interpolation,
 ) -> Result<Curve, Error> {
     let xs = column(src, t, kx, x)?;
     let ys: Vec<f64> = column(src, t, ky, y)?.iter().map(|v| v * scale).collect();
-    Curve::new(&format!("{} ({y} against {x})", t.path()), xs, ys)
+    Curve::with_interpolation(
+        &format!("{} ({y} against {x})", t.path()),
+        xs,
+        ys,
+        interpolation,
+    )
 }
 
 /// Refuse a column of data outside `range`, naming the data file, its line and column, and the
@@ -466,7 +520,49 @@ fn thrust_curve(
     exit_position: f64,
 ) -> Result<ThrustCurve, Error> {
     let curve_path = resolve(path, &m.thrust_curve);
-    let mut motor = if m.thrust_curve.to_ascii_lowercase().ends_with(".eng") {
+    let is_eng = m.thrust_curve.to_ascii_lowercase().ends_with(".eng");
+    let points_only = if is_eng {
+        rasp_points_only(&read_text(&curve_path).map_err(data_error(src, "motor.thrust_curve"))?)
+    } else {
+        None
+    };
+    let mut motor = if let Some((mut t, mut f)) = points_only {
+        // a RASP file of points without its header line (RocketPy reads such files): the
+        // propellant mass must then be given
+        let Some(prop) = m.propellant_mass else {
+            return Err(src.error(
+                "motor.propellant_mass",
+                format!(
+                    "{} has no RASP header line (name diameter length delays propellant total \
+                     maker): give the propellant mass",
+                    curve_path.display()
+                ),
+            ));
+        };
+        if f.last().is_some_and(|&l| l != 0.0) {
+            return Err(src.error(
+                "motor.thrust_curve",
+                format!(
+                    "{}: the curve ends at a thrust > 0: a RASP curve ends with a zero-thrust \
+                     point at burnout (is the file cut short?)",
+                    curve_path.display()
+                ),
+            ));
+        }
+        // as a RASP file with its header: thrust ramps from (0, 0) to a first point after 0
+        if t.first().is_some_and(|&t0| t0 > 0.0) {
+            t.insert(0, 0.0);
+            f.insert(0, 0.0);
+        }
+        ThrustCurve::new(
+            &curve_path.display().to_string(),
+            t,
+            f,
+            prop,
+            exit_area,
+            exit_position,
+        )?
+    } else if is_eng {
         let mut c = ThrustCurve::from_rasp(
             &curve_path.display().to_string(),
             &read_text(&curve_path).map_err(data_error(src, "motor.thrust_curve"))?,
@@ -502,12 +598,39 @@ fn thrust_curve(
                 ("motor.time_column", &m.time_column),
                 ("motor.exit_pressure_column", col),
                 1.0,
+                m.interpolation,
             )?);
         }
         c
     };
     motor.reference_pressure = m.reference_pressure;
+    if m.interpolation != Interpolation::Cubic {
+        motor = motor.with_interpolation(m.interpolation)?;
+    }
     Ok(motor)
+}
+
+/// The points of a RASP file that has no header line (its first line, after comments and a
+/// byte-order mark, is `time thrust`), or `None` when it has a header.
+fn rasp_points_only(text: &str) -> Option<(Vec<f64>, Vec<f64>)> {
+    let mut lines = text
+        .lines()
+        .map(|l| l.trim_start_matches('\u{feff}'))
+        .map(|l| l.split(';').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty());
+    let point = |l: &str| -> Option<(f64, f64)> {
+        let w: Vec<&str> = l.split_whitespace().collect();
+        match w[..] {
+            [a, b] => Some((a.parse().ok()?, b.parse().ok()?)),
+            _ => None,
+        }
+    };
+    let first = point(lines.next()?)?;
+    let mut pts = vec![first];
+    for l in lines {
+        pts.push(point(l)?);
+    }
+    Some(pts.into_iter().unzip())
 }
 
 /// The airframe file's parts, built around given engine values.
@@ -573,11 +696,14 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
             format!("`{s}`: this karman reads karman/vehicle/v1"),
         ));
     }
-    let earth = StandardEarth {
-        gravity: crate::atmosphere::Gravity::Wgs84 {
-            latitude: spec.launch.latitude_deg.to_radians(),
-        },
-    };
+    let (earth, profile_wind) = super::atmosphere::load(
+        &src,
+        path,
+        spec.atmosphere.as_ref(),
+        spec.launch.site_altitude,
+        spec.launch.latitude_deg,
+        spec.wind.is_some(),
+    )?;
 
     if spec.has_shape() {
         if spec.airframe.is_some() {
@@ -603,6 +729,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
         }
     }
     let mut engine_history = None;
+    let mut build_up = None;
     let (aero_build, mass, propulsion): (Option<BoxedAero>, Option<BoxedMass>, BoxedPropulsion) =
         match (&spec.motor, &spec.engine) {
             (Some(_), Some(_)) => {
@@ -635,9 +762,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                 let pa = match e.ambient_pressure {
                     Some(p) => p,
                     None => {
-                        crate::atmosphere::StandardAtmosphere::get()
-                            .at(spec.launch.site_altitude)?
-                            .pressure
+                        AtmosphereModel::<f64>::air(&earth, spec.launch.site_altitude)?.pressure
                     }
                 };
                 let mut sched = StepSchedule::Adaptive;
@@ -659,6 +784,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                 let built = build_airframe(path, a, Some(&input))?;
                 let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
                 engine_history = Some(history);
+                build_up = Some(v.aero().model.clone());
                 (
                     Some(Box::new(v.aero().clone())),
                     Some(Box::new(v.clone())),
@@ -718,6 +844,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                             b.airframe.aero,
                             b.airframe.flutter,
                         )?;
+                        build_up = Some(aero.model.clone());
                         (
                             Some(Box::new(aero)),
                             Some(Box::new(AirframeWithCurve {
@@ -730,6 +857,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                         Some((s, options)) => {
                             let a = ShapeAero::new(&s, options)
                                 .map_err(|e| src.error("shape", e.to_string()))?;
+                            build_up = Some(a.model.clone());
                             (Some(Box::new(a)), None)
                         }
                         None => (None, None),
@@ -755,7 +883,10 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
     let mass = mass.expect("every branch sets the mass model");
 
     let mut aero: Box<dyn Aerodynamics<f64> + Send + Sync> = match (&spec.aero, aero_build) {
-        (Some(a), _) => Box::new(aero_table(&src, path, a)?),
+        (Some(a), _) => {
+            build_up = None;
+            Box::new(aero_table(&src, path, a)?)
+        }
         (None, Some(b)) => b,
         (None, None) => {
             return Err(src.error(
@@ -775,8 +906,9 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
         for col in [off, on] {
             check_column(&src, &t, col, 1.0, DRAG_COEFFICIENT)?;
         }
-        let power_off = curve(&src, &t, ("drag.mach", &d.mach), off, 1.0)?;
-        let power_on = curve(&src, &t, ("drag.mach", &d.mach), on, 1.0)?;
+        let i = d.interpolation;
+        let power_off = curve(&src, &t, ("drag.mach", &d.mach), off, 1.0, i)?;
+        let power_on = curve(&src, &t, ("drag.mach", &d.mach), on, 1.0, i)?;
         aero = Box::new(WithDragCurves {
             inner: aero,
             power_off,
@@ -785,13 +917,14 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
     }
 
     let wind = match &spec.wind {
-        None => Wind::Calm,
+        None => profile_wind.unwrap_or_default(),
         Some(WindSpec::Constant { speed, from_deg }) => Wind::from_speed_bearing(*speed, *from_deg),
         Some(WindSpec::Profile {
             profile,
             altitude,
             speed,
             from_deg,
+            interpolation,
         }) => {
             let t = table(&src, path, "wind.profile", profile)?;
             let (z, v, dir) = repeated_rows_dropped(
@@ -811,14 +944,15 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                 .map(|(v, d)| -v * d.to_radians().cos())
                 .collect();
             Wind::Profile {
-                east: Curve::new(t.path(), z.clone(), east)?,
-                north: Curve::new(t.path(), z, north)?,
+                east: Curve::with_interpolation(t.path(), z.clone(), east, *interpolation)?,
+                north: Curve::with_interpolation(t.path(), z, north, *interpolation)?,
             }
         }
     };
     Ok(LoadedVehicle {
         spec,
         aero,
+        build_up,
         mass,
         propulsion,
         engine: engine_history,
@@ -842,6 +976,7 @@ fn mass_from_spec(
             cg,
             inertia_axial,
             inertia_transverse,
+            interpolation,
         } => {
             let t = table(src, path, "mass.file", f)?;
             for (key, col, range) in [
@@ -856,16 +991,18 @@ fn mass_from_spec(
                 check_gyration(src, &t, (mass, inertia_axial), d)?;
             }
             let time = ("mass.time", time.as_str());
+            let i = *interpolation;
             Box::new(MassTable {
-                mass: curve(src, &t, time, ("mass.mass", mass), 1.0)?,
-                cg: curve(src, &t, time, ("mass.cg", cg), 1.0)?,
-                inertia_axial: curve(src, &t, time, ("mass.inertia_axial", inertia_axial), 1.0)?,
+                mass: curve(src, &t, time, ("mass.mass", mass), 1.0, i)?,
+                cg: curve(src, &t, time, ("mass.cg", cg), 1.0, i)?,
+                inertia_axial: curve(src, &t, time, ("mass.inertia_axial", inertia_axial), 1.0, i)?,
                 inertia_transverse: curve(
                     src,
                     &t,
                     time,
                     ("mass.inertia_transverse", inertia_transverse),
                     1.0,
+                    i,
                 )?,
             })
         }
@@ -955,12 +1092,20 @@ fn aero_table(src: &Source<'_>, path: &Path, a: &AeroSpec) -> Result<AeroTable, 
     ] {
         check_column(src, &t, col, scale, range)?;
     }
+    let i = a.interpolation;
     Ok(AeroTable {
         diameter: a.diameter,
-        drag_power_off: curve(src, &t, mach, off, 1.0)?,
-        drag_power_on: curve(src, &t, mach, on, 1.0)?,
-        normal_slope: curve(src, &t, mach, ("aero.normal_slope", &a.normal_slope), 1.0)?,
-        cp: curve(src, &t, mach, ("aero.cp", &a.cp), a.cp_scale)?,
+        drag_power_off: curve(src, &t, mach, off, 1.0, i)?,
+        drag_power_on: curve(src, &t, mach, on, 1.0, i)?,
+        normal_slope: curve(
+            src,
+            &t,
+            mach,
+            ("aero.normal_slope", &a.normal_slope),
+            1.0,
+            i,
+        )?,
+        cp: curve(src, &t, mach, ("aero.cp", &a.cp), a.cp_scale, i)?,
         pitch_damping: a.pitch_damping,
         roll_damping: a.roll_damping,
     })
@@ -1163,21 +1308,133 @@ pub struct ShapeSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoseSpec {
-    /// Profile family.
-    pub kind: NoseKind,
+    /// Profile family, in karman's or RocketPy's names.
+    pub kind: NoseKindName,
     /// Axial length, m.
     pub length: f64,
     /// Base diameter, m.
     pub diameter: f64,
-    /// Shape parameter of the family (power, K', Haack C, secant-ogive radius in m).
+    /// Shape parameter of the family (power, K', Haack C, secant-ogive radius in m); default
+    /// per kind ([`NoseKindName::parameter`]).
     #[serde(default)]
-    pub shape_parameter: f64,
+    pub shape_parameter: Option<f64>,
+    /// RocketPy's name of the power-series exponent (`power_series` only; one of this and
+    /// `shape_parameter`).
+    #[serde(default)]
+    pub power: Option<f64>,
+    /// RocketPy's ratio of a spherical tip's radius to the base radius, [0, 1]: RocketPy uses
+    /// it only to draw the nose (not in its aerodynamics), and so does karman: not modelled.
+    #[serde(default)]
+    pub bluffness: Option<f64>,
     /// Finish.
     #[serde(default)]
     pub finish: Option<Finish>,
     /// Roughness height, m.
     #[serde(default)]
     pub roughness: Option<f64>,
+}
+
+/// `[nose] kind` as written: karman's names (`docs/vehicle-file.md`) or RocketPy's
+/// (`NoseCone.kind`: "vonKarman", "lvhaack", "ogive", "tangent", ...), case, spaces, `_` and
+/// `-` ignored as RocketPy ignores case and spaces.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(try_from = "String")]
+pub struct NoseKindName {
+    /// The name as written.
+    pub name: String,
+    /// The profile family.
+    pub kind: NoseKind,
+    /// The Haack C the name fixes (`von_karman` 0, `lv_haack` 1/3).
+    pub haack_c: Option<f64>,
+}
+
+/// The nose kinds a vehicle file accepts, for messages.
+const NOSE_KINDS: &str = "conical, tangent_ogive (RocketPy: ogive, tangent), secant_ogive,      elliptical, power_series (powerseries), parabolic, haack, von_karman (vonKarman: haack \
+     with C = 0), lv_haack (lvhaack: haack with C = 1/3)";
+
+impl TryFrom<String> for NoseKindName {
+    type Error = String;
+    fn try_from(name: String) -> Result<Self, String> {
+        let key: String = name
+            .chars()
+            .filter(|c| !matches!(c, ' ' | '_' | '-'))
+            .collect::<String>()
+            .to_ascii_lowercase();
+        let (kind, haack_c) = match key.as_str() {
+            "conical" => (NoseKind::Conical, None),
+            "tangentogive" | "tangent" | "ogive" => (NoseKind::TangentOgive, None),
+            "secantogive" => (NoseKind::SecantOgive, None),
+            "elliptical" => (NoseKind::Elliptical, None),
+            "powerseries" => (NoseKind::PowerSeries, None),
+            "parabolic" => (NoseKind::Parabolic, None),
+            "haack" => (NoseKind::Haack, None),
+            "vonkarman" => (NoseKind::Haack, Some(0.0)),
+            "lvhaack" => (NoseKind::Haack, Some(1.0 / 3.0)),
+            _ => return Err(format!("unknown nose kind `{name}`; valid: {NOSE_KINDS}")),
+        };
+        Ok(NoseKindName {
+            name,
+            kind,
+            haack_c,
+        })
+    }
+}
+
+impl NoseKindName {
+    /// The family's shape parameter from `shape_parameter` or RocketPy's `power`: the Haack C
+    /// a name fixes (a `shape_parameter` must then agree), K' = 1 for `parabolic` without one
+    /// (RocketPy's parabolic, the full parabola), the power needed by `power_series`, the arc
+    /// radius needed by `secant_ogive`; 0 (unused) for the kinds without a parameter.
+    pub fn parameter(
+        &self,
+        src: &Source<'_>,
+        shape_parameter: Option<f64>,
+        power: Option<f64>,
+    ) -> Result<f64, Error> {
+        let name = &self.name;
+        if power.is_some() && self.kind != NoseKind::PowerSeries {
+            return Err(src.error(
+                "nose.power",
+                format!("`power` is the exponent of a power-series nose, not of `{name}`"),
+            ));
+        }
+        let given = match (shape_parameter, power) {
+            (Some(_), Some(_)) => {
+                return Err(src.error(
+                    "nose.power",
+                    "give either `power` (RocketPy's name) or `shape_parameter`, not both",
+                ));
+            }
+            (p, None) | (None, p) => p,
+        };
+        if let Some(c) = self.haack_c {
+            return match given {
+                Some(p) if (p - c).abs() > 1e-9 => Err(src.error(
+                    "nose.shape_parameter",
+                    format!(
+                        "`{name}` is the Haack series with C = {}; a shape_parameter of {} \
+                         contradicts it (use kind = \"haack\" for another C)",
+                        crate::config::number(c),
+                        crate::config::number(p)
+                    ),
+                )),
+                _ => Ok(c),
+            };
+        }
+        match (self.kind, given) {
+            (_, Some(p)) => Ok(p),
+            (NoseKind::Parabolic, None) => Ok(1.0),
+            (NoseKind::PowerSeries, None) => Err(src.error(
+                "nose.power",
+                "a power-series nose needs its exponent: `power` (or `shape_parameter`) in (0, 1]",
+            )),
+            (NoseKind::SecantOgive, None) => Err(src.error(
+                "nose.shape_parameter",
+                "a secant-ogive nose needs its arc radius `shape_parameter` (m)",
+            )),
+            (_, None) => Ok(0.0),
+        }
+    }
 }
 
 /// `[[body]]`: one body segment, in order from the nose.
@@ -1353,12 +1610,16 @@ fn check_shape_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
         let mut c = vec![
             ("length", n.length, LENGTH),
             ("diameter", n.diameter, DIAMETER),
-            (
-                "shape_parameter",
-                n.shape_parameter,
-                Range::closed(0.0, 1e3, ""),
-            ),
         ];
+        if let Some(p) = n.shape_parameter {
+            c.push(("shape_parameter", p, Range::closed(0.0, 1e3, "")));
+        }
+        if let Some(p) = n.power {
+            c.push(("power", p, Range::open_closed(0.0, 1.0, "")));
+        }
+        if let Some(b) = n.bluffness {
+            c.push(("bluffness", b, Range::closed(0.0, 1.0, "")));
+        }
         rough(&mut c, n.roughness);
         src.check_all("nose", &c)?;
     }
@@ -1564,10 +1825,10 @@ fn shape_from_spec(
         options.surface_roughness = d.roughness();
     }
     let nose = NoseCone {
-        kind: n.kind,
+        kind: n.kind.kind,
         length: n.length,
         base_diameter: n.diameter,
-        parameter: n.shape_parameter,
+        parameter: n.kind.parameter(src, n.shape_parameter, n.power)?,
         surface: surface(src, "nose", n.finish, n.roughness)?,
     };
     let mut body = Vec::new();
