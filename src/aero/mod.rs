@@ -103,8 +103,8 @@ pub enum PowerState {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AeroOptions {
-    /// Equivalent sand-grain surface roughness, m (Hoerner: optimum paint 5e-6,
-    /// mass-production paint 20e-6).
+    /// Equivalent sand-grain surface roughness of every component that names no surface of
+    /// its own, m. Default 60e-6, OpenRocket's default finish "regular paint" (Eq. 1.10).
     pub surface_roughness: f64,
     /// Body-lift (viscous cross-flow) coefficient K of Eq. 16 (Galejs: 1.1).
     pub body_lift_coefficient: f64,
@@ -116,7 +116,7 @@ pub struct AeroOptions {
 impl Default for AeroOptions {
     fn default() -> Self {
         AeroOptions {
-            surface_roughness: 20e-6,
+            surface_roughness: 60e-6,
             body_lift_coefficient: 1.1,
             drag_factor: 1.0,
         }
@@ -185,22 +185,50 @@ pub struct AeroModel<D> {
     pub(crate) base_area_ratio: D,
     /// Sum over the aft-facing transitions of Eq. 31's `(A_fore - A_aft)/A_ref ramp(L/dd)`.
     pub(crate) boat_tail_factor: D,
-    /// Base diameter over the reference diameter.
-    pub(crate) base_diameter_ratio: D,
     /// Base area minus the nozzle exit over the reference area (power-on base drag, smoothly
     /// limited to >= 0).
     pub(crate) powered_base_area_ratio: D,
+    /// Launch lugs and rail buttons (Eqs. 40-41).
+    pub(crate) lugs: Vec<LugModel<D>>,
+    pub(crate) buttons: Vec<ButtonModel<D>>,
     // damping
     pub(crate) roll_reference: D,
 }
 
 /// Drag term of one fin edge (Eq. 1.11): a wedge of the given streamwise length (Eq. 33), a
-/// blunt edge (the stagnation limit of Eq. 33), or none.
+/// square or rounded leading edge (Eqs. 36-37), an airfoil's leading edge (Eq. 37 subsonic,
+/// its wedge of the given length supersonic), a blunt trailing edge with its fraction of the
+/// base drag (Eq. 38), or none.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Edge<D> {
     Wedge(D),
-    Blunt,
+    Square,
+    Rounded,
+    Airfoil(D),
+    Base(f64),
     None,
+}
+
+/// Geometry-only quantities of one set of launch lugs (Eq. 40).
+#[derive(Debug, Clone)]
+pub(crate) struct LugModel<D> {
+    /// Frontal annulus of all lugs over the reference area.
+    pub(crate) frontal: D,
+    /// Bore diameter (m), `(L/d_i) A_bore / A_ref` of all lugs and roughness (m); `None`
+    /// for a closed lug.
+    pub(crate) bore: Option<(D, D, f64)>,
+}
+
+/// Geometry-only quantities of one row of rail buttons (Eq. 41).
+#[derive(Debug, Clone)]
+pub(crate) struct ButtonModel<D> {
+    /// Side area `N h d` of all buttons over the reference area.
+    pub(crate) side_area: D,
+    /// Button height, m.
+    pub(crate) height: D,
+    /// Axial position of the row (m from the nose tip), floored at 5 % of the reference
+    /// diameter.
+    pub(crate) position: D,
 }
 
 /// Geometry-only quantities of one fin set.
@@ -220,14 +248,14 @@ pub(crate) struct FinModel<D> {
     pub(crate) xcp_sub: D,
     pub(crate) xcp_sup: D,
     pub(crate) wet_factor: D,
-    pub(crate) mac: D,
     pub(crate) edge_frontal: D,
     pub(crate) thickness: D,
     pub(crate) le_cos: D,
     pub(crate) te_cos: D,
     pub(crate) le_edge: Edge<D>,
     pub(crate) te_edge: Edge<D>,
-    /// Roughness-limited skin friction at the MAC (Eq. 23), `None` for a smooth surface.
+    /// Roughness-limited skin friction on the rocket length (Eqs. 23, 25), `None` for a
+    /// smooth surface.
     pub(crate) cf_rough: Option<D>,
     pub(crate) roll_integral: D,
     /// Tip Mach-cone parameter `c_t^2 / (4 A_f)` and planform scale `4 A_f / A_ref` of the
@@ -247,6 +275,7 @@ impl<D: Scalar> FinModel<D> {
         a_ref: D,
         rough: impl Fn(D, f64) -> Option<D>,
         k_default: f64,
+        length: D,
     ) -> Self {
         let r = shape.max_radius_between(f.root_le_position, f.root_le_position + f.root_chord);
         let area = f.area();
@@ -263,12 +292,15 @@ impl<D: Scalar> FinModel<D> {
             - (r * r * s * s / 2.0 + r * s * s * s * (2.0 / 3.0) + s * s * s * s / 4.0) * dc;
         // Eq. 1.11: the edges of each cross-section
         let le_edge = match f.section {
-            FinSection::Square | FinSection::Rounded => Edge::Blunt,
-            FinSection::Airfoil => Edge::Wedge(mac * 0.5),
+            FinSection::Square => Edge::Square,
+            FinSection::Rounded => Edge::Rounded,
+            FinSection::Airfoil => Edge::Airfoil(mac * 0.5),
             FinSection::DoubleWedge { leading_bevel, .. } => Edge::Wedge(leading_bevel),
         };
         let te_edge = match (f.trailing_edge, f.section) {
-            (TrailingEdge::Blunt, _) => Edge::None,
+            // Eq. 38: a rounded blunt edge has half the base drag of a square one
+            (TrailingEdge::Blunt, FinSection::Rounded) => Edge::Base(0.5),
+            (TrailingEdge::Blunt, _) => Edge::Base(1.0),
             (TrailingEdge::Sharp, FinSection::Airfoil) => Edge::Wedge(mac * 0.5),
             (TrailingEdge::Sharp, FinSection::DoubleWedge { trailing_bevel, .. }) => {
                 Edge::Wedge(trailing_bevel)
@@ -292,14 +324,13 @@ impl<D: Scalar> FinModel<D> {
             xcp_sub: f.root_le_position + mac_le + mac * 0.25,
             xcp_sup: f.root_le_position + xc,
             wet_factor: area * (2.0 * n) * (f.thickness * 2.0 / mac + 1.0) / a_ref,
-            mac,
             edge_frontal: s * f.thickness * n / a_ref,
             thickness: f.thickness,
             le_cos: le.cos(),
             te_cos: te.cos(),
             le_edge,
             te_edge,
-            cf_rough: rough(mac, roughness_of(f.surface, k_default)),
+            cf_rough: rough(length, roughness_of(f.surface, k_default)),
             roll_integral,
             tip_k: ct * ct / (area * 4.0),
             sup_scale: area / a_ref * 4.0,
@@ -470,7 +501,34 @@ impl<D: Scalar> AeroModel<D> {
         let fins = shape
             .fins
             .iter()
-            .map(|f| FinModel::new(shape, f, a_ref, rough, k_default))
+            .map(|f| FinModel::new(shape, f, a_ref, rough, k_default, length))
+            .collect();
+        // Eq. 40: launch lugs, open tubes along the body
+        let lugs = shape
+            .launch_lugs
+            .iter()
+            .map(|l| {
+                let n = l.count as f64;
+                let (ro, ri) = (l.outer_diameter * 0.5, l.inner_diameter * 0.5);
+                let bore = (l.inner_diameter.val() > 0.0).then(|| {
+                    let ratio = ri * ri * (PI * n) / a_ref * l.length / l.inner_diameter;
+                    (l.inner_diameter, ratio, roughness_of(l.surface, k_default))
+                });
+                LugModel {
+                    frontal: (ro * ro - ri * ri) * (PI * n) / a_ref,
+                    bore,
+                }
+            })
+            .collect();
+        // Eq. 41: rail buttons, short cylinders in the body boundary layer
+        let buttons = shape
+            .rail_buttons
+            .iter()
+            .map(|b| ButtonModel {
+                side_area: b.height * b.outer_diameter * (b.count as f64) / a_ref,
+                height: b.height,
+                position: smooth_max(b.position, d * 0.05, 1e-4),
+            })
             .collect();
         Ok(AeroModel {
             options,
@@ -492,12 +550,13 @@ impl<D: Scalar> AeroModel<D> {
             forward_wave_integral,
             base_area_ratio: a_base / a_ref,
             boat_tail_factor,
-            base_diameter_ratio: (a_base / a_ref).sqrt(),
             powered_base_area_ratio: smooth_max(
                 a_base / a_ref - exit_area / a_ref,
                 D::zero(),
                 1e-3,
             ),
+            lugs,
+            buttons,
             roll_reference: a_ref * d * d,
         })
     }
@@ -523,10 +582,7 @@ impl<D: Scalar> AeroModel<D> {
     ) -> FlightCoefficients<D> {
         let re = flow.reynolds_per_metre();
         let p = self.slope_parts(flow.mach, re);
-        let cd0 = self
-            .drag_parts(flow, re, power)
-            .iter()
-            .fold(D::zero(), |acc, p| acc + p.1);
+        let cd0 = self.drag_parts(flow, re, power).total();
         let (cmq, _, clp) = self.damping_of(&p, x_cg);
         FlightCoefficients {
             cd0,
