@@ -111,7 +111,7 @@ fn study_file_errors_name_file_line_and_key() {
         "rail_speed = { lower = 30.0 }",
     ));
     assert!(
-        e.contains("constraints.rail_speed") && e.contains("unknown response"),
+        e.contains("constraints.rail_speed") && e.contains("unknown name `rail_speed`"),
         "{e}"
     );
     let e = error_of(&good.replace(
@@ -664,7 +664,11 @@ fn optimum_parameter_sensitivity_matches_re_refined_designs() {
     };
     let base = refine(problem(), &[x], sqp.clone()).designs.remove(0);
     assert_eq!(base.status, RefineStatus::Refined, "{}", base.reason);
-    let objective = karman::study::R::PropellantMass as usize;
+    let objective = &model().study.objectives[1].expr;
+    assert_eq!(
+        objective.response(),
+        Some(karman::study::R::PropellantMass as usize)
+    );
     let predicted = optimum_sensitivity(
         &model().study,
         &sensitivity(model(), &base.x).unwrap(),

@@ -58,6 +58,13 @@ pub fn evaluate(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
             info.unit.to_string(),
         ]);
     }
+    for (name, ex) in model.study.expressions() {
+        t.row([
+            name.to_string(),
+            format!("{:.6}", ex.eval(&x, &e.responses)),
+            "(expression)".to_string(),
+        ]);
+    }
     crate::say!(
         "{} ({}), design `{}`\n\n{t}",
         model.study.name,
@@ -433,8 +440,23 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
             })?,
     };
     let x = parse_design(&model.study, &name)?;
-    let f = crate::study::FrozenSteps::record(&model, &x).map_err(crate::Error::from)?;
+    let f = crate::study::FrozenSteps::record(&model, &x)
+        .map_err(crate::Error::from)?
+        .with_expressions();
     let (r0, dual) = crate::ad::jacobian(&f, &x).map_err(crate::Error::from)?;
+    // every response, then the study's expressions (name, scale)
+    let expressions = model.study.expressions();
+    let xs: Vec<f64> = model.study.variables.iter().map(|v| v.scale).collect();
+    let rs: Vec<f64> = RESPONSES.iter().map(|r| r.scale).collect();
+    let rows: Vec<(String, f64)> = RESPONSES
+        .iter()
+        .map(|r| (r.name.to_string(), r.scale))
+        .chain(
+            expressions
+                .iter()
+                .map(|(n, e)| (n.to_string(), e.magnitude(&xs, &rs).max(1e-300))),
+        )
+        .collect();
     // (refined designs sit on bounds and on the edges of the model's domain: one-sided there)
     let (lower, upper): (Vec<f64>, Vec<f64>) = model
         .study
@@ -461,14 +483,14 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     );
     // (within 1e-4 cal: the differences' steps can cross from one to the other)
     let tie = (sub - sup).abs() < 1e-4;
-    for (i, info) in RESPONSES.iter().enumerate() {
+    for (i, (row_name, row_scale)) in rows.iter().enumerate() {
         let (mut e, mut jw) = (0.0f64, 0);
         for j in 0..x.len() {
             let (d, fd) = (dual[(i, j)], fd[(i, j)]);
             let scale = d
                 .abs()
                 .max(fd.abs())
-                .max(1e-3 * info.scale / model.study.variables[j].scale);
+                .max(1e-3 * row_scale / model.study.variables[j].scale);
             let r = (d - fd).abs() / scale;
             if r > e {
                 e = r;
@@ -481,9 +503,9 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
         t.row([
             if kink {
-                format!("{} (kink: tie)", info.name)
+                format!("{row_name} (kink: tie)")
             } else {
-                info.name.to_string()
+                row_name.clone()
             },
             format!("{e:.2e}"),
             model.study.variables[jw].name.to_string(),
@@ -610,8 +632,23 @@ pub fn sensitivity(a: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     use crate::study::sensitivity::{PARAMETERS, sensitivity};
     let model = load_model(&a.file)?;
     let x = parse_design(&model.study, &a.design)?;
-    let s = sensitivity(&model, &x).map_err(crate::Error::from)?;
-    let rows: Vec<&str> = RESPONSES.iter().map(|r| r.name).collect();
+    let mut s = sensitivity(&model, &x).map_err(crate::Error::from)?;
+    // the study's expressions join the responses' rows (chain rule through the responses)
+    let (names, _, dx, dp, el) =
+        crate::study::sensitivity::expression_sensitivities(&model.study, &s);
+    let stack = |a: &nalgebra::DMatrix<f64>, b: nalgebra::DMatrix<f64>| {
+        let mut m = a.clone().resize_vertically(a.nrows() + b.nrows(), 0.0);
+        m.rows_mut(a.nrows(), b.nrows()).copy_from(&b);
+        m
+    };
+    s.wrt_variables = stack(&s.wrt_variables, dx);
+    s.wrt_parameters = stack(&s.wrt_parameters, dp);
+    s.elasticity_variables = stack(&s.elasticity_variables, el);
+    let rows: Vec<&str> = RESPONSES
+        .iter()
+        .map(|r| r.name)
+        .chain(names.iter().map(|n| n.as_str()))
+        .collect();
     let vars: Vec<&str> = model.study.variables.iter().map(|v| v.name).collect();
     let pars: Vec<&str> = PARAMETERS.iter().map(|p| p.0).collect();
     let out = a

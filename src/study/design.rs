@@ -542,14 +542,28 @@ impl StudyModel {
         })
     }
 
-    /// The optimiser's responses (objectives, then constraints, in spec order) from a full
-    /// response vector.
-    pub fn select<D: Scalar>(&self, all: &[D]) -> Vec<D> {
+    /// The optimiser's responses (objectives, then constraints, in spec order) at design `x`
+    /// from its full response vector `all`: responses, or expressions of the design and the
+    /// responses (docs/study.md section 1.1), evaluated in `D` (exact derivatives). An
+    /// expression that is not finite (a division by zero, the root of a negative) is a named
+    /// failure of the design.
+    pub fn select<D: Scalar>(&self, x: &[D], all: &[D]) -> Result<Vec<D>, EvalError> {
         let s = &self.study;
         s.objectives
             .iter()
-            .map(|o| all[o.0])
-            .chain(s.constraints.iter().map(|c| all[c.response]))
+            .map(|o| (o.name.as_str(), &o.expr))
+            .chain(s.constraints.iter().map(|c| (c.name.as_str(), &c.expr)))
+            .map(|(name, e)| {
+                let v = match e.response() {
+                    Some(r) => all[r],
+                    None => e.eval(x, all),
+                };
+                if v.is_finite_all() {
+                    Ok(v)
+                } else {
+                    Err(EvalError::non_finite(DISCIPLINE, name))
+                }
+            })
             .collect()
     }
 }
@@ -560,7 +574,7 @@ impl Model for StudyModel {
     }
     fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
         let e = self.evaluate(x)?;
-        Ok(self.select(&e.responses))
+        self.select(x, &e.responses)
     }
     fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
         self.anchor_at(x)
@@ -609,7 +623,37 @@ impl FrozenSteps<'_> {
     }
 }
 
+/// [`FrozenSteps`] followed by the study's expression quantities
+/// ([`super::Study::expressions`]): every response, then every expression, one fixed discrete
+/// map (`karman check-gradients` compares its dual derivatives with central differences).
+pub struct FrozenQuantities<'a>(FrozenSteps<'a>);
+
+impl crate::ad::Function for FrozenQuantities<'_> {
+    type Error = EvalError;
+    fn n_inputs(&self) -> usize {
+        VARIABLES.len()
+    }
+    fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
+        let mut r = self.0.eval(x)?;
+        let q: Vec<D> = self
+            .0
+            .model
+            .study
+            .expressions()
+            .iter()
+            .map(|(_, e)| e.eval(x, &r))
+            .collect();
+        r.extend(q);
+        Ok(r)
+    }
+}
+
 impl<'a> FrozenSteps<'a> {
+    /// These schedules with the study's expressions after the responses.
+    pub fn with_expressions(self) -> FrozenQuantities<'a> {
+        FrozenQuantities(self)
+    }
+
     /// Record the schedules at `x`.
     pub fn record(model: &'a StudyModel, x: &[f64]) -> Result<Self, EvalError> {
         let (mut e, mut f) = (

@@ -361,28 +361,26 @@ impl Expr {
         magnitude(&self.node, xs, rs)
     }
 
-    /// Derivatives of the expression with respect to each response (`r.len()` entries) at
-    /// `x`, `r`: the chain-rule weights of a quantity computed from the responses (e.g. its
-    /// change with a model parameter from the responses' changes).
-    pub fn response_gradient(&self, x: &[f64], r: &[f64]) -> Vec<f64> {
+    /// Derivatives of the expression with respect to each design variable (`x.len()`
+    /// entries) and each response (`r.len()`) at `x`, `r`: the chain-rule weights of a
+    /// quantity computed from the design and the responses.
+    pub fn gradients(&self, x: &[f64], r: &[f64]) -> (Vec<f64>, Vec<f64>) {
         use num_dual::Dual64;
-        let xd: Vec<Dual64> = x.iter().map(|v| Dual64::from(*v)).collect();
-        (0..r.len())
-            .map(|i| {
-                let rd: Vec<Dual64> = r
+        let all: Vec<f64> = x.iter().chain(r).copied().collect();
+        let g: Vec<f64> = (0..all.len())
+            .map(|k| {
+                let d: Vec<Dual64> = all
                     .iter()
                     .enumerate()
-                    .map(|(k, v)| {
-                        if k == i {
-                            Dual64::from(*v).derivative()
-                        } else {
-                            Dual64::from(*v)
-                        }
+                    .map(|(i, v)| {
+                        let d = Dual64::from(*v);
+                        if i == k { d.derivative() } else { d }
                     })
                     .collect();
-                self.eval(&xd, &rd).eps
+                self.eval(&d[..x.len()], &d[x.len()..]).eps
             })
-            .collect()
+            .collect();
+        (g[..x.len()].to_vec(), g[x.len()..].to_vec())
     }
 }
 
@@ -543,7 +541,7 @@ mod tests {
                 "input {k}: dual {exact} vs central {fd}"
             );
         }
-        let g = e.response_gradient(&x, &r);
+        let (_, g) = e.gradients(&x, &r);
         assert!((g[2] - 1.2_f64.powf(1.2)).abs() < 1e-12 && g[3] == 0.0, "{g:?}");
     }
 

@@ -7,9 +7,12 @@ pub mod expr;
 pub mod problem_file;
 
 pub use design::{
-    Design, Evaluation, FrozenSteps, R, RESPONSES, ResponseInfo, StudyModel, VARIABLES,
+    Design, Evaluation, FrozenQuantities, FrozenSteps, R, RESPONSES, ResponseInfo, StudyModel,
+    VARIABLES,
 };
-pub use problem_file::{OptimiserSettings, PortShape, Study, StudyConstraint, StudyVariable};
+pub use problem_file::{
+    OptimiserSettings, PortShape, Study, StudyConstraint, StudyObjective, StudyVariable,
+};
 pub mod report;
 pub mod run;
 pub mod sensitivity;

@@ -5,6 +5,7 @@
 //! response names are errors naming the file, line and key.
 
 use super::design::{RESPONSES, VARIABLES};
+use super::expr::{Expr, Names};
 use crate::aero::AeroOptions;
 use crate::aero::flutter::FlutterModel;
 use crate::aero::geometry::{NoseShape, TABLE3_DOMAINS};
@@ -125,17 +126,19 @@ fn corrections() -> usize {
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct VariableSpec {
-    lower: f64,
-    upper: f64,
+    lower: Option<f64>,
+    upper: Option<f64>,
+    fixed: Option<f64>,
     scale: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ConstraintSpec {
     lower: Option<f64>,
     upper: Option<f64>,
     scale: Option<f64>,
+    name: Option<String>,
 }
 
 /// Default NSGA-II and refinement settings of a study (command-line flags override them).
@@ -218,7 +221,8 @@ pub fn check_domain<D: Scalar>(x: &[D]) -> Result<(), EvalError> {
 }
 
 /// One design variable: name (file key), bounds and scale, in file units (SI; angles in
-/// degrees for keys ending in `_deg`).
+/// degrees for keys ending in `_deg`). A fixed variable (`fixed = v`, or lower = upper) has
+/// lower = upper = v: it stays in the design vector, the optimisers do not move it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StudyVariable {
     /// Name.
@@ -231,13 +235,37 @@ pub struct StudyVariable {
     pub scale: f64,
 }
 
-/// One constraint on a named response.
+impl StudyVariable {
+    /// Held at one value (lower = upper).
+    pub fn is_fixed(&self) -> bool {
+        self.lower == self.upper
+    }
+}
+
+/// One objective: a response or an expression ([`Expr`]) over the variables and responses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyObjective {
+    /// Name in the spec and the CSVs: the response's, or the expression text without
+    /// whitespace (`,` written `;`).
+    pub name: String,
+    /// What is optimised.
+    pub expr: Expr,
+    /// Sense.
+    pub sense: Sense,
+    /// Scale (typical magnitude).
+    pub scale: f64,
+}
+
+/// One constraint on a response or an expression of the variables and responses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StudyConstraint {
-    /// Constraint name in the spec (`response` or `response_lower`/`response_upper`).
+    /// Constraint name in the spec (`name` or `name_lower`/`name_upper`; `name` is the
+    /// response's, the file's `name = ...`, or the expression text without whitespace).
     pub name: String,
-    /// Response index in [`RESPONSES`].
-    pub response: usize,
+    /// The constrained quantity (a bare response name is [`Expr::response`]).
+    pub expr: Expr,
+    /// Name of the quantity (`name` without the `_lower`/`_upper` of a two-sided bound).
+    pub quantity: String,
     /// Bound.
     pub bound: Bound,
     /// Scale of the violation.
@@ -261,9 +289,9 @@ pub struct Study {
     pub fixed: Fixed,
     /// Design variables, in [`VARIABLES`] order.
     pub variables: Vec<StudyVariable>,
-    /// Objectives: response index and sense.
-    pub objectives: Vec<(usize, Sense)>,
-    /// Constraints.
+    /// Objectives: responses first ([`RESPONSES`] order), then expressions (key order).
+    pub objectives: Vec<StudyObjective>,
+    /// Constraints: on responses first ([`RESPONSES`] order), then on expressions (key order).
     pub constraints: Vec<StudyConstraint>,
     /// Airframe construction.
     pub construction: Construction,
@@ -300,6 +328,28 @@ fn response_index(name: &str) -> Option<usize> {
     RESPONSES.iter().position(|r| r.name == name)
 }
 
+/// The key path of `key` in `section`, quoted when it is not a bare TOML key.
+fn key_of(section: &str, key: &str) -> String {
+    if !key.is_empty()
+        && key
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        format!("{section}.{key}")
+    } else {
+        format!("{section}.\"{key}\"")
+    }
+}
+
+/// Default spec name of an expression: its text without whitespace, `,` written `;` (a CSV
+/// column).
+fn expression_name(text: &str) -> String {
+    text.chars()
+        .filter(|c| !c.is_whitespace())
+        .map(|c| if c == ',' { ';' } else { c })
+        .collect()
+}
+
 impl Study {
     /// Read and check a study file; the engine problem is read from the path in `engine`
     /// (relative to the study file).
@@ -319,10 +369,6 @@ impl Study {
             line: line_of(text, pos),
             key,
             message,
-        };
-        let unknown = || {
-            let known: Vec<&str> = RESPONSES.iter().map(|r| r.name).collect();
-            format!("unknown response; known: {}", known.join(", "))
         };
         if f.schema != SCHEMA {
             return Err(src.error(
@@ -350,33 +396,51 @@ impl Study {
             })?;
             let (pos, s) = (v.span().start, *v.get_ref());
             let key = format!("variables.{name}");
-            if !(s.lower.is_finite() && s.upper.is_finite()) {
+            let (lower, upper) = match (s.fixed, s.lower, s.upper) {
+                (Some(v), None, None) => (v, v),
+                (None, Some(l), Some(u)) => (l, u),
+                (Some(_), _, _) => {
+                    return Err(at(
+                        pos,
+                        key,
+                        "give either `fixed` or `lower` and `upper`, not both".into(),
+                    ));
+                }
+                (None, _, _) => {
+                    return Err(at(
+                        pos,
+                        key,
+                        "give `lower` and `upper` (or `fixed = value`)".into(),
+                    ));
+                }
+            };
+            if !(lower.is_finite() && upper.is_finite()) {
                 return Err(at(pos, key, "bounds must be finite".into()));
             }
-            if s.lower >= s.upper {
+            if lower > upper {
                 return Err(at(
                     pos,
                     key,
-                    format!(
-                        "inverted or empty bounds: lower {} >= upper {}",
-                        s.lower, s.upper
-                    ),
+                    format!("inverted bounds: lower {lower} > upper {upper}"),
                 ));
             }
             let i = variables.len();
-            if !(domain(i).contains(s.lower) && domain(i).contains(s.upper)) {
+            if !(domain(i).contains(lower) && domain(i).contains(upper)) {
+                let what = if lower == upper {
+                    format!("fixed value {lower} leaves")
+                } else {
+                    format!("bounds [{lower}, {upper}] leave")
+                };
                 return Err(at(
                     pos,
                     key,
-                    format!(
-                        "bounds [{}, {}] leave the physical domain {}",
-                        s.lower,
-                        s.upper,
-                        domain(i)
-                    ),
+                    format!("{what} the physical domain {}", domain(i)),
                 ));
             }
-            let scale = s.scale.unwrap_or_else(|| s.lower.abs().max(s.upper.abs()));
+            // (a variable fixed at 0 has no magnitude of its own: unit scale)
+            let scale = s
+                .scale
+                .unwrap_or_else(|| Some(lower.abs().max(upper.abs())).filter(|m| *m > 0.0).unwrap_or(1.0));
             if !(scale > 0.0 && scale.is_finite()) {
                 return Err(at(
                     pos,
@@ -386,15 +450,36 @@ impl Study {
             }
             variables.push(StudyVariable {
                 name,
-                lower: s.lower,
-                upper: s.upper,
+                lower,
+                upper,
                 scale,
             });
         }
+        // objectives and constraints: expressions over the variables and responses
+        // (docs/study.md section 1.1); a bare response name is that response
+        let response_names: Vec<&str> = RESPONSES.iter().map(|r| r.name).collect();
+        let names = Names {
+            variables: VARIABLES,
+            responses: &response_names,
+        };
+        let variable_scales: Vec<f64> = variables.iter().map(|v| v.scale).collect();
+        let response_scales: Vec<f64> = RESPONSES.iter().map(|r| r.scale).collect();
+        let parse_key = |section: &str, k: &str, pos: usize| -> Result<(Expr, String, f64), Error> {
+            let e = Expr::parse(k, names)
+                .map_err(|e| at(pos, key_of(section, k), e.to_string()))?;
+            Ok(match e.response() {
+                Some(r) => (e, RESPONSES[r].name.to_string(), RESPONSES[r].scale),
+                None => {
+                    let m = e.magnitude(&variable_scales, &response_scales);
+                    let scale = if m.is_finite() && m > 0.0 { m } else { 1.0 };
+                    (e, expression_name(k), scale)
+                }
+            })
+        };
         let mut objectives = Vec::new();
         for (k, v) in &f.objectives {
-            let key = format!("objectives.{k}");
-            let r = response_index(k).ok_or_else(|| at(v.span().start, key.clone(), unknown()))?;
+            let key = key_of("objectives", k);
+            let (expr, name, scale) = parse_key("objectives", k, v.span().start)?;
             let sense = match v.get_ref().as_str() {
                 "maximise" | "maximize" => Sense::Maximise,
                 "minimise" | "minimize" => Sense::Minimise,
@@ -406,22 +491,49 @@ impl Study {
                     ));
                 }
             };
-            objectives.push((r, sense));
+            objectives.push(StudyObjective {
+                name,
+                expr,
+                sense,
+                scale,
+            });
         }
         if objectives.is_empty() {
             return Err(src.error("objectives", "give at least one objective"));
         }
-        // objectives in RESPONSES order (stable, independent of the file's key order)
-        objectives.sort_by_key(|o| o.0);
+        // objectives on responses in RESPONSES order (stable, independent of the file's key
+        // order), then expressions in key order
+        objectives.sort_by_key(|o| o.expr.response().unwrap_or(usize::MAX));
         let mut constraints = Vec::new();
-        let mut cons: Vec<(&String, &Spanned<ConstraintSpec>)> = f.constraints.iter().collect();
-        cons.sort_by_key(|(k, _)| response_index(k).unwrap_or(usize::MAX));
-        for (k, v) in cons {
-            let key = format!("constraints.{k}");
+        let mut cons = Vec::new();
+        for (k, v) in &f.constraints {
             let pos = v.span().start;
-            let r = response_index(k).ok_or_else(|| at(pos, key.clone(), unknown()))?;
-            let s = *v.get_ref();
-            let scale = s.scale.unwrap_or(RESPONSES[r].scale);
+            cons.push((k, v, parse_key("constraints", k, pos)?));
+        }
+        cons.sort_by_key(|c| c.2.0.response().unwrap_or(usize::MAX));
+        for (k, v, (expr, default_name, default_scale)) in cons {
+            let pos = v.span().start;
+            let s = v.get_ref().clone();
+            let key = key_of("constraints", k);
+            let base = match &s.name {
+                Some(n) if expr.response().is_some() => {
+                    return Err(at(
+                        pos,
+                        key,
+                        format!("`name = \"{n}\"`: a response constraint keeps the response's name"),
+                    ));
+                }
+                Some(n) if n.is_empty() || n.contains(|c: char| c == ',' || c.is_whitespace()) => {
+                    return Err(at(
+                        pos,
+                        key,
+                        format!("`name = \"{n}\"`: give a non-empty name without spaces or commas (a CSV column)"),
+                    ));
+                }
+                Some(n) => n.clone(),
+                None => default_name,
+            };
+            let scale = s.scale.unwrap_or(default_scale);
             if !(scale > 0.0 && scale.is_finite()) {
                 return Err(at(
                     pos,
@@ -445,32 +557,52 @@ impl Study {
                         }
                     }
                     let both = l.is_some() && u.is_some();
-                    if let Some(l) = l {
-                        let name = if both {
-                            format!("{k}_lower")
+                    let named = |suffix: &str| {
+                        if both {
+                            format!("{base}_{suffix}")
                         } else {
-                            k.clone()
-                        };
+                            base.clone()
+                        }
+                    };
+                    if let Some(l) = l {
                         constraints.push(StudyConstraint {
-                            name,
-                            response: r,
+                            name: named("lower"),
+                            expr: expr.clone(),
+                            quantity: base.clone(),
                             bound: Bound::Lower(l),
                             scale,
                         });
                     }
                     if let Some(u) = u {
-                        let name = if both {
-                            format!("{k}_upper")
-                        } else {
-                            k.clone()
-                        };
                         constraints.push(StudyConstraint {
-                            name,
-                            response: r,
+                            name: named("upper"),
+                            expr: expr.clone(),
+                            quantity: base.clone(),
                             bound: Bound::Upper(u),
                             scale,
                         });
                     }
+                }
+            }
+        }
+        // spec names are CSV columns: unique among themselves and against the response columns
+        {
+            let mut seen = std::collections::HashSet::new();
+            for n in objectives
+                .iter()
+                .map(|o| (o.name.as_str(), o.expr.response().is_some()))
+                .chain(
+                    constraints
+                        .iter()
+                        .map(|c| (c.name.as_str(), c.expr.response().is_some())),
+                )
+            {
+                let clash = !n.1 && response_index(n.0).is_some();
+                if clash || !seen.insert(n.0) && !n.1 {
+                    return Err(src.error(
+                        "constraints",
+                        format!("the name `{}` is used twice (give the expression constraint its own `name = ...`)", n.0),
+                    ));
                 }
             }
         }
@@ -564,13 +696,17 @@ impl Study {
             }
             let mut x = Vec::with_capacity(VARIABLES.len());
             for v in &variables {
-                let value = *d.get_ref().get(v.name).ok_or_else(|| {
-                    at(
-                        pos,
-                        format!("{key}.{}", v.name),
-                        "missing design variable".into(),
-                    )
-                })?;
+                // (a fixed variable may be left out: its value)
+                let given = d.get_ref().get(v.name).copied();
+                let value = given
+                    .or(Some(v.lower).filter(|_| v.is_fixed()))
+                    .ok_or_else(|| {
+                        at(
+                            pos,
+                            format!("{key}.{}", v.name),
+                            "missing design variable".into(),
+                        )
+                    })?;
                 if !(value >= v.lower && value <= v.upper) {
                     return Err(at(
                         pos,
@@ -648,8 +784,8 @@ impl Study {
         for v in &self.variables {
             s = s.variable_scaled(v.name, v.lower, v.upper, v.scale);
         }
-        for &(r, sense) in &self.objectives {
-            s = s.objective(RESPONSES[r].name, sense, RESPONSES[r].scale);
+        for o in &self.objectives {
+            s = s.objective(&o.name, o.sense, o.scale);
         }
         for c in &self.constraints {
             s = s.constraint(&c.name, c.bound, c.scale);
@@ -679,6 +815,32 @@ impl Study {
                 place: self.path.display().to_string(),
                 known: self.designs.iter().map(|d| d.0.clone()).collect(),
             })
+    }
+
+    /// The objectives' and constraints' expressions that are not bare responses, each once
+    /// (objectives first): name (a CSV column) and expression.
+    pub fn expressions(&self) -> Vec<(&str, &Expr)> {
+        let mut out: Vec<(&str, &Expr)> = Vec::new();
+        let all = self
+            .objectives
+            .iter()
+            .map(|o| (o.name.as_str(), &o.expr))
+            .chain(self.constraints.iter().map(|c| (c.quantity.as_str(), &c.expr)));
+        for (n, e) in all {
+            if e.response().is_none() && !out.iter().any(|(m, _)| *m == n) {
+                out.push((n, e));
+            }
+        }
+        out
+    }
+
+    /// The fixed variables (lower = upper): name and value.
+    pub fn fixed_variables(&self) -> Vec<(&str, f64)> {
+        self.variables
+            .iter()
+            .filter(|v| v.is_fixed())
+            .map(|v| (v.name, v.lower))
+            .collect()
     }
 
     /// Index of a design variable by name.

@@ -178,19 +178,21 @@ fn parameter_budget(
     out: &mut String,
     model: &StudyModel,
     x: &[f64],
-    objective: usize,
+    objective: &super::problem_file::StudyObjective,
     f: f64,
     rows: &[crate::optimize::ActivityRow],
     paper: f64,
 ) {
-    let (name, unit) = (RESPONSES[objective].name, RESPONSES[objective].unit);
+    let name = objective.name.as_str();
+    let unit = objective.expr.response().map_or("-", |r| RESPONSES[r].unit);
     let _ = writeln!(
         out,
         "\nHow the refined 10 kg optimum depends on the model's parameters (envelope theorem, first order: d({name}*)/dp sums the parameter's effect on the objective and, through the shadow prices, on every active constraint; docs/study.md Eq. 5.2).\n"
     );
     match super::sensitivity::sensitivity(model, x) {
         Ok(s) => {
-            let d = super::sensitivity::optimum_sensitivity(&model.study, &s, objective, rows);
+            let d =
+                super::sensitivity::optimum_sensitivity(&model.study, &s, &objective.expr, rows);
             let _ = writeln!(
                 out,
                 "| parameter | value | d({name}*)/dp [{unit} per unit] | elasticity | value alone giving the paper's {paper:.2} {unit} (first order) |\n|---|---:|---:|---:|---:|"
@@ -535,13 +537,14 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                         .as_ref()
                         .and_then(|rs| rs.designs.iter().find(|d| d.x == *x))
                     {
-                        let k = model.study.objectives[super::run::refined_objective(problem)].0;
-                        let paper = if k == R::PropellantMass as usize {
+                        let o = &model.study.objectives[super::run::refined_objective(problem)];
+                        let paper = if o.expr.response() == Some(R::PropellantMass as usize) {
                             columns[0].1[3]
                         } else {
                             f64::NAN
                         };
-                        parameter_budget(&mut s, model, x, k, r[k], &d.constraints, paper);
+                        let f = o.expr.eval(x, r);
+                        parameter_budget(&mut s, model, x, o, f, &d.constraints, paper);
                     }
                 }
             }

@@ -460,11 +460,13 @@ pub fn designs_header(problem: &StudyProblem) -> Vec<String> {
 }
 
 /// Refined-design CSV columns: status, variables ([`variable_column`]), every response
-/// ([`RESPONSES`]), the three KKT residuals.
-pub fn refined_header(variables: &[&str]) -> Vec<String> {
+/// ([`RESPONSES`]), the study's expression quantities ([`super::Study::expressions`]), the
+/// three KKT residuals.
+pub fn refined_header(variables: &[&str], expressions: &[&str]) -> Vec<String> {
     let mut header: Vec<String> = vec!["status".into()];
     header.extend(variables.iter().map(|v| variable_column(v)));
     header.extend(RESPONSES.iter().map(|r| r.name.to_string()));
+    header.extend(expressions.iter().map(|e| e.to_string()));
     header.extend(["stationarity", "feasibility", "complementarity"].map(String::from));
     header
 }
@@ -997,15 +999,25 @@ pub fn refine_run(
         .iter()
         .map(|v| v.name.as_str())
         .collect();
-    let mut csv = refined_header(&names).join(",");
+    let expressions = problem.model().study.expressions();
+    let expression_names: Vec<&str> = expressions.iter().map(|e| e.0).collect();
+    let mut csv = refined_header(&names, &expression_names).join(",");
     csv.push('\n');
     for d in &set.designs {
         let mut c = vec![d.status.to_string()];
         c.extend(d.x.iter().map(|v| format!("{v}")));
         if d.all_responses.len() == RESPONSES.len() {
             c.extend(d.all_responses.iter().map(|v| format!("{v}")));
+            c.extend(
+                expressions
+                    .iter()
+                    .map(|(_, e)| format!("{}", e.eval(&d.x, &d.all_responses))),
+            );
         } else {
-            c.extend(std::iter::repeat_n(String::new(), RESPONSES.len()));
+            c.extend(std::iter::repeat_n(
+                String::new(),
+                RESPONSES.len() + expressions.len(),
+            ));
         }
         c.extend(
             d.kkt
@@ -1037,7 +1049,8 @@ mod tests {
             }
             let study = crate::study::Study::load(&p).unwrap();
             let names: Vec<&str> = study.variables.iter().map(|v| v.name).collect();
-            let header = refined_header(&names);
+            let expressions: Vec<&str> = study.expressions().iter().map(|e| e.0).collect();
+            let header = refined_header(&names, &expressions);
             let mut seen = std::collections::HashSet::new();
             for c in &header {
                 assert!(seen.insert(c), "{}: column `{c}` twice", p.display());

@@ -5,6 +5,7 @@
 //! `(x_j / r_i) dr_i/dx_j`.
 
 use super::design::{FrozenSteps, RESPONSES, StudyModel};
+use super::expr::Expr;
 use super::problem_file::Study;
 use crate::aero::AeroOptions;
 use crate::error::EvalError;
@@ -60,6 +61,8 @@ pub const PARAMETERS: &[Accessor] = &[
 /// Sensitivities of all responses ([`RESPONSES`] order) at one design.
 #[derive(Debug, Clone)]
 pub struct StudySensitivity {
+    /// The design.
+    pub x: Vec<f64>,
     /// Responses.
     pub responses: Vec<f64>,
     /// Parameter values.
@@ -110,6 +113,7 @@ pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, Ev
     let elasticity_variables = elasticities(&wrt_variables, &responses, x);
     let elasticity_parameters = elasticities(&wrt_parameters, &responses, &parameters);
     Ok(StudySensitivity {
+        x: x.to_vec(),
         responses,
         parameters,
         wrt_variables,
@@ -119,35 +123,92 @@ pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, Ev
     })
 }
 
-/// The response a constraint row of a refined design bounds: the study's constraint rows
+/// Sensitivities of the study's expression quantities ([`Study::expressions`]) at the design
+/// of `s`, by the chain rule through the responses (exact in the variables, as the responses'
+/// differences in the parameters): names, values, `dq/dx_j`, `dq/dp_k`, `(x_j / q) dq/dx_j`.
+pub fn expression_sensitivities(
+    study: &Study,
+    s: &StudySensitivity,
+) -> (Vec<String>, Vec<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let q = study.expressions();
+    let (n, np) = (s.x.len(), s.parameters.len());
+    let mut dx = DMatrix::zeros(q.len(), n);
+    let mut dp = DMatrix::zeros(q.len(), np);
+    let mut values = Vec::with_capacity(q.len());
+    for (i, (_, e)) in q.iter().enumerate() {
+        values.push(e.eval(&s.x, &s.responses));
+        let (gx, gr) = e.gradients(&s.x, &s.responses);
+        for j in 0..n {
+            dx[(i, j)] = gx[j]
+                + gr
+                    .iter()
+                    .enumerate()
+                    .map(|(k, w)| w * s.wrt_variables[(k, j)])
+                    .sum::<f64>();
+        }
+        for k in 0..np {
+            dp[(i, k)] = parameter_derivative(e, s, k);
+        }
+    }
+    let el = DMatrix::from_fn(q.len(), n, |i, j| {
+        let v = if values[i] != 0.0 { values[i] } else { 1.0 };
+        s.x[j] / v * dx[(i, j)]
+    });
+    (
+        q.iter().map(|(n, _)| n.to_string()).collect(),
+        values,
+        dx,
+        dp,
+        el,
+    )
+}
+
+/// The quantity a constraint row of a refined design bounds: the study's constraint rows
 /// (`study.constraints`) and the refinement's bounds on the other objectives
 /// ([`crate::optimize::epsilon_name`]); `None` for variable bounds, which no model parameter
 /// moves.
-fn bounded_response(study: &Study, row: &str) -> Option<usize> {
+fn bounded_quantity<'a>(study: &'a Study, row: &str) -> Option<&'a Expr> {
     study
         .constraints
         .iter()
         .find(|c| c.name == row)
-        .map(|c| c.response)
+        .map(|c| &c.expr)
         .or_else(|| {
             study
                 .objectives
                 .iter()
-                .map(|o| o.0)
-                .find(|&i| row == crate::optimize::epsilon_name(RESPONSES[i].name))
+                .find(|o| row == crate::optimize::epsilon_name(&o.name))
+                .map(|o| &o.expr)
         })
+}
+
+/// `dq/dp_k` of quantity `q` (a response or an expression of the design and the responses)
+/// at the design of `s`: the chain rule over the responses (the design does not move with a
+/// model parameter).
+fn parameter_derivative(q: &Expr, s: &StudySensitivity, k: usize) -> f64 {
+    match q.response() {
+        Some(i) => s.wrt_parameters[(i, k)],
+        None => q
+            .gradients(&s.x, &s.responses)
+            .1
+            .iter()
+            .enumerate()
+            .map(|(i, w)| w * s.wrt_parameters[(i, k)])
+            .sum(),
+    }
 }
 
 /// First-order change of a refined design's optimal objective per unit change of each model
 /// parameter of [`PARAMETERS`] (envelope theorem, docs/study.md section 5, Eq. 5.2):
 /// `df*/dp = df/dp - sum_i s_i dr_i/dp`. `s_i` is the shadow price (df*/db) of the constraint
-/// row on response `r_i`: a parameter that moves `r_i` by `dr_i/dp` acts as a bound change of
+/// row on quantity `r_i` (a response or an expression, whose `dr_i/dp` is the chain rule
+/// over the responses): a parameter that moves `r_i` by `dr_i/dp` acts as a bound change of
 /// `-dr_i/dp`. `s` holds the sensitivities at the design, `objective` is the minimised
-/// response and `rows` the design's activity report.
+/// quantity and `rows` the design's activity report.
 pub fn optimum_sensitivity(
     study: &Study,
     s: &StudySensitivity,
-    objective: usize,
+    objective: &Expr,
     rows: &[crate::optimize::ActivityRow],
 ) -> Vec<f64> {
     (0..PARAMETERS.len())
@@ -155,11 +216,11 @@ pub fn optimum_sensitivity(
             let bounds: f64 = rows
                 .iter()
                 .filter_map(|c| {
-                    bounded_response(study, &c.name)
-                        .map(|i| c.shadow_price * s.wrt_parameters[(i, k)])
+                    bounded_quantity(study, &c.name)
+                        .map(|q| c.shadow_price * parameter_derivative(q, s, k))
                 })
                 .sum();
-            s.wrt_parameters[(objective, k)] - bounds
+            parameter_derivative(objective, s, k) - bounds
         })
         .collect()
 }
