@@ -57,6 +57,20 @@ pub fn activity_report<P: Problem + ?Sized>(problem: &P, sol: &SqpResult) -> Vec
     }
     for (k, v) in spec.variables.iter().enumerate() {
         let x = sol.x[k];
+        if v.lower == v.upper {
+            // a fixed variable: no bound of the optimisation (the SQP solves without it)
+            rows.push(ActivityRow {
+                name: format!("fixed({})", v.name),
+                relation: "fixed".into(),
+                value: x,
+                bound: v.lower,
+                margin: 0.0,
+                active: false,
+                multiplier: 0.0,
+                shadow_price: 0.0,
+            });
+            continue;
+        }
         if v.lower.is_finite() {
             let m = sol.lower_bound_multipliers[k];
             rows.push(ActivityRow {

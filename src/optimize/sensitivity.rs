@@ -150,7 +150,11 @@ pub fn post_optimal<P: Problem + ?Sized>(
         })
         .collect();
     let free: Vec<usize> = (0..n)
-        .filter(|&k| !(sol.active_lower[k] || sol.active_upper[k]))
+        .filter(|&k| {
+            let v = &spec.variables[k];
+            // (a fixed variable does not move: no free direction)
+            !(sol.active_lower[k] || sol.active_upper[k] || v.lower == v.upper)
+        })
         .collect();
     // Hessian of the Lagrangian and its mixed derivative by central differences of exact gradients
     let step = |v: f64, s: f64| 1e-5 * v.abs().max(s);

@@ -382,6 +382,19 @@ impl Sqp {
         if x0.len() != nlp.n() || x0.iter().any(|v| !v.is_finite()) {
             return invalid(format!("x0 must have {} finite entries", nlp.n()));
         }
+        // fixed variables (lower = upper) leave the subproblems: solve over the free ones
+        // (docs/optimisation.md section 3), no zero-width box, no bound rows for them
+        if spec.variables.iter().any(|v| v.lower == v.upper) {
+            return match Free::new(problem, x0) {
+                Some(free) => {
+                    // (as a trait object: one instantiation, whatever the nesting)
+                    let reduced: &dyn Problem = &free;
+                    let r = self.solve(reduced, &free.take(x0));
+                    free.expand(r)
+                }
+                None => invalid("every variable is fixed: nothing to optimise".into()),
+            };
+        }
         let (lo, hi) = nlp.bounds();
         let z_given = nlp.scale(x0);
         let z_inside: Vec<f64> = (0..z_given.len())
@@ -1136,6 +1149,111 @@ fn bfgs(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) {
     let upd = &*b - (&bs * bs.transpose()) / sbs + (&r * r.transpose()) / sr;
     if upd.iter().all(|v| v.is_finite()) {
         *b = upd;
+    }
+}
+
+/// A problem with its fixed variables (lower = upper) taken out: the optimiser sees the free
+/// ones, the wrapped problem the whole vector with each fixed variable at its value.
+struct Free<'a, P: ?Sized> {
+    inner: &'a P,
+    spec: super::problem::Spec,
+    /// Indices of the free variables in the full vector.
+    free: Vec<usize>,
+    /// The full vector's fixed values (free entries overwritten per call).
+    template: Vec<f64>,
+}
+
+impl<'a, P: Problem + ?Sized> Free<'a, P> {
+    /// `None` when no variable is free.
+    fn new(inner: &'a P, x0: &[f64]) -> Option<Self> {
+        let full = inner.spec();
+        let free: Vec<usize> = (0..full.variables.len())
+            .filter(|&k| full.variables[k].lower != full.variables[k].upper)
+            .collect();
+        if free.is_empty() {
+            return None;
+        }
+        let mut spec = full.clone();
+        spec.variables = free.iter().map(|&k| full.variables[k].clone()).collect();
+        let template = full
+            .variables
+            .iter()
+            .zip(x0)
+            .map(|(v, x)| if v.lower == v.upper { v.lower } else { *x })
+            .collect();
+        Some(Free {
+            inner,
+            spec,
+            free,
+            template,
+        })
+    }
+    fn take(&self, x: &[f64]) -> Vec<f64> {
+        self.free.iter().map(|&k| x[k]).collect()
+    }
+    fn full(&self, z: &[f64]) -> Vec<f64> {
+        let mut x = self.template.clone();
+        for (&k, v) in self.free.iter().zip(z) {
+            x[k] = *v;
+        }
+        x
+    }
+    /// The result of the free problem on the full vector: fixed variables at their values,
+    /// with no bound multiplier and no active bound.
+    fn expand(&self, mut r: SqpResult) -> SqpResult {
+        let n = self.template.len();
+        let spread = |v: &[f64]| {
+            let mut out = vec![0.0; n];
+            for (&k, x) in self.free.iter().zip(v) {
+                out[k] = *x;
+            }
+            out
+        };
+        let flags = |v: &[bool]| {
+            let mut out = vec![false; n];
+            for (&k, x) in self.free.iter().zip(v) {
+                out[k] = *x;
+            }
+            out
+        };
+        if r.x.len() == self.free.len() {
+            r.x = self.full(&r.x);
+        }
+        r.lower_bound_multipliers = spread(&r.lower_bound_multipliers);
+        r.upper_bound_multipliers = spread(&r.upper_bound_multipliers);
+        r.active_lower = flags(&r.active_lower);
+        r.active_upper = flags(&r.active_upper);
+        r
+    }
+}
+
+impl<P: Problem + ?Sized> Problem for Free<'_, P> {
+    fn spec(&self) -> &super::problem::Spec {
+        &self.spec
+    }
+    fn evaluate(&self, x: &[f64], p: &[f64]) -> Result<Vec<f64>, crate::error::EvalError> {
+        self.inner.evaluate(&self.full(x), p)
+    }
+    fn jacobian(
+        &self,
+        x: &[f64],
+        p: &[f64],
+    ) -> Result<(Vec<f64>, DMatrix<f64>), crate::error::EvalError> {
+        let (r, j) = self.inner.jacobian(&self.full(x), p)?;
+        Ok((r, j.select_columns(&self.free)))
+    }
+    fn parameter_jacobian(
+        &self,
+        x: &[f64],
+        p: &[f64],
+    ) -> Result<DMatrix<f64>, crate::error::EvalError> {
+        self.inner.parameter_jacobian(&self.full(x), p)
+    }
+    fn anchor(&self, x: &[f64]) -> Result<(), crate::error::EvalError> {
+        self.inner.anchor(&self.full(x))
+    }
+    fn fine_anchors(&self, on: bool) {
+        self.inner.fine_anchors(on)
     }
 }
 
