@@ -22,6 +22,7 @@ mod run_folder;
 mod shape;
 mod solid_motor_file;
 mod study;
+mod study_expr;
 mod thermo;
 mod validation;
 mod vehicle_shape;

@@ -343,7 +343,7 @@ fn key_of(section: &str, key: &str) -> String {
 
 /// Default spec name of an expression: its text without whitespace, `,` written `;` (a CSV
 /// column).
-fn expression_name(text: &str) -> String {
+pub fn expression_name(text: &str) -> String {
     text.chars()
         .filter(|c| !c.is_whitespace())
         .map(|c| if c == ',' { ';' } else { c })

@@ -567,6 +567,34 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let expressions = model.study.expressions();
+    if !expressions.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nExpressions (docs/study.md section 1.1): {}.",
+            expressions
+                .iter()
+                .map(|(n, e)| if *n == super::problem_file::expression_name(&e.text) {
+                    format!("`{}`", e.text)
+                } else {
+                    format!("{n} = `{}`", e.text)
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let fixed = model.study.fixed_variables();
+    if !fixed.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nFixed variables (not optimised): {}.",
+            fixed
+                .iter()
+                .map(|(n, v)| format!("{n} = {v} (fixed)"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     line_plot(
         &run.join("pareto.svg"),
         &format!("{}: Pareto front", manifest.study),

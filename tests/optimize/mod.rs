@@ -781,3 +781,73 @@ fn sqp_cycling_at_derivative_noise_ends_on_a_certified_iterate() {
         "{certified_somewhere} of 12 starts"
     );
 }
+
+/// `max a b c` on the disc `a^2 + b^2 <= 1` with `c` fixed at 0.3 (lower = upper): the SQP
+/// solves over `a` and `b` (optimum `a = b = 1/sqrt 2`, `f = 0.15`), leaves `c` exactly at its
+/// value and reports it as fixed, with no bound row; NSGA-II keeps it there too.
+#[test]
+fn a_fixed_variable_stays_put_without_bound_rows_or_nan() {
+    struct Fixed3 {
+        objectives: usize,
+    }
+    impl Model for Fixed3 {
+        fn spec(&self) -> Spec {
+            let s = Spec::new()
+                .variable("a", 0.0, 1.0)
+                .variable("b", 0.0, 1.0)
+                .variable("c", 0.3, 0.3)
+                .objective("abc", karman::optimize::Sense::Maximise, 1.0);
+            let s = if self.objectives == 2 {
+                s.minimise("a_plus_c")
+            } else {
+                s
+            };
+            s.constraint("disc", karman::optimize::Bound::Upper(1.0), 1.0)
+        }
+        fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
+            let mut r = vec![x[0] * x[1] * x[2]];
+            if self.objectives == 2 {
+                r.push(x[0] + x[2]);
+            }
+            r.push(x[0] * x[0] + x[1] * x[1]);
+            Ok(r)
+        }
+    }
+    let p = ModelProblem::new(Fixed3 { objectives: 1 }).unwrap();
+    let r = Sqp::new(SqpOptions::default()).solve(&p, &[0.2, 0.9, 0.3]);
+    assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
+    assert_eq!(r.x[2], 0.3);
+    assert!((r.objective - 0.15).abs() < 1e-9, "{}", r.objective);
+    assert!((r.x[0] - 0.5f64.sqrt()).abs() < 1e-7, "{:?}", r.x);
+    assert!(!r.active_lower[2] && !r.active_upper[2]);
+    assert_eq!(
+        (r.lower_bound_multipliers[2], r.upper_bound_multipliers[2]),
+        (0.0, 0.0)
+    );
+    assert!(r.multipliers.iter().all(|m| m.is_finite()));
+    let rows = activity_report(&p, &r);
+    assert!(rows.iter().all(|c| c.name != "bound(c)"), "{rows:?}");
+    let fixed: Vec<_> = rows.iter().filter(|c| c.name == "fixed(c)").collect();
+    assert!(
+        fixed.len() == 1 && fixed[0].relation == "fixed" && !fixed[0].active,
+        "{rows:?}"
+    );
+    // (the disc's multiplier: d(abc*)/d(bound) = c / 2 at the optimum)
+    assert!((rows[0].shadow_price - 0.15).abs() < 1e-6, "{:?}", rows[0]);
+    // NSGA-II: every member at c = 0.3, no NaN from the zero-width range
+    let two = ModelProblem::new(Fixed3 { objectives: 2 }).unwrap();
+    let g = Nsga2::new(Nsga2Options {
+        population: 12,
+        generations: 8,
+        ..Default::default()
+    })
+    .run(&two)
+    .unwrap();
+    assert!(
+        g.population
+            .iter()
+            .all(|i| i.x[2] == 0.3 && i.x.iter().all(|v| v.is_finite())),
+        "{:?}",
+        g.population.iter().map(|i| &i.x).collect::<Vec<_>>()
+    );
+}
