@@ -67,7 +67,8 @@ fn expression_and_fixed_variable_errors_name_file_line_key_and_column() {
     // a name that is both a variable and a response must be qualified
     let e = error_of(&with_constraint("\"burn_time * 2\" = { upper = 100.0 }"));
     assert!(
-        e.contains("column 1") && e.contains("write `variables.burn_time` or `responses.burn_time`"),
+        e.contains("column 1")
+            && e.contains("write `variables.burn_time` or `responses.burn_time`"),
         "{e}"
     );
     // fixed and bounds together; a fixed value outside the variable's domain
@@ -77,8 +78,10 @@ fn expression_and_fixed_variable_errors_name_file_line_key_and_column() {
     );
     let e = error_of(&bad);
     assert!(
-        e.contains(&format!(":{}: `variables.thrust`", line_of(&bad, "thrust = ")))
-            && e.contains("not both"),
+        e.contains(&format!(
+            ":{}: `variables.thrust`",
+            line_of(&bad, "thrust = ")
+        )) && e.contains("not both"),
         "{e}"
     );
     let bad = good.replace(
@@ -97,13 +100,19 @@ fn expression_and_fixed_variable_errors_name_file_line_key_and_column() {
         "burn_time = { lower = 10.0, upper = 50.0 }",
         "burn_time = { upper = 50.0 }",
     ));
-    assert!(e.contains("variables.burn_time") && e.contains("give `lower` and `upper`"), "{e}");
+    assert!(
+        e.contains("variables.burn_time") && e.contains("give `lower` and `upper`"),
+        "{e}"
+    );
     // lower > upper stays an error; lower = upper is a fixed variable
     let e = error_of(&good.replace(
         "thrust = { lower = 10.0e3, upper = 50.0e3 }",
         "thrust = { lower = 20.0e3, upper = 19.0e3 }",
     ));
-    assert!(e.contains("variables.thrust") && e.contains("inverted"), "{e}");
+    assert!(
+        e.contains("variables.thrust") && e.contains("inverted"),
+        "{e}"
+    );
     // (the GA design leaves it out: it takes the fixed value)
     let s = parse(
         &good
@@ -123,7 +132,8 @@ fn expression_and_fixed_variable_errors_name_file_line_key_and_column() {
         "fin_tail_offset = { fixed = 0.1 }",
     ));
     assert!(
-        e.contains("designs.ga_19kg.fin_tail_offset") && e.contains("outside the bounds [0.1, 0.1]"),
+        e.contains("designs.ga_19kg.fin_tail_offset")
+            && e.contains("outside the bounds [0.1, 0.1]"),
         "{e}"
     );
     // names are CSV columns: no response's, no repeat, no commas
@@ -165,7 +175,11 @@ fn slender_example_holds_a_fixed_variable_and_an_expression_constraint() {
     let k = s.variable_index("fin_tail_offset").unwrap();
     assert!(s.variables[k].is_fixed() && s.variables[k].lower == 0.15);
     assert_eq!((s.variables[k].scale, s.variables.len()), (0.15, 19));
-    let c = s.constraints.iter().find(|c| c.name == "slenderness").unwrap();
+    let c = s
+        .constraints
+        .iter()
+        .find(|c| c.name == "slenderness")
+        .unwrap();
     assert_eq!(c.bound, Bound::Upper(25.0));
     assert_eq!(c.expr.text, "length / body_diameter");
     // constraints on responses first, in the order they had
@@ -178,10 +192,18 @@ fn slender_example_holds_a_fixed_variable_and_an_expression_constraint() {
     let e = p.model().evaluate::<f64>(x).unwrap();
     let want = e.get(R::Length) / x[6];
     let r = p.evaluate(x, &[]).unwrap();
-    let i = p.spec().response_names().iter().position(|n| *n == "slenderness").unwrap();
+    let i = p
+        .spec()
+        .response_names()
+        .iter()
+        .position(|n| *n == "slenderness")
+        .unwrap();
     assert_eq!(r[i], want);
     eprintln!("table4_10kg: L/D = {want:.3}");
-    assert!(want > 25.0, "the paper's design is more slender than the limit");
+    assert!(
+        want > 25.0,
+        "the paper's design is more slender than the limit"
+    );
 }
 
 #[test]
@@ -287,12 +309,16 @@ fn small_ga_keeps_the_fixed_variable_and_writes_the_expression_column() {
 #[test]
 fn refinement_meets_an_expression_limit_with_a_fixed_variable() {
     let ga = "0.1631558162446294";
-    let text = with_constraint("\"length / body_diameter\" = { upper = 28.0, name = \"slenderness\" }")
-        .replace(
-            "fin_tail_offset = { lower = 0.0, upper = 0.3 }",
-            &format!("fin_tail_offset = {{ fixed = {ga} }}"),
-        )
-        .replace("fin_tail_offset = 0.15\n", &format!("fin_tail_offset = {ga}\n"));
+    let text =
+        with_constraint("\"length / body_diameter\" = { upper = 28.0, name = \"slenderness\" }")
+            .replace(
+                "fin_tail_offset = { lower = 0.0, upper = 0.3 }",
+                &format!("fin_tail_offset = {{ fixed = {ga} }}"),
+            )
+            .replace(
+                "fin_tail_offset = 0.15\n",
+                &format!("fin_tail_offset = {ga}\n"),
+            );
     let p = problem_of(&text);
     let mut x = p.model().study.design("ga_19kg").unwrap().to_vec();
     x[0] = 10.0;
@@ -313,18 +339,27 @@ fn refinement_meets_an_expression_limit_with_a_fixed_variable() {
         d.all_responses[R::PropellantMass as usize]
     );
     assert_eq!(d.status, RefineStatus::Refined, "{}", d.reason);
-    assert!(d.kkt.is_some_and(|k| k.iter().all(|v| v.is_finite() && *v <= 1e-6)));
+    assert!(
+        d.kkt
+            .is_some_and(|k| k.iter().all(|v| v.is_finite() && *v <= 1e-6))
+    );
     assert_eq!(d.x[18], ga.parse::<f64>().unwrap());
     assert!(slender(&d.all_responses, &d.x) <= 28.0 * (1.0 + 1e-6));
     let rows = &d.constraints;
-    assert!(rows.iter().all(|c| c.name != "bound(fin_tail_offset)"), "{rows:?}");
+    assert!(
+        rows.iter().all(|c| c.name != "bound(fin_tail_offset)"),
+        "{rows:?}"
+    );
     assert!(
         rows.iter()
             .any(|c| c.name == "fixed(fin_tail_offset)" && c.relation == "fixed" && !c.active),
         "{rows:?}"
     );
     let c = rows.iter().find(|c| c.name == "slenderness").unwrap();
-    assert!(c.multiplier.is_finite() && c.shadow_price.is_finite(), "{c:?}");
+    assert!(
+        c.multiplier.is_finite() && c.shadow_price.is_finite(),
+        "{c:?}"
+    );
     // the refined CSV's expression column is the refined design's L/D
     let names: Vec<&str> = p.spec().variables.iter().map(|v| v.name.as_str()).collect();
     let header = karman::study::run::refined_header(&names, &["slenderness"]);

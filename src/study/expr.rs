@@ -475,8 +475,14 @@ mod tests {
     fn bare_response_is_recognised() {
         let e = Expr::parse("dry_mass", names()).unwrap();
         assert_eq!(e.response(), Some(2));
-        assert_eq!(Expr::parse("(dry_mass)", names()).unwrap().response(), Some(2));
-        assert_eq!(Expr::parse("dry_mass * 1", names()).unwrap().response(), None);
+        assert_eq!(
+            Expr::parse("(dry_mass)", names()).unwrap().response(),
+            Some(2)
+        );
+        assert_eq!(
+            Expr::parse("dry_mass * 1", names()).unwrap().response(),
+            None
+        );
     }
 
     #[test]
@@ -494,7 +500,11 @@ mod tests {
         assert_eq!(e.column, 19);
         assert!(e.message.contains("expected `)`, found the end"), "{e}");
         let e = err("length dry_mass");
-        assert_eq!((e.column, e.message.contains("`dry_mass`")), (8, true), "{e}");
+        assert_eq!(
+            (e.column, e.message.contains("`dry_mass`")),
+            (8, true),
+            "{e}"
+        );
         let e = err("length $ 2");
         assert_eq!(e.column, 8);
         let e = err("log(length)");
@@ -542,7 +552,10 @@ mod tests {
             );
         }
         let (_, g) = e.gradients(&x, &r);
-        assert!((g[2] - 1.2_f64.powf(1.2)).abs() < 1e-12 && g[3] == 0.0, "{g:?}");
+        assert!(
+            (g[2] - 1.2_f64.powf(1.2)).abs() < 1e-12 && g[3] == 0.0,
+            "{g:?}"
+        );
     }
 
     #[test]

@@ -438,9 +438,11 @@ impl Study {
                 ));
             }
             // (a variable fixed at 0 has no magnitude of its own: unit scale)
-            let scale = s
-                .scale
-                .unwrap_or_else(|| Some(lower.abs().max(upper.abs())).filter(|m| *m > 0.0).unwrap_or(1.0));
+            let scale = s.scale.unwrap_or_else(|| {
+                Some(lower.abs().max(upper.abs()))
+                    .filter(|m| *m > 0.0)
+                    .unwrap_or(1.0)
+            });
             if !(scale > 0.0 && scale.is_finite()) {
                 return Err(at(
                     pos,
@@ -464,18 +466,19 @@ impl Study {
         };
         let variable_scales: Vec<f64> = variables.iter().map(|v| v.scale).collect();
         let response_scales: Vec<f64> = RESPONSES.iter().map(|r| r.scale).collect();
-        let parse_key = |section: &str, k: &str, pos: usize| -> Result<(Expr, String, f64), Error> {
-            let e = Expr::parse(k, names)
-                .map_err(|e| at(pos, key_of(section, k), e.to_string()))?;
-            Ok(match e.response() {
-                Some(r) => (e, RESPONSES[r].name.to_string(), RESPONSES[r].scale),
-                None => {
-                    let m = e.magnitude(&variable_scales, &response_scales);
-                    let scale = if m.is_finite() && m > 0.0 { m } else { 1.0 };
-                    (e, expression_name(k), scale)
-                }
-            })
-        };
+        let parse_key =
+            |section: &str, k: &str, pos: usize| -> Result<(Expr, String, f64), Error> {
+                let e = Expr::parse(k, names)
+                    .map_err(|e| at(pos, key_of(section, k), e.to_string()))?;
+                Ok(match e.response() {
+                    Some(r) => (e, RESPONSES[r].name.to_string(), RESPONSES[r].scale),
+                    None => {
+                        let m = e.magnitude(&variable_scales, &response_scales);
+                        let scale = if m.is_finite() && m > 0.0 { m } else { 1.0 };
+                        (e, expression_name(k), scale)
+                    }
+                })
+            };
         let mut objectives = Vec::new();
         for (k, v) in &f.objectives {
             let key = key_of("objectives", k);
@@ -520,14 +523,18 @@ impl Study {
                     return Err(at(
                         pos,
                         key,
-                        format!("`name = \"{n}\"`: a response constraint keeps the response's name"),
+                        format!(
+                            "`name = \"{n}\"`: a response constraint keeps the response's name"
+                        ),
                     ));
                 }
                 Some(n) if n.is_empty() || n.contains(|c: char| c == ',' || c.is_whitespace()) => {
                     return Err(at(
                         pos,
                         key,
-                        format!("`name = \"{n}\"`: give a non-empty name without spaces or commas (a CSV column)"),
+                        format!(
+                            "`name = \"{n}\"`: give a non-empty name without spaces or commas (a CSV column)"
+                        ),
                     ));
                 }
                 Some(n) => n.clone(),
@@ -825,7 +832,11 @@ impl Study {
             .objectives
             .iter()
             .map(|o| (o.name.as_str(), &o.expr))
-            .chain(self.constraints.iter().map(|c| (c.quantity.as_str(), &c.expr)));
+            .chain(
+                self.constraints
+                    .iter()
+                    .map(|c| (c.quantity.as_str(), &c.expr)),
+            );
         for (n, e) in all {
             if e.response().is_none() && !out.iter().any(|(m, _)| *m == n) {
                 out.push((n, e));

@@ -574,11 +574,13 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             "\nExpressions (docs/study.md section 1.1): {}.",
             expressions
                 .iter()
-                .map(|(n, e)| if *n == super::problem_file::expression_name(&e.text) {
-                    format!("`{}`", e.text)
-                } else {
-                    format!("{n} = `{}`", e.text)
-                })
+                .map(
+                    |(n, e)| if *n == super::problem_file::expression_name(&e.text) {
+                        format!("`{}`", e.text)
+                    } else {
+                        format!("{n} = `{}`", e.text)
+                    }
+                )
                 .collect::<Vec<_>>()
                 .join(", ")
         );

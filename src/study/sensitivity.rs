@@ -129,7 +129,13 @@ pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, Ev
 pub fn expression_sensitivities(
     study: &Study,
     s: &StudySensitivity,
-) -> (Vec<String>, Vec<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+) -> (
+    Vec<String>,
+    Vec<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+) {
     let q = study.expressions();
     let (n, np) = (s.x.len(), s.parameters.len());
     let mut dx = DMatrix::zeros(q.len(), n);
@@ -140,8 +146,7 @@ pub fn expression_sensitivities(
         let (gx, gr) = e.gradients(&s.x, &s.responses);
         for j in 0..n {
             dx[(i, j)] = gx[j]
-                + gr
-                    .iter()
+                + gr.iter()
                     .enumerate()
                     .map(|(k, w)| w * s.wrt_variables[(k, j)])
                     .sum::<f64>();
