@@ -634,8 +634,13 @@ pub fn sensitivity(a: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     let x = parse_design(&model.study, &a.design)?;
     let mut s = sensitivity(&model, &x).map_err(crate::Error::from)?;
     // the study's expressions join the responses' rows (chain rule through the responses)
-    let (names, _, dx, dp, el) =
-        crate::study::sensitivity::expression_sensitivities(&model.study, &s);
+    let q = crate::study::sensitivity::expression_sensitivities(&model.study, &s);
+    let (names, dx, dp, el) = (
+        q.names,
+        q.wrt_variables,
+        q.wrt_parameters,
+        q.elasticity_variables,
+    );
     let stack = |a: &nalgebra::DMatrix<f64>, b: nalgebra::DMatrix<f64>| {
         let mut m = a.clone().resize_vertically(a.nrows() + b.nrows(), 0.0);
         m.rows_mut(a.nrows(), b.nrows()).copy_from(&b);

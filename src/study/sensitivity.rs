@@ -123,19 +123,25 @@ pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, Ev
     })
 }
 
-/// Sensitivities of the study's expression quantities ([`Study::expressions`]) at the design
-/// of `s`, by the chain rule through the responses (exact in the variables, as the responses'
-/// differences in the parameters): names, values, `dq/dx_j`, `dq/dp_k`, `(x_j / q) dq/dx_j`.
-pub fn expression_sensitivities(
-    study: &Study,
-    s: &StudySensitivity,
-) -> (
-    Vec<String>,
-    Vec<f64>,
-    DMatrix<f64>,
-    DMatrix<f64>,
-    DMatrix<f64>,
-) {
+/// Sensitivities of the study's expression quantities ([`Study::expressions`]).
+#[derive(Debug, Clone)]
+pub struct ExpressionSensitivity {
+    /// Names (CSV rows).
+    pub names: Vec<String>,
+    /// Values.
+    pub values: Vec<f64>,
+    /// `dq_i/dx_j`.
+    pub wrt_variables: DMatrix<f64>,
+    /// `dq_i/dp_k`.
+    pub wrt_parameters: DMatrix<f64>,
+    /// `(x_j / q_i) dq_i/dx_j`.
+    pub elasticity_variables: DMatrix<f64>,
+}
+
+/// Sensitivities of the study's expression quantities at the design of `s`, by the chain rule
+/// through the responses (exact in the variables, as the responses' differences in the
+/// parameters).
+pub fn expression_sensitivities(study: &Study, s: &StudySensitivity) -> ExpressionSensitivity {
     let q = study.expressions();
     let (n, np) = (s.x.len(), s.parameters.len());
     let mut dx = DMatrix::zeros(q.len(), n);
@@ -159,13 +165,13 @@ pub fn expression_sensitivities(
         let v = if values[i] != 0.0 { values[i] } else { 1.0 };
         s.x[j] / v * dx[(i, j)]
     });
-    (
-        q.iter().map(|(n, _)| n.to_string()).collect(),
+    ExpressionSensitivity {
+        names: q.iter().map(|(n, _)| n.to_string()).collect(),
         values,
-        dx,
-        dp,
-        el,
-    )
+        wrt_variables: dx,
+        wrt_parameters: dp,
+        elasticity_variables: el,
+    }
 }
 
 /// The quantity a constraint row of a refined design bounds: the study's constraint rows
