@@ -33,7 +33,10 @@ pub mod refine;
 pub mod sensitivity;
 pub mod sqp;
 
-pub use activity::{ActivityRow, activity_report, format_activity};
+pub use activity::{
+    ActivityRow, BoundRef, Decisions, Lever, Margin, Moved, Quantity, Resolve, activity_report,
+    decisions, format_activity, resolve, round_step,
+};
 pub use hypervolume::{hypervolume, non_dominated};
 pub use nsga2::{Individual, Nsga2, Nsga2Options, Nsga2Result, Nsga2Status, Progress};
 pub use problem::{

@@ -49,6 +49,30 @@ pub const VARIABLES: &[&str] = &[
     "fin_tail_offset",
 ];
 
+/// Units of the design variables, in [`VARIABLES`] order: (unit of the file and the design
+/// vector, unit a person reads it in, value in the first of one of the second).
+pub const VARIABLE_UNITS: &[(&str, &str, f64)] = &[
+    ("kg", "kg", 1.0),   // payload_mass
+    ("N", "kN", 1e3),    // thrust
+    ("s", "s", 1.0),     // burn_time
+    ("Pa", "MPa", 1e6),  // chamber_pressure
+    ("Pa", "MPa", 1e6),  // tank_pressure
+    ("-", "-", 1.0),     // mixture_ratio
+    ("m", "m", 1.0),     // body_diameter
+    ("-", "-", 1.0),     // nose_fineness
+    ("-", "-", 1.0),     // nose_power
+    ("-", "-", 1.0),     // boat_tail_convergence_ratio
+    ("deg", "deg", 1.0), // boat_tail_convergence_angle_deg
+    ("deg", "deg", 1.0), // fin_sweep_angle_deg
+    ("m", "m", 1.0),     // fin_root_chord
+    ("-", "-", 1.0),     // fin_taper_ratio
+    ("-", "-", 1.0),     // fin_aspect_ratio
+    ("m", "mm", 1e-3),   // fin_thickness
+    ("-", "-", 1.0),     // leading_edge_ratio
+    ("-", "-", 1.0),     // trailing_edge_ratio
+    ("m", "m", 1.0),     // fin_tail_offset
+];
+
 /// A named response of one evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResponseInfo {
@@ -58,50 +82,54 @@ pub struct ResponseInfo {
     pub unit: &'static str,
     /// Typical magnitude (default objective / constraint scale).
     pub scale: f64,
+    /// Unit a person reads it in (reports; `unit` when the same).
+    pub display_unit: &'static str,
+    /// Value in `unit` of one `display_unit`.
+    pub display_factor: f64,
     /// What it is.
     pub description: &'static str,
 }
 
 macro_rules! responses {
-    ($($id:ident = $name:literal, $unit:literal, $scale:expr, $desc:literal;)*) => {
+    ($($id:ident = $name:literal, $unit:literal, $scale:expr, ($dunit:literal, $dfactor:expr), $desc:literal;)*) => {
         /// Indices into [`RESPONSES`].
         #[allow(non_camel_case_types, missing_docs, clippy::upper_case_acronyms)]
         #[derive(Debug, Clone, Copy, PartialEq, Eq)]
         #[repr(usize)]
         pub enum R { $($id,)* }
         /// Every response one evaluation returns, in [`Evaluation::responses`] order.
-        pub const RESPONSES: &[ResponseInfo] = &[$(ResponseInfo { name: $name, unit: $unit, scale: $scale, description: $desc },)*];
+        pub const RESPONSES: &[ResponseInfo] = &[$(ResponseInfo { name: $name, unit: $unit, scale: $scale, display_unit: $dunit, display_factor: $dfactor, description: $desc },)*];
     };
 }
 
 responses! {
-    Payload = "payload", "kg", 25.0, "payload mass (Eq. 7; the design variable payload_mass)";
-    PropellantMass = "propellant_mass", "kg", 250.0, "loaded N2O + fuel (Eq. 8)";
-    LiftoffMass = "liftoff_mass", "kg", 400.0, "gross lift-off mass (dry + propellant)";
-    DryMass = "dry_mass", "kg", 150.0, "vehicle without propellant, with payload";
-    Length = "length", "m", 10.0, "overall length";
-    Apogee = "apogee", "m", 1.0e5, "apogee above sea level (Eq. 9)";
-    StaticMarginMin = "static_margin_min", "cal", 1.0, "smallest static margin over the stability window (Eq. 10; flight.md Eq. 7b)";
-    StaticMarginMax = "static_margin_max", "cal", 1.0, "largest static margin over the ascent (Eq. 11)";
-    StaticMarginMinSubsonic = "static_margin_min_subsonic", "cal", 1.0, "smallest static margin while subsonic in the stability window (flight.md Eq. 7c; the window's smallest if never subsonic)";
-    StaticMarginMinSupersonic = "static_margin_min_supersonic", "cal", 1.0, "smallest static margin while supersonic in the stability window (flight.md Eq. 7c; the window's smallest if never supersonic)";
-    FlutterSafetyFactor = "flutter_safety_factor", "-", 1.0, "smallest fin flutter speed / airspeed over the ascent (Eq. 12)";
-    RailExitSpeed = "rail_exit_speed", "m/s", 30.0, "speed leaving the rail (Eq. 13)";
-    NozzleClipping = "nozzle_clipping", "m", 0.01, "nozzle exit minus base diameter (Eq. 14)";
-    FinOverhang = "fin_overhang", "m", 0.1, "fin tip trailing edge behind body end + 2 d (Eq. 15)";
-    FinRootOverhang = "fin_root_overhang", "m", 0.1, "fin root trailing edge behind the body tube";
-    FinWedges = "fin_wedges", "m", 0.01, "LE + TE wedges minus the tip chord";
-    ChamberFits = "chamber_fits", "m", 0.01, "chamber outer radius minus body inner radius";
-    PeakThrust = "peak_thrust", "N", 2.0e4, "peak thrust at the design ambient pressure";
-    BurnTime = "burn_time", "s", 30.0, "end of the burn";
-    TotalImpulse = "total_impulse", "N s", 5.0e5, "total impulse at the design ambient pressure";
-    OxidiserMass = "oxidiser_mass", "kg", 200.0, "loaded N2O";
-    FuelMass = "fuel_mass", "kg", 40.0, "cast fuel";
-    ThrustToWeight = "thrust_to_weight", "-", 5.0, "peak thrust / lift-off weight";
-    MaxMach = "max_mach", "-", 3.0, "largest Mach number";
-    MaxDynamicPressure = "max_dynamic_pressure", "Pa", 1.0e5, "largest dynamic pressure";
-    BurnoutAltitude = "burnout_altitude", "m", 3.0e4, "altitude at burnout above the site";
-    TankSupercharge = "tank_supercharge", "Pa", 1.0e6, "design tank pressure minus the N2O vapour pressure at the fill temperature (the N2 share; >= 0 or the tank cannot be filled)";
+    Payload = "payload", "kg", 25.0, ("kg", 1.0), "payload mass (Eq. 7; the design variable payload_mass)";
+    PropellantMass = "propellant_mass", "kg", 250.0, ("kg", 1.0), "loaded N2O + fuel (Eq. 8)";
+    LiftoffMass = "liftoff_mass", "kg", 400.0, ("kg", 1.0), "gross lift-off mass (dry + propellant)";
+    DryMass = "dry_mass", "kg", 150.0, ("kg", 1.0), "vehicle without propellant, with payload";
+    Length = "length", "m", 10.0, ("m", 1.0), "overall length";
+    Apogee = "apogee", "m", 1.0e5, ("km", 1e3), "apogee above sea level (Eq. 9)";
+    StaticMarginMin = "static_margin_min", "cal", 1.0, ("cal", 1.0), "smallest static margin over the stability window (Eq. 10; flight.md Eq. 7b)";
+    StaticMarginMax = "static_margin_max", "cal", 1.0, ("cal", 1.0), "largest static margin over the ascent (Eq. 11)";
+    StaticMarginMinSubsonic = "static_margin_min_subsonic", "cal", 1.0, ("cal", 1.0), "smallest static margin while subsonic in the stability window (flight.md Eq. 7c; the window's smallest if never subsonic)";
+    StaticMarginMinSupersonic = "static_margin_min_supersonic", "cal", 1.0, ("cal", 1.0), "smallest static margin while supersonic in the stability window (flight.md Eq. 7c; the window's smallest if never supersonic)";
+    FlutterSafetyFactor = "flutter_safety_factor", "-", 1.0, ("-", 1.0), "smallest fin flutter speed / airspeed over the ascent (Eq. 12)";
+    RailExitSpeed = "rail_exit_speed", "m/s", 30.0, ("m/s", 1.0), "speed leaving the rail (Eq. 13)";
+    NozzleClipping = "nozzle_clipping", "m", 0.01, ("mm", 1e-3), "nozzle exit minus base diameter (Eq. 14)";
+    FinOverhang = "fin_overhang", "m", 0.1, ("m", 1.0), "fin tip trailing edge behind body end + 2 d (Eq. 15)";
+    FinRootOverhang = "fin_root_overhang", "m", 0.1, ("m", 1.0), "fin root trailing edge behind the body tube";
+    FinWedges = "fin_wedges", "m", 0.01, ("mm", 1e-3), "LE + TE wedges minus the tip chord";
+    ChamberFits = "chamber_fits", "m", 0.01, ("mm", 1e-3), "chamber outer radius minus body inner radius";
+    PeakThrust = "peak_thrust", "N", 2.0e4, ("kN", 1e3), "peak thrust at the design ambient pressure";
+    BurnTime = "burn_time", "s", 30.0, ("s", 1.0), "end of the burn";
+    TotalImpulse = "total_impulse", "N s", 5.0e5, ("kN s", 1e3), "total impulse at the design ambient pressure";
+    OxidiserMass = "oxidiser_mass", "kg", 200.0, ("kg", 1.0), "loaded N2O";
+    FuelMass = "fuel_mass", "kg", 40.0, ("kg", 1.0), "cast fuel";
+    ThrustToWeight = "thrust_to_weight", "-", 5.0, ("-", 1.0), "peak thrust / lift-off weight";
+    MaxMach = "max_mach", "-", 3.0, ("-", 1.0), "largest Mach number";
+    MaxDynamicPressure = "max_dynamic_pressure", "Pa", 1.0e5, ("kPa", 1e3), "largest dynamic pressure";
+    BurnoutAltitude = "burnout_altitude", "m", 3.0e4, ("km", 1e3), "altitude at burnout above the site";
+    TankSupercharge = "tank_supercharge", "Pa", 1.0e6, ("MPa", 1e6), "design tank pressure minus the N2O vapour pressure at the fill temperature (the N2 share; >= 0 or the tank cannot be filled)";
 }
 
 /// The design vector, typed (physics never indexes it).
@@ -344,6 +372,24 @@ impl StudyModel {
             x,
             engine_steps,
             flight_steps,
+        )
+    }
+
+    /// [`Self::evaluate`] with adaptive steps and the flight's trajectory recorded (where in
+    /// the flight a path constraint binds): recording adds samples, it changes no step, value
+    /// or derivative.
+    pub fn evaluate_recorded(&self, x: &[f64]) -> Result<Evaluation<f64>, EvalError> {
+        let flight = FlightOptions {
+            record: true,
+            ..self.study.flight
+        };
+        self.evaluate_flying(
+            &self.study.engine.params,
+            &self.study.aero,
+            &flight,
+            x,
+            &mut StepSchedule::Adaptive,
+            &mut StepSchedule::Adaptive,
         )
     }
 

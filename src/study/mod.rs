@@ -2,6 +2,7 @@
 //! evaluation (engine sizing + transient, airframe, flight) as an optimisation model, and the
 //! run folder of a study (NSGA-II front, refined KKT-certified designs, reports).
 
+pub mod activity;
 pub mod design;
 pub mod problem_file;
 

@@ -388,31 +388,19 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             "### Refined designs at payload steps of 5 kg",
             &selected(model, &xs),
         );
-        for (i, d) in rs
-            .designs
-            .iter()
-            .enumerate()
-            .filter(|(_, d)| d.status != RefineStatus::KeptSeed)
-        {
-            let _ = writeln!(s, "\n#### Constraint activity of refined design {i}\n");
+        // what binds and what relaxing it buys (activity.json; docs/study.md section 4.1)
+        let act = super::activity::ensure(problem, run, rs)?;
+        if !act.designs.is_empty() {
             let _ = writeln!(
                 s,
-                "| constraint | relation | value | bound | margin | active | multiplier | df*/db |\n|---|---|---:|---:|---:|---|---:|---:|"
+                "\n## What binds and what relaxing it buys\n\nFor each refined design: the active constraints and bounds, ranked by the {} a round relaxation step saves (first order, in the quantities' units), the top {} checked by a re-solve with that one bound moved; where in the flight the path constraints bind; then one table of the inactive limits' margins. The same content, with the raw multipliers, is in `activity.json` and `refined.json`.",
+                act.designs[0].decisions.objective,
+                super::activity::RESOLVED
             );
-            for c in &d.constraints {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {:.6e} | {:.6e} | {:.3e} | {} | {:.3e} | {:.3e} |",
-                    c.name,
-                    c.relation,
-                    c.value,
-                    c.bound,
-                    c.margin,
-                    if c.active { "yes" } else { "" },
-                    c.multiplier,
-                    c.shadow_price
-                );
+            for a in &act.designs {
+                s.push_str(&super::activity::markdown(a));
             }
+            s.push_str(&super::activity::margins_markdown(&act));
         }
     }
     // Table 6: the design nearest 10 kg (refined if any, else GA)

@@ -144,7 +144,7 @@ pub struct OptimiseOptions {
 
 /// Files karman writes into a run folder (docs/study.md section 4); `--force` removes these
 /// (and their temporary `.tmp` siblings of an interrupted atomic write) and nothing else.
-pub const RUN_FILES: [&str; 10] = [
+pub const RUN_FILES: [&str; 11] = [
     "manifest.json",
     "checkpoint.json",
     "population.json",
@@ -155,6 +155,7 @@ pub const RUN_FILES: [&str; 10] = [
     "refined.csv",
     "report.md",
     "pareto.svg",
+    "activity.json",
 ];
 
 /// The lock file of a run folder ([`RunLock`]).
@@ -970,6 +971,7 @@ pub fn refine_run(
         Seeds::Spread(count) => pick_spread(&front.designs, *count),
         Seeds::Payloads(_) => Vec::new(),
     };
+    let options = sqp.clone();
     let set = match which {
         Seeds::Payloads(t) if front.designs.is_empty() => refine_payloads(
             problem,
@@ -1017,6 +1019,8 @@ pub fn refine_run(
         csv.push('\n');
     }
     write_atomic(&run.join("refined.csv"), csv.as_bytes())?;
+    // what binds and what relaxing it buys (activity.json; docs/study.md section 4.1)
+    super::activity::write(run, &super::activity::activity(problem, &set, &options))?;
     Ok(set)
 }
 

@@ -1,6 +1,7 @@
 //! Optimisation: SQP on Hock-Schittkowski problems, NSGA-II on ZDT/DTLZ/BNH/TNK/OSY,
 //! determinism and resume, the epsilon-constraint refiner and post-optimal sensitivities.
 
+mod activity;
 mod hs;
 
 #[test]
