@@ -976,3 +976,109 @@ fn full_htpb_star_study_certifies_every_target() {
         assert_eq!(d.status, RefineStatus::Refined, "{d:?}");
     }
 }
+
+/// Recording the trajectory (where a path constraint binds) changes no response.
+#[test]
+fn a_recorded_flight_gives_the_same_responses() {
+    let x = model().study.design("table4_10kg").unwrap();
+    let a = model().evaluate::<f64>(x).unwrap();
+    let b = model().evaluate_recorded(x).unwrap();
+    assert_eq!(a.responses, b.responses);
+    assert!(a.flight.trajectory.is_empty() && b.flight.trajectory.len() > 100);
+}
+
+/// Issue 23 section 1 on a real refined design (the GA's 19 kg design refined at 10 kg): the
+/// levers in their physical units with round steps (chamber pressure in MPa, +0.1 MPa; apogee
+/// in km, -2 km), ranked by the saving; the top three re-solved with the first-order savings
+/// within 10 % or the nonlinearity named; the supersonic static margin and flutter bind where
+/// the recorded flight's own samples (an independent record of the path) have those values.
+#[test]
+fn activity_of_a_refined_10kg_design_ranks_levers_and_locates_path_limits() {
+    let mut x = model().study.design("ga_19kg").unwrap().to_vec();
+    x[0] = 10.0;
+    let set = refine(problem(), &[x], SqpOptions::default());
+    let rec = &set.designs[0];
+    assert_eq!(rec.status, RefineStatus::Refined, "{}", rec.reason);
+    let a = karman::study::activity::design_activity(problem(), 0, rec, &SqpOptions::default())
+        .unwrap();
+    let d = &a.decisions;
+    for l in &d.levers {
+        eprintln!(
+            "{} | {:?}",
+            karman::study::activity::sentence(d, l),
+            l.resolve
+        );
+    }
+    assert_eq!(
+        (d.objective.as_str(), d.objective_unit.as_str()),
+        ("propellant mass", "kg")
+    );
+    let gains: Vec<f64> = d.levers.iter().map(|l| l.gain).collect();
+    assert!(gains.windows(2).all(|w| w[0] >= w[1]), "{gains:?}");
+    let p = d
+        .levers
+        .iter()
+        .find(|l| l.label == "chamber pressure")
+        .unwrap();
+    assert_eq!((p.unit.as_str(), p.bound, p.step), ("MPa", 4.0, 0.1));
+    // the issue's 52 kg per MPa (5.2e-5 kg/Pa)
+    assert!(p.per_unit > 30.0 && p.per_unit < 80.0, "{}", p.per_unit);
+    let ap = d.levers.iter().find(|l| l.name == "apogee_lower").unwrap();
+    assert_eq!((ap.unit.as_str(), ap.bound, ap.step), ("km", 100.0, -2.0));
+    assert!((ap.per_unit - ap.shadow_price * 1e3).abs() < 1e-9 * ap.per_unit);
+    let resolved: Vec<_> = d.levers.iter().filter_map(|l| l.resolve.as_ref()).collect();
+    assert_eq!(resolved.len(), 3);
+    for r in &resolved {
+        assert!(r.agrees || !r.nonlinearity.is_empty(), "{r:?}");
+    }
+    for l in [p, ap] {
+        let r = l
+            .resolve
+            .as_ref()
+            .expect("apogee and pressure are in the top three");
+        assert!(r.agrees, "{}: {r:?}", l.label);
+    }
+    let e = model().evaluate_recorded(&rec.x).unwrap();
+    let sample = |t: f64| {
+        e.flight
+            .trajectory
+            .iter()
+            .min_by(|a, b| (a.time - t).abs().total_cmp(&(b.time - t).abs()))
+            .unwrap()
+    };
+    let sm = a
+        .path
+        .iter()
+        .find(|b| b.constraint == "static_margin_min_supersonic")
+        .unwrap();
+    assert!(
+        sm.active && sm.mach > 1.0 && sm.phase == "powered",
+        "{sm:?}"
+    );
+    assert!(
+        (sample(sm.time).static_margin - sm.value).abs() < 0.01,
+        "{sm:?}"
+    );
+    let fl = a
+        .path
+        .iter()
+        .find(|b| b.constraint == "flutter_safety_factor")
+        .unwrap();
+    assert!(
+        (1.0 / sample(fl.time).flutter_ratio - fl.value).abs() < 0.01,
+        "{fl:?}"
+    );
+    let s = sample(fl.time);
+    assert!(
+        (s.position[2] / 1e3 + model().study.launch.site_altitude / 1e3 - fl.altitude_km).abs()
+            < 0.2
+    );
+    assert!((s.mach - fl.mach).abs() < 0.05, "{fl:?}");
+    let inactive: Vec<f64> = d.inactive.iter().map(|m| m.relative).collect();
+    assert!(inactive.windows(2).all(|w| w[0] <= w[1]) && inactive.iter().all(|&r| r > 0.0));
+    let md = karman::study::activity::markdown(&a);
+    assert!(
+        md.contains("chamber pressure <= 4 MPa: +0.1 MPa saves"),
+        "{md}"
+    );
+}

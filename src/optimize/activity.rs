@@ -227,6 +227,9 @@ pub struct Resolve {
     pub agrees: bool,
     /// The re-solve's SQP status and KKT residuals.
     pub status: String,
+    /// Its SQP iterations and evaluations (values, Jacobians).
+    #[serde(default)]
+    pub cost: [u64; 3],
     /// What makes the two differ, in words (empty when they agree).
     pub nonlinearity: String,
 }
@@ -623,6 +626,7 @@ pub fn resolve<P: Problem + ?Sized>(
         difference,
         agrees,
         status,
+        cost: [r.iterations as u64, r.counters.values, r.counters.jacobians],
         nonlinearity,
     }
 }

@@ -22,6 +22,9 @@ use std::fmt::Write as _;
 /// How many of the largest levers are checked by a re-solve.
 pub const RESOLVED: usize = 3;
 
+/// KKT tolerance of the re-solves (scaled residuals; acceptable: ten times it).
+pub const RESOLVE_TOLERANCE: f64 = 1e-5;
+
 /// The responses that are extrema over the flight (path constraints), with words for the
 /// extremum.
 pub const PATH_RESPONSES: [R; 7] = [
@@ -257,9 +260,25 @@ pub fn design_activity(
     model.clear_anchor();
     let k = refined_objective(problem);
     let f = rec.objectives.get(k).copied().unwrap_or(f64::NAN);
+    // (the comparison needs the saving to ~0.1 %, not a certificate: residuals of 1e-5
+    // (scaled) put the objective within ~1e-5 of its scale, a few grams, where 1e-6 costs the
+    // SQP tens of iterations cycling at the derivatives' accuracy)
+    let options = SqpOptions {
+        tolerance: sqp.tolerance.max(RESOLVE_TOLERANCE),
+        acceptable_tolerance: sqp.acceptable_tolerance.max(10.0 * RESOLVE_TOLERANCE),
+        ..sqp.clone()
+    };
     for lever in d.levers.iter_mut().take(RESOLVED) {
         if lever.gain > 0.0 {
-            lever.resolve = Some(resolve(&eps, &rec.x, f, lever, &rec.constraints, sqp, &q));
+            lever.resolve = Some(resolve(
+                &eps,
+                &rec.x,
+                f,
+                lever,
+                &rec.constraints,
+                &options,
+                &q,
+            ));
             model.clear_anchor();
         }
     }
