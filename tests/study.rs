@@ -753,6 +753,21 @@ fn full_paraffin_study() {
             && report.contains("| cstar_efficiency | 9.0000e-1 |"),
         "{report}"
     );
+    // issue 23 section 1: what binds, in the quantities' units, for every refined design
+    let act: karman::study::activity::ActivitySet = read_json(&out.join("activity.json")).unwrap();
+    assert_eq!(
+        act.designs.len(),
+        set.designs
+            .iter()
+            .filter(|d| d.status != RefineStatus::KeptSeed)
+            .count()
+    );
+    assert!(
+        report.contains("## What binds and what relaxing it buys")
+            && report.contains("chamber pressure <= 4 MPa: +0.1 MPa saves")
+            && report.contains("apogee >= 100 km: -2 km saves"),
+        "{report}"
+    );
     assert!(
         report.contains("Where the two 10 kg designs part")
             && report.contains("| chamber_pressure | 4000000.0000 | 3460000.0000 |"),

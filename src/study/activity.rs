@@ -469,13 +469,8 @@ pub fn markdown(a: &DesignActivity) -> String {
     } else {
         let _ = writeln!(
             s,
-            "What binds, largest gain for a round step first (first order: the shadow price times the step; the step is {:.1} % of the bound's magnitude rounded to 1, 2 or 5 times a power of ten):\n",
-            100.0 * crate::optimize::activity::STEP_FRACTION
-        );
-        let _ = writeln!(
-            s,
-            "| # | limit and step | {} {ou} {} | re-solve at the moved bound |\n|---:|---|---:|---|",
-            d.objective, "per unit of relaxation"
+            "| # | limit: step, {} saved (first order) | saved per unit of relaxation | re-solve at the moved bound: saved |\n|---:|---|---:|---|",
+            d.objective
         );
         for (i, l) in levers.iter().enumerate() {
             let check = match &l.resolve {
@@ -485,11 +480,22 @@ pub fn markdown(a: &DesignActivity) -> String {
                     number(r.predicted),
                     (100.0 * r.difference).max(1.0).ceil()
                 ),
-                Some(r) => format!(
+                Some(r) if r.difference <= 1.0 => format!(
                     "{} {ou} (first order {} {ou}; {:.0} % apart: {})",
                     number(r.resolved),
                     number(r.predicted),
                     100.0 * r.difference,
+                    r.nonlinearity
+                ),
+                // (a saving of a rounding error is none)
+                Some(r) => format!(
+                    "{} {ou} (first order {} {ou}): {}",
+                    number(if r.resolved.abs() < 1e-6 * a.objective_value.abs() {
+                        0.0
+                    } else {
+                        r.resolved
+                    }),
+                    number(r.predicted),
                     r.nonlinearity
                 ),
                 None => String::new(),

@@ -393,9 +393,10 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         if !act.designs.is_empty() {
             let _ = writeln!(
                 s,
-                "\n## What binds and what relaxing it buys\n\nFor each refined design: the active constraints and bounds, ranked by the {} a round relaxation step saves (first order, in the quantities' units), the top {} checked by a re-solve with that one bound moved; where in the flight the path constraints bind; then one table of the inactive limits' margins. The same content, with the raw multipliers, is in `activity.json` and `refined.json`.",
+                "\n## What binds and what relaxing it buys\n\nFor each refined design: the active constraints and bounds, ranked by the {} a round relaxation step saves (first order, in the quantities' units), the top {} checked by a re-solve with that one bound moved; where in the flight the path constraints bind; then one table of the inactive limits' margins. The same content, with the raw multipliers, is in `activity.json` and `refined.json`.\n\nEach step is {:.1} % of the bound's scale, max(|bound|, reference value), rounded to 1, 2 or 5 times a power of ten; its first-order saving is the shadow price times the step (docs/optimisation.md Eqs. 5.4-5.6).",
                 act.designs[0].decisions.objective,
-                super::activity::RESOLVED
+                super::activity::RESOLVED,
+                100.0 * crate::optimize::activity::STEP_FRACTION
             );
             for a in &act.designs {
                 s.push_str(&super::activity::markdown(a));
