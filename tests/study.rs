@@ -1124,7 +1124,7 @@ fn a_tank_below_the_vapour_pressure_is_a_graded_violation() {
     let mut study = m.study.clone();
     study
         .constraints
-        .retain(|c| c.response != R::TankSupercharge as usize);
+        .retain(|c| c.expr.response() != Some(R::TankSupercharge as usize));
     let strict = StudyModel::with_table(study, m.thermo.clone()).unwrap();
     let e = strict.evaluate::<f64>(&x).unwrap_err().to_string();
     assert!(e.contains("below the N2O vapour pressure"), "{e}");
@@ -1155,7 +1155,7 @@ fn a_chamber_wider_than_the_body_is_a_graded_violation() {
     let mut study = m.study.clone();
     study
         .constraints
-        .retain(|c| c.response != R::ChamberFits as usize);
+        .retain(|c| c.expr.response() != Some(R::ChamberFits as usize));
     let strict = StudyModel::with_table(study, m.thermo.clone()).unwrap();
     let e = strict.evaluate::<f64>(&x).unwrap_err().to_string();
     assert!(e.contains("combustion chamber wider than the body"), "{e}");

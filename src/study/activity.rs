@@ -110,7 +110,7 @@ pub fn quantity(study: &Study, name: &str) -> Quantity {
         .constraints
         .iter()
         .find(|c| c.name == inner)
-        .map(|c| c.response)
+        .and_then(|c| c.expr.response())
         .or_else(|| RESPONSES.iter().position(|r| r.name == inner));
     if let Some(r) = response {
         let info = &RESPONSES[r];
@@ -179,7 +179,10 @@ pub fn where_binds(
     let site = model.study.launch.site_altitude;
     let mut out = Vec::new();
     for c in &model.study.constraints {
-        let Some(&r) = PATH_RESPONSES.iter().find(|r| **r as usize == c.response) else {
+        let Some(&r) = PATH_RESPONSES
+            .iter()
+            .find(|r| Some(**r as usize) == c.expr.response())
+        else {
             continue;
         };
         let Some(ex) = extremum(&e.flight, r) else {
@@ -196,7 +199,7 @@ pub fn where_binds(
             constraint: c.name.clone(),
             label: q.label,
             limit: format!("{rel} {}", round_number(b / q.factor)),
-            value: e.responses[c.response] / q.factor,
+            value: e.responses[r as usize] / q.factor,
             unit: q.unit,
             active: active(&c.name),
             time: ex.time,

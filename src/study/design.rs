@@ -245,7 +245,7 @@ impl Graded {
             study
                 .constraints
                 .iter()
-                .any(|c| c.response == r as usize && physical(&c.bound))
+                .any(|c| c.expr.response() == Some(r as usize) && physical(&c.bound))
         };
         Graded {
             chamber: constrains(
