@@ -458,6 +458,14 @@ fn refine_keeps_refined_designs_unless_forced_and_csv_columns_are_unique() {
     // two SQP iterations end short of a certificate, so the uncertified statuses appear
     let report = karman(&["report", "constraints", &from]);
     assert_eq!(report.code, 0, "{report}");
+    // (issue 23 section 1) after the raw rows, the ranked activity; two iterations refine
+    // nothing, and that is said
+    assert!(
+        report
+            .stdout
+            .contains("no ranked activity: no design was refined or improved"),
+        "{report}"
+    );
     let report_md = String::from_utf8(bytes(&r.join("report.md"))).unwrap();
     for (what, text) in [
         ("refine", first.stdout.as_str()),

@@ -212,7 +212,8 @@ pub struct CheckArgs {
 #[derive(Debug, clap::Subcommand)]
 pub enum ReportCommand {
     /// Constraint activity of each refined design of a run (values, margins, active set,
-    /// multipliers, shadow prices), and the full report.
+    /// multipliers, shadow prices), the limits ranked by what relaxing them saves, and the
+    /// full report.
     Constraints {
         /// Run folder.
         run: PathBuf,
@@ -554,7 +555,8 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Run `karman report constraints RUN`.
+/// Run `karman report constraints RUN`: each refined design's raw activity table, then its
+/// ranked levers, where its path constraints bind and the margins (docs/study.md section 4.1).
 pub fn report(c: &ReportCommand) -> anyhow::Result<ExitCode> {
     match c {
         ReportCommand::Constraints { run } => {
@@ -601,6 +603,19 @@ pub fn report(c: &ReportCommand) -> anyhow::Result<ExitCode> {
                 crate::say!("{t}");
             }
             crate::study::report::write_report(&problem, run)?;
+            // what binds and what relaxing it buys, ranked (the report's section; activity.json)
+            let act = crate::study::activity::ensure(&problem, run, &set)?;
+            if act.designs.is_empty() {
+                crate::say!("\nno ranked activity: no design was refined or improved");
+            } else {
+                for a in &act.designs {
+                    crate::say!("{}", crate::study::activity::markdown(a).trim_end());
+                }
+                crate::say!(
+                    "\n{}",
+                    crate::study::activity::margins_markdown(&act).trim_end()
+                );
+            }
             crate::say!("report: {}", run.join("report.md").display());
             Ok(ExitCode::SUCCESS)
         }
