@@ -13,16 +13,16 @@ use std::sync::OnceLock;
 
 const PARAFFIN: &str = "problems/sounding-100km-paraffin.toml";
 
-fn paraffin_text() -> String {
+pub(crate) fn paraffin_text() -> String {
     std::fs::read_to_string(repo(PARAFFIN)).unwrap()
 }
 
 /// Parse `text` as a study file placed next to the real one (so `engine = ...` resolves).
-fn parse(text: &str) -> Result<Study, karman::Error> {
+pub(crate) fn parse(text: &str) -> Result<Study, karman::Error> {
     Study::parse(&repo("problems/test-study.toml"), text)
 }
 
-fn error_of(text: &str) -> String {
+pub(crate) fn error_of(text: &str) -> String {
     parse(text).unwrap_err().to_string()
 }
 
@@ -315,7 +315,7 @@ fn assert_response_derivatives(m: &StudyModel, x: &[f64], what: &str) {
     );
 }
 
-fn tmp(name: &str) -> PathBuf {
+pub(crate) fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("karman-study-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
@@ -1121,13 +1121,19 @@ fn a_tank_below_the_vapour_pressure_is_a_graded_violation() {
         assert_eq!(jac[(R::TankSupercharge as usize, j)], f64::from(j == 4));
     }
     // unconstrained, the tank is refused by name
+    let e = error_unconstrained(m, R::TankSupercharge, &x);
+    assert!(e.contains("below the N2O vapour pressure"), "{e}");
+}
+
+/// The evaluation error of `x` in `m`'s study without its constraint on response `r` (a graded
+/// limit the study does not constrain stays a named failure).
+fn error_unconstrained(m: &StudyModel, r: R, x: &[f64]) -> String {
     let mut study = m.study.clone();
     study
         .constraints
-        .retain(|c| c.expr.response() != Some(R::TankSupercharge as usize));
+        .retain(|c| c.expr.response() != Some(r as usize));
     let strict = StudyModel::with_table(study, m.thermo.clone()).unwrap();
-    let e = strict.evaluate::<f64>(&x).unwrap_err().to_string();
-    assert!(e.contains("below the N2O vapour pressure"), "{e}");
+    strict.evaluate::<f64>(x).unwrap_err().to_string()
 }
 
 /// Issue 20 item 18: a combustion chamber wider than the body (a high thrust in a thin body)
@@ -1152,12 +1158,7 @@ fn a_chamber_wider_than_the_body_is_a_graded_violation() {
         "{fits} {casing}"
     );
     assert_response_derivatives(m, &x, "a chamber wider than the body");
-    let mut study = m.study.clone();
-    study
-        .constraints
-        .retain(|c| c.expr.response() != Some(R::ChamberFits as usize));
-    let strict = StudyModel::with_table(study, m.thermo.clone()).unwrap();
-    let e = strict.evaluate::<f64>(&x).unwrap_err().to_string();
+    let e = error_unconstrained(m, R::ChamberFits, &x);
     assert!(e.contains("combustion chamber wider than the body"), "{e}");
 }
 

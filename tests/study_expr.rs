@@ -4,6 +4,7 @@
 //! a small NSGA-II run and a refinement with a fixed variable and an expression constraint.
 
 use crate::common::repo;
+use crate::study::{error_of, paraffin_text, parse, tmp};
 use karman::ad::check_derivatives;
 use karman::optimize::{Bound, ModelProblem, Problem, RefineStatus, SqpOptions};
 use karman::study::run::{DesignSet, OptimiseOptions, StudyProblem, optimise, read_json, refine};
@@ -11,20 +12,7 @@ use karman::study::{FrozenSteps, R, RESPONSES, Study, StudyModel};
 use std::ops::ControlFlow;
 use std::sync::OnceLock;
 
-const PARAFFIN: &str = "problems/sounding-100km-paraffin.toml";
 const SLENDER: &str = "problems/examples/sounding-100km-paraffin-slender.toml";
-
-fn paraffin_text() -> String {
-    std::fs::read_to_string(repo(PARAFFIN)).unwrap()
-}
-
-fn parse(text: &str) -> Result<Study, karman::Error> {
-    Study::parse(&repo("problems/test-study.toml"), text)
-}
-
-fn error_of(text: &str) -> String {
-    parse(text).unwrap_err().to_string()
-}
 
 /// 1-based line of the first line starting with `needle`.
 fn line_of(text: &str, needle: &str) -> usize {
@@ -266,17 +254,11 @@ fn expression_derivatives_match_central_differences_through_a_design() {
     assert!((dl - hand).abs() <= 1e-9 * hand.abs(), "{dl} vs {hand}");
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-expr-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
 /// A small NSGA-II run on the example: every member keeps the fixed variable, the front's CSV
 /// carries the expression's column, the report names the fixed variable.
 #[test]
 fn small_ga_keeps_the_fixed_variable_and_writes_the_expression_column() {
-    let out = tmp("ga");
+    let out = tmp("expr-ga");
     let o = OptimiseOptions {
         population: Some(8),
         generations: Some(2),

@@ -165,8 +165,7 @@ fn nsga2_osy_101_seeds_reach_every_region() {
 /// mutation results (before the gate the share cost ZDT1-3 0.03-0.06 % of median HV).
 #[test]
 fn nsga2_uniform_share_is_off_without_constraints() {
-    let problem = ModelProblem::new(moo::Zdt(1, 30)).unwrap();
-    let run = |share: f64| {
+    fn run<P: Problem>(problem: &P, share: f64) -> karman::optimize::Nsga2Result {
         Nsga2::new(Nsga2Options {
             population: 40,
             generations: 30,
@@ -174,28 +173,16 @@ fn nsga2_uniform_share_is_off_without_constraints() {
             mutation_uniform: share,
             ..Default::default()
         })
-        .run(&problem)
+        .run(problem)
         .unwrap()
-    };
-    assert!(Nsga2Options::default().mutation_uniform > 0.0);
-    assert_eq!(
-        bits(&run(Nsga2Options::default().mutation_uniform)),
-        bits(&run(0.0))
-    );
+    }
+    let share = Nsga2Options::default().mutation_uniform;
+    assert!(share > 0.0);
+    let zdt1 = ModelProblem::new(moo::Zdt(1, 30)).unwrap();
+    assert_eq!(bits(&run(&zdt1, share)), bits(&run(&zdt1, 0.0)));
     // (and it does act on a constrained problem)
     let osy = ModelProblem::new(moo::Osy).unwrap();
-    let on_osy = |share: f64| {
-        Nsga2::new(Nsga2Options {
-            population: 40,
-            generations: 30,
-            seed: 5,
-            mutation_uniform: share,
-            ..Default::default()
-        })
-        .run(&osy)
-        .unwrap()
-    };
-    assert_ne!(bits(&on_osy(0.3)), bits(&on_osy(0.0)));
+    assert_ne!(bits(&run(&osy, share)), bits(&run(&osy, 0.0)));
 }
 
 /// Issue 20 item 14's "no worse than now" on the constrained benchmarks the share acts on:
@@ -207,19 +194,17 @@ fn nsga2_uniform_share_is_off_without_constraints() {
 #[test]
 #[ignore = "2 x 202 runs of 25 000 evaluations: about a minute; run with --ignored"]
 fn nsga2_uniform_share_costs_bnh_and_tnk_nothing() {
-    fn hvs<M: karman::optimize::Model>(model: M, share: f64, reference: &[f64]) -> Vec<f64> {
+    fn hvs<M: karman::optimize::Model>(model: M, share: f64, name: &str) -> Vec<f64> {
         let problem = ModelProblem::new(model).unwrap();
+        let reference = pymoo_table().into_iter().find(|t| t.0 == name).unwrap().1;
         (1..=101)
             .map(|seed| {
-                let r = Nsga2::new(Nsga2Options {
+                let opts = Nsga2Options {
                     seed,
                     mutation_uniform: share,
                     ..Default::default()
-                })
-                .run(&problem)
-                .unwrap();
-                let pts: Vec<Vec<f64>> = r.front.iter().map(|i| i.objectives(2).to_vec()).collect();
-                karman::optimize::hypervolume(&pts, reference)
+                };
+                moo::run_hv_with(&problem, opts, &reference)
             })
             .collect()
     }
@@ -246,28 +231,23 @@ fn nsga2_uniform_share_costs_bnh_and_tnk_nothing() {
         (u - n * m / 2.0) / (n * m * (n + m + 1.0) / 12.0).sqrt()
     }
     let share = Nsga2Options::default().mutation_uniform;
-    let median = |v: &[f64]| {
-        let mut s = v.to_vec();
-        s.sort_by(f64::total_cmp);
-        s[s.len() / 2]
-    };
     for (name, with, without) in [
         (
             "BNH",
-            hvs(moo::Bnh, share, &[140.0, 55.0]),
-            hvs(moo::Bnh, 0.0, &[140.0, 55.0]),
+            hvs(moo::Bnh, share, "BNH"),
+            hvs(moo::Bnh, 0.0, "BNH"),
         ),
         (
             "TNK",
-            hvs(moo::Tnk, share, &[1.2, 1.2]),
-            hvs(moo::Tnk, 0.0, &[1.2, 1.2]),
+            hvs(moo::Tnk, share, "TNK"),
+            hvs(moo::Tnk, 0.0, "TNK"),
         ),
     ] {
         let z = z(&with, &without);
         println!(
             "{name}: median {:.6} with the share, {:.6} without, z = {z:+.2}",
-            median(&with),
-            median(&without)
+            moo::median(&with),
+            moo::median(&without)
         );
         assert!(
             z > -1.645,

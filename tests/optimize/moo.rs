@@ -162,6 +162,11 @@ pub fn run_hv<P: Problem>(problem: &P, seed: u64, generations: usize, reference:
         generations,
         ..Default::default()
     };
+    run_hv_with(problem, opts, reference)
+}
+
+/// Hypervolume of the final feasible non-dominated set of a run with `opts`.
+pub fn run_hv_with<P: Problem>(problem: &P, opts: Nsga2Options, reference: &[f64]) -> f64 {
     let r = Nsga2::new(opts).run(problem).unwrap();
     let no = problem.spec().objectives.len();
     let pts: Vec<Vec<f64>> = r.front.iter().map(|i| i.objectives(no).to_vec()).collect();
@@ -180,7 +185,14 @@ pub fn median_hv<M: Model>(
         .map(|s| run_hv(&problem, s, generations, reference))
         .collect();
     hv.sort_by(f64::total_cmp);
-    (hv[hv.len() / 2], hv)
+    (median(&hv), hv)
+}
+
+/// The median (upper of the two middle values for an even count).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
 }
 
 /// The five regions of OSY's Pareto front (Deb, *Multi-Objective Optimization using
