@@ -216,6 +216,11 @@ fn comp_name(n: Node) -> String {
     text(n, "name").unwrap_or("").to_string()
 }
 
+/// Whether `<tag>` is missing or `auto` (OpenRocket then sizes it from its neighbours).
+fn is_auto(n: Node, tag: &str) -> bool {
+    text(n, tag).is_none_or(|t| t.starts_with("auto"))
+}
+
 /// The reading context: file name for messages.
 struct Ctx<'f> {
     file: &'f str,
@@ -254,6 +259,14 @@ impl Ctx<'_> {
     fn instances(&self, n: Node) -> Result<(usize, f64), Error> {
         let count = self.num_opt(n, "instancecount")?.unwrap_or(1.0).max(1.0) as usize;
         Ok((count, self.num_opt(n, "instanceseparation")?.unwrap_or(0.0)))
+    }
+    /// A radius that OpenRocket sizes automatically when it is missing or `auto`: then `auto`.
+    fn radius_or_auto(&self, n: Node, tag: &str, auto: f64) -> Result<f64, Error> {
+        if is_auto(n, tag) {
+            Ok(auto)
+        } else {
+            self.num(n, tag)
+        }
     }
     fn num(&self, n: Node, tag: &str) -> Result<f64, Error> {
         self.num_opt(n, tag)?
@@ -686,12 +699,7 @@ impl Walk<'_, '_> {
             }
             "innertube" | "tubecoupler" => {
                 let rho = c.density(n, "material")?;
-                let auto_o = text(n, "outerradius").is_none_or(|t| t.starts_with("auto"));
-                let ro = if auto_o {
-                    pinner
-                } else {
-                    c.num(n, "outerradius")?
-                };
+                let ro = c.radius_or_auto(n, "outerradius", pinner)?;
                 let t = c.num(n, "thickness")?;
                 own = ring(rho, ro, ro - t, top, len);
                 inner_for_children = ro - t;
@@ -722,18 +730,12 @@ impl Walk<'_, '_> {
             }
             "centeringring" | "bulkhead" | "engineblock" => {
                 let rho = c.density(n, "material")?;
-                let auto_o = text(n, "outerradius").is_none_or(|t| t.starts_with("auto"));
-                let ro = if auto_o {
-                    pinner
-                } else {
-                    c.num(n, "outerradius")?
-                };
+                let ro = c.radius_or_auto(n, "outerradius", pinner)?;
                 let ri = match tag {
                     "bulkhead" => 0.0,
                     "engineblock" => ro - c.num(n, "thickness")?,
                     _ => {
-                        let auto_i = text(n, "innerradius").is_none_or(|t| t.starts_with("auto"));
-                        if auto_i {
+                        if is_auto(n, "innerradius") {
                             self.inner_tube_radius(parent.map(|p| p.0), top, len, ptop, plen)?
                         } else {
                             c.num(n, "innerradius")?
