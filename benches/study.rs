@@ -1,13 +1,17 @@
 //! Study speed: one design evaluation of the 100-km paraffin study (engine sizing + transient,
 //! airframe, 6-DOF flight to apogee) in f64, and the full Jacobian of the optimiser's responses
 //! (objectives and constraints against the 19 design variables, chunked forward mode).
-//! Targets: evaluation <= 2 ms, Jacobian <= 10 evaluations.
+//! Targets: evaluation <= 2 ms, Jacobian <= 10 evaluations. The batch pair compares 64
+//! designs through `karman evaluate --batch`'s path (JSON line in, evaluation, JSON line out,
+//! in parallel) with the same designs evaluated in process in parallel: target >= 90 %
+//! throughput (docs/cli.md).
 //!
 //! `cargo bench --bench study -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use karman::optimize::{ModelProblem, Problem};
 use karman::study::{Study, StudyModel};
+use rayon::prelude::*;
 use std::hint::black_box;
 
 fn study(c: &mut Criterion) {
@@ -26,6 +30,39 @@ fn study(c: &mut Criterion) {
     });
     c.bench_function("study/paraffin jacobian (19 variables)", |b| {
         b.iter(|| black_box(problem.jacobian(black_box(&x), &p).unwrap()))
+    });
+    let model = problem.model();
+    let designs: Vec<Vec<f64>> = (0..64)
+        .map(|k| {
+            let mut y = x.clone();
+            y[0] = 5.0 + 0.2 * k as f64; // payload mass
+            y
+        })
+        .collect();
+    let lines: Vec<String> = designs
+        .iter()
+        .map(|y| serde_json::to_string(y).unwrap())
+        .collect();
+    c.bench_function("study/batch 64 designs in process (parallel)", |b| {
+        b.iter(|| {
+            let r: Vec<_> = designs
+                .par_iter()
+                .map(|y| model.evaluate::<f64>(y).map(|e| e.responses))
+                .collect();
+            black_box(r)
+        })
+    });
+    c.bench_function("study/batch 64 designs as JSON lines (parallel)", |b| {
+        b.iter(|| {
+            let r: Vec<String> = lines
+                .par_iter()
+                .enumerate()
+                .map(|(k, l)| {
+                    karman::study::batch::evaluate_line(model, k + 1, l, false).to_string()
+                })
+                .collect();
+            black_box(r)
+        })
     });
 }
 

@@ -7,6 +7,7 @@ mod assembly;
 mod atmosphere;
 mod bad_flights;
 mod bad_input;
+mod batch;
 mod cli_output;
 mod common;
 mod drag;

@@ -233,7 +233,7 @@ fn problem() -> &'static StudyProblem {
     })
 }
 
-fn model() -> &'static StudyModel {
+pub(crate) fn model() -> &'static StudyModel {
     problem().model()
 }
 

@@ -1215,3 +1215,53 @@ fn thermo_cli_frozen_below_data_range() {
     );
     assert_eq!(head.last(), Some(&"error"));
 }
+
+#[test]
+fn table_cache_returns_the_built_table_bit_for_bit_and_rebuilds_a_damaged_file() {
+    use karman::thermo::cache;
+    let rk = rocket("N2O", "paraffin");
+    let ranges = TableRanges {
+        n_pc: 3,
+        n_of: 5,
+        tolerance: 1.0,
+        ..TableRanges::new((1e6, 2e6), (6.0, 8.0))
+    };
+    let dir = std::env::temp_dir().join(format!("karman-table-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let builds = std::cell::Cell::new(0);
+    let build = || {
+        builds.set(builds.get() + 1);
+        PerformanceTable::build(&rk, ranges)
+    };
+    let inputs: [&[u8]; 2] = [b"species", b"N2O paraffin"];
+    let (built, hit) = cache::table(Some(&dir), &inputs, build).unwrap();
+    assert!(!hit && builds.get() == 1);
+    let key = cache::key(&inputs);
+    let file = cache::file_of(&dir, key);
+    assert!(file.exists(), "{} written", file.display());
+    let (read, hit) = cache::table(Some(&dir), &inputs, build).unwrap();
+    assert!(hit && builds.get() == 1, "second call reads the file");
+    assert_eq!(read.to_bytes(key), built.to_bytes(key));
+    for (pc, of) in [(1.3e6, 6.4), (1.9e6, 7.7)] {
+        let (a, b) = (built.eval(pc, of).unwrap(), read.eval(pc, of).unwrap());
+        assert_eq!(a, b);
+    }
+    // another key, a flipped byte, a truncated file: not this table
+    let bytes = std::fs::read(&file).unwrap();
+    assert!(PerformanceTable::from_bytes(&bytes, key ^ 1).is_none());
+    assert!(PerformanceTable::from_bytes(&bytes[..bytes.len() - 9], key).is_none());
+    let mut damaged = bytes.clone();
+    damaged[bytes.len() / 2] ^= 0x10;
+    assert!(PerformanceTable::from_bytes(&damaged, key).is_none());
+    std::fs::write(&file, &damaged).unwrap();
+    let (rebuilt, hit) = cache::table(Some(&dir), &inputs, build).unwrap();
+    assert!(!hit && builds.get() == 2, "a damaged file is rebuilt");
+    assert_eq!(rebuilt.to_bytes(key), built.to_bytes(key));
+    assert_eq!(std::fs::read(&file).unwrap(), bytes, "and rewritten");
+    // other inputs: another key; no cache directory: always built
+    assert_ne!(cache::key(&[b"species", b"N2O HTPB"]), key);
+    assert_ne!(cache::key(&[b"speciesN2O", b" paraffin"]), key);
+    let (_, hit) = cache::table(None, &inputs, build).unwrap();
+    assert!(!hit && builds.get() == 3);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -44,6 +44,11 @@ pub fn line(args: std::fmt::Arguments) {
     write(format_args!("{args}\n"))
 }
 
+/// Whether a write to standard output has failed (a stream stops producing then).
+pub fn failed() -> bool {
+    FAILURE.lock().unwrap_or_else(|e| e.into_inner()).is_some()
+}
+
 /// Flush standard output; the first failed write or flush, if any.
 pub fn finish() -> Result<(), std::io::Error> {
     let mut failure = FAILURE.lock().unwrap_or_else(|e| e.into_inner());

@@ -1,6 +1,7 @@
 //! Design-study commands: `karman evaluate`, `optimise`, `refine`, `sensitivity`,
 //! `report constraints`, `check-gradients`, `study` (docs/study.md). Parsing and printing only.
 
+use super::Format;
 use crate::optimize::{ModelProblem, Progress, SqpOptions};
 use crate::report::TextTable;
 use crate::study::run::{OptimiseOptions, Seeds, StudyProblem};
@@ -14,26 +15,48 @@ use std::process::ExitCode;
 pub struct EvaluateArgs {
     /// Study problem file (e.g. problems/sounding-100km-paraffin.toml).
     pub file: PathBuf,
-    /// A named design of the file's `[designs]`, or comma-separated values in variable order.
+    /// A named design of the file's `[designs]`, or comma-separated values in variable order
+    /// (every variable, or only the free ones).
+    #[arg(long, required_unless_present = "batch", conflicts_with = "batch")]
+    pub design: Option<String>,
+    /// Read designs from standard input, one JSON line each (an array of values or an object
+    /// of named variables), and write one JSON line per design, in input order (docs/cli.md).
     #[arg(long)]
-    pub design: String,
+    pub batch: bool,
+    /// With --batch: each output line carries the exact Jacobian of every response.
+    #[arg(long, requires = "batch")]
+    pub jacobian: bool,
+    /// Output format (one design).
+    #[arg(long, value_enum, default_value_t = Format::Table, conflicts_with = "batch")]
+    pub format: Format,
 }
 
-/// A design vector from a `[designs]` name or a comma-separated list.
+/// A design vector from a `[designs]` name or a comma-separated list of every variable's
+/// value or of the free variables' values.
 pub fn parse_design(study: &Study, text: &str) -> anyhow::Result<Vec<f64>> {
-    if text.contains(',') {
-        let x: Result<Vec<f64>, _> = text.split(',').map(|s| s.trim().parse::<f64>()).collect();
-        let x = x.map_err(|e| anyhow::anyhow!("--design: {e}"))?;
-        if x.len() != study.variables.len() {
-            anyhow::bail!(
-                "--design: {} values, the study has {} variables",
-                x.len(),
-                study.variables.len()
-            );
-        }
+    if !text.contains(',') {
+        return Ok(study.design(text)?.to_vec());
+    }
+    let x: Result<Vec<f64>, _> = text.split(',').map(|s| s.trim().parse::<f64>()).collect();
+    let x = x.map_err(|e| anyhow::anyhow!("--design: {e}"))?;
+    let free: Vec<usize> = (0..study.variables.len())
+        .filter(|&i| !study.variables[i].is_fixed())
+        .collect();
+    if x.len() == study.variables.len() {
         Ok(x)
+    } else if x.len() == free.len() {
+        let mut all: Vec<f64> = study.variables.iter().map(|v| v.lower).collect();
+        for (&i, v) in free.iter().zip(x) {
+            all[i] = v;
+        }
+        Ok(all)
     } else {
-        Ok(study.design(text)?.to_vec())
+        anyhow::bail!(
+            "--design: {} values, the study has {} variables ({} free)",
+            x.len(),
+            study.variables.len(),
+            free.len()
+        )
     }
 }
 
@@ -46,10 +69,38 @@ pub fn load_model(file: &Path) -> anyhow::Result<StudyModel> {
 /// Run `karman evaluate`.
 pub fn evaluate(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
     let model = load_model(&args.file)?;
-    let x = parse_design(&model.study, &args.design)?;
+    if args.batch {
+        return evaluate_batch(&model, args.jacobian);
+    }
+    let name = args.design.as_deref().unwrap_or_default();
+    let x = parse_design(&model.study, name)?;
     let t0 = std::time::Instant::now();
     let e = model.evaluate::<f64>(&x).map_err(crate::Error::from)?;
     let dt = t0.elapsed();
+    let expressions: Vec<(&str, f64)> = model
+        .study
+        .expressions()
+        .into_iter()
+        .map(|(n, ex)| (n, ex.eval(&x, &e.responses)))
+        .collect();
+    if args.format == Format::Json {
+        let named = |pairs: Vec<(&str, serde_json::Value)>| {
+            serde_json::Value::Object(pairs.into_iter().map(|(k, v)| (k.into(), v)).collect())
+        };
+        let vars = model.study.variables.iter().zip(&x);
+        let out = serde_json::json!({
+            "study": model.study.name,
+            "file": args.file.display().to_string(),
+            "design": name,
+            "variables": named(vars.map(|(v, xi)| (v.name, (*xi).into())).collect()),
+            "responses": named(RESPONSES.iter().zip(&e.responses)
+                .map(|(r, v)| (r.name, (*v).into())).collect()),
+            "units": named(RESPONSES.iter().map(|r| (r.name, r.unit.into())).collect()),
+            "expressions": named(expressions.iter().map(|(n, v)| (*n, (*v).into())).collect()),
+        });
+        crate::say!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut t = TextTable::new(["response", "value", "unit"]);
     for (info, v) in RESPONSES.iter().zip(&e.responses) {
         t.row([
@@ -58,18 +109,17 @@ pub fn evaluate(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
             info.unit.to_string(),
         ]);
     }
-    for (name, ex) in model.study.expressions() {
+    for (name, v) in &expressions {
         t.row([
             name.to_string(),
-            format!("{:.6}", ex.eval(&x, &e.responses)),
+            format!("{v:.6}"),
             "(expression)".to_string(),
         ]);
     }
     crate::say!(
-        "{} ({}), design `{}`\n\n{t}",
+        "{} ({}), design `{name}`\n\n{t}",
         model.study.name,
         args.file.display(),
-        args.design
     );
     crate::say!(
         "evaluation {:.2} ms (engine {} steps, flight {} steps)",
@@ -78,6 +128,59 @@ pub fn evaluate(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
         e.flight.steps
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Lines evaluated together in `--batch` (in parallel, written in input order).
+const BATCH_CHUNK: usize = 64;
+
+/// `karman evaluate --batch`: designs from standard input, read by a thread of its own so that
+/// the lines already there are evaluated together (up to [`BATCH_CHUNK`] in parallel) while a
+/// client that waits for each answer still gets it; one output line per non-blank input line.
+/// Exit code 0 when every line evaluated, 1 when some gave an error line.
+fn evaluate_batch(model: &StudyModel, jacobian: bool) -> anyhow::Result<ExitCode> {
+    use rayon::prelude::*;
+    use std::io::BufRead;
+    let (send, lines) = std::sync::mpsc::channel::<std::io::Result<String>>();
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lock().lines() {
+            if send.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let (mut number, mut failed) = (0usize, false);
+    while let Ok(first) = lines.recv() {
+        let mut chunk = vec![first];
+        while chunk.len() < BATCH_CHUNK
+            && let Ok(more) = lines.try_recv()
+        {
+            chunk.push(more);
+        }
+        let mut numbered = Vec::with_capacity(chunk.len());
+        for line in chunk {
+            number += 1;
+            let line = line.map_err(|e| anyhow::anyhow!("reading standard input: {e}"))?;
+            if !line.trim().is_empty() {
+                numbered.push((number, line));
+            }
+        }
+        let out: Vec<serde_json::Value> = numbered
+            .par_iter()
+            .map(|(k, l)| crate::study::batch::evaluate_line(model, *k, l, jacobian))
+            .collect();
+        for v in out {
+            failed |= v.get("error").is_some();
+            crate::say!("{v}");
+        }
+        if super::output::failed() {
+            break;
+        }
+    }
+    Ok(if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
 /// NSGA-II settings shared by `optimise` and `study`.

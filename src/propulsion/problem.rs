@@ -509,17 +509,30 @@ impl EngineProblem {
         })
     }
 
-    /// Build the (p_c, O/F) thermochemistry table of the propellant pair (a few seconds; build
-    /// once per pair and reuse).
+    /// The (p_c, O/F) thermochemistry table of the propellant pair: from the table cache
+    /// (thermo.md, "Table cache") when it holds one built from the same data, else built (a few
+    /// seconds) and stored there.
     pub fn thermo_table(&self) -> Result<PerformanceTable, Error> {
+        let root = crate::data::data_root();
+        // (an unreadable data file is reported by the build, which reads it again)
+        let species = std::fs::read(root.join("thermo").join("thermo.inp")).unwrap_or_default();
+        let propellants = std::fs::read(root.join("propellants.toml")).unwrap_or_default();
+        let ranges = TableRanges::new(self.table_ranges.0, self.table_ranges.1);
+        let pair = format!("{:?} {ranges:?}", self.propellants);
+        let dir = crate::thermo::cache::cache_dir();
+        let inputs: [&[u8]; 3] = [&species, &propellants, pair.as_bytes()];
+        let (table, _) = crate::thermo::cache::table(dir.as_deref(), &inputs, || {
+            self.build_thermo_table(ranges)
+        })?;
+        Ok(table)
+    }
+
+    /// Build the thermochemistry table over `ranges` (no cache).
+    pub fn build_thermo_table(&self, ranges: TableRanges) -> Result<PerformanceTable, Error> {
         let t = crate::db::ThermoDb::bundled()?;
         let p = crate::db::PropellantDb::bundled(&t)?;
         let rocket = Rocket::new(&t, p.get(&self.propellants.0)?, p.get(&self.propellants.1)?)?;
-        PerformanceTable::build(
-            &rocket,
-            TableRanges::new(self.table_ranges.0, self.table_ranges.1),
-        )
-        .map_err(|e| {
+        PerformanceTable::build(&rocket, ranges).map_err(|e| {
             Error::config(
                 self.path.display().to_string(),
                 "propellants",

@@ -760,11 +760,22 @@ impl<'a> FrozenSteps<'a> {
 
     /// Record the schedules at `x`.
     pub fn record(model: &'a StudyModel, x: &[f64]) -> Result<Self, EvalError> {
+        Self::record_evaluated(model, x).map(|(s, _)| s)
+    }
+
+    /// Record the schedules at `x`, with the recording evaluation's responses (the adaptive
+    /// evaluation's, bit for bit).
+    pub fn record_evaluated(
+        model: &'a StudyModel,
+        x: &[f64],
+    ) -> Result<(Self, Vec<f64>), EvalError> {
         let (mut e, mut f) = (
             StepSchedule::Record(Vec::new()),
             StepSchedule::Record(Vec::new()),
         );
-        model.evaluate_scheduled::<f64>(x, &mut e, &mut f)?;
+        let responses = model
+            .evaluate_scheduled::<f64>(x, &mut e, &mut f)?
+            .responses;
         let take = |s: StepSchedule| {
             if let StepSchedule::Record(v) = s {
                 v
@@ -772,12 +783,13 @@ impl<'a> FrozenSteps<'a> {
                 Vec::new()
             }
         };
-        Ok(FrozenSteps {
+        let steps = FrozenSteps {
             model,
             engine_steps: take(e),
             flight_steps: take(f),
             confined: false,
-        })
+        };
+        Ok((steps, responses))
     }
 
     /// Refuse, from now on, designs whose tank pressure lies below the N2O vapour pressure

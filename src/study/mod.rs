@@ -3,6 +3,7 @@
 //! run folder of a study (NSGA-II front, refined KKT-certified designs, reports).
 
 pub mod activity;
+pub mod batch;
 pub mod design;
 pub mod expr;
 pub mod problem_file;

@@ -312,12 +312,7 @@ pub struct Study {
 
 /// FNV-1a 64-bit hash, hex.
 pub fn fnv1a(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    format!("{:016x}", crate::data::fnv1a_64(&[bytes]))
 }
 
 fn line_of(text: &str, pos: usize) -> usize {

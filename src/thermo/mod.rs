@@ -3,6 +3,7 @@
 //! engine loop. Equations: `docs/models/thermo.md`.
 
 mod active;
+pub mod cache;
 pub mod equilibrium;
 mod estimate;
 pub mod rocket;

@@ -450,6 +450,129 @@ impl PerformanceTable {
     }
 }
 
+/// Leading bytes of a serialised table ([`PerformanceTable::to_bytes`]).
+const MAGIC: &[u8; 8] = b"KARMANPT";
+/// Layout version of [`PerformanceTable::to_bytes`]: raise it when the layout, or what a table
+/// holds, changes.
+pub const BYTES_FORMAT: u32 = 1;
+
+/// Little-endian reader of [`PerformanceTable::from_bytes`]: `None` past the end.
+struct Bytes<'a>(&'a [u8]);
+
+impl Bytes<'_> {
+    fn take<const N: usize>(&mut self) -> Option<[u8; N]> {
+        let (head, rest) = self.0.split_at_checked(N)?;
+        self.0 = rest;
+        head.try_into().ok()
+    }
+    fn u64(&mut self) -> Option<u64> {
+        self.take().map(u64::from_le_bytes)
+    }
+    fn f64(&mut self) -> Option<f64> {
+        self.take().map(f64::from_le_bytes)
+    }
+    fn len(&mut self, limit: usize) -> Option<usize> {
+        usize::try_from(self.u64()?).ok().filter(|&n| n <= limit)
+    }
+    fn f64s(&mut self, n: usize) -> Option<Vec<f64>> {
+        (0..n).map(|_| self.f64()).collect()
+    }
+}
+
+impl PerformanceTable {
+    /// The table as bytes, tagged with `key` (the content hash of what built it; thermo.md,
+    /// "Table cache"): every field, little-endian, then an FNV-1a checksum.
+    pub fn to_bytes(&self, key: u64) -> Vec<u8> {
+        let mut b = Vec::with_capacity(64 + 8 * (self.x.len() + self.y.len() + self.data.len()));
+        b.extend_from_slice(MAGIC);
+        b.extend_from_slice(&BYTES_FORMAT.to_le_bytes());
+        b.extend_from_slice(&key.to_le_bytes());
+        let r = &self.ranges;
+        for n in [
+            self.x.len(),
+            self.y.len(),
+            self.y_bin_node.len(),
+            self.data.len(),
+            r.n_pc,
+            r.n_of,
+            self.solves,
+        ] {
+            b.extend_from_slice(&(n as u64).to_le_bytes());
+        }
+        let scalars = [
+            r.pc.0,
+            r.pc.1,
+            r.of.0,
+            r.of.1,
+            r.tolerance,
+            self.max_check_error,
+            self.max_check_error_discontinuous,
+        ];
+        for v in scalars
+            .iter()
+            .chain(&self.x)
+            .chain(&self.y)
+            .chain(&self.data)
+        {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        for j in &self.y_bin_node {
+            b.extend_from_slice(&(*j as u64).to_le_bytes());
+        }
+        let sum = crate::data::fnv1a_64(&[&b]);
+        b.extend_from_slice(&sum.to_le_bytes());
+        b
+    }
+
+    /// A table from [`Self::to_bytes`] output tagged with `key`; `None` when the bytes are
+    /// another format, another key, truncated, fail their checksum or do not form a table.
+    pub fn from_bytes(bytes: &[u8], key: u64) -> Option<Self> {
+        let (body, sum) = bytes.split_at_checked(bytes.len().checked_sub(8)?)?;
+        if crate::data::fnv1a_64(&[body]) != u64::from_le_bytes(sum.try_into().ok()?) {
+            return None;
+        }
+        let mut b = Bytes(body);
+        if &b.take::<8>()? != MAGIC
+            || u32::from_le_bytes(b.take()?) != BYTES_FORMAT
+            || b.u64()? != key
+        {
+            return None;
+        }
+        let limit = body.len() / 8;
+        let (nx, ny, nb, nd) = (b.len(limit)?, b.len(limit)?, b.len(limit)?, b.len(limit)?);
+        let (n_pc, n_of, solves) = (b.len(usize::MAX)?, b.len(usize::MAX)?, b.len(usize::MAX)?);
+        let s = b.f64s(7)?;
+        let (x, y, data) = (b.f64s(nx)?, b.f64s(ny)?, b.f64s(nd)?);
+        let y_bin_node: Vec<u32> = (0..nb)
+            .map(|_| b.u64().and_then(|j| u32::try_from(j).ok()))
+            .collect::<Option<_>>()?;
+        let increasing = |v: &[f64]| v.windows(2).all(|w| w[0] < w[1]) && v.len() >= 2;
+        let fits = b.0.is_empty()
+            && increasing(&x)
+            && increasing(&y)
+            && nd == nx * ny * NQ * 4
+            && nb == Y_BINS_PER_INTERVAL * (ny - 1)
+            && y_bin_node.iter().all(|&j| (j as usize) < ny)
+            && data.iter().chain(&s).all(|v| v.is_finite());
+        fits.then(|| PerformanceTable {
+            x,
+            y,
+            y_bin_node,
+            data,
+            ranges: TableRanges {
+                pc: (s[0], s[1]),
+                of: (s[2], s[3]),
+                n_pc,
+                n_of,
+                tolerance: s[4],
+            },
+            max_check_error: s[5],
+            max_check_error_discontinuous: s[6],
+            solves,
+        })
+    }
+}
+
 #[cfg(test)]
 mod interval_tests {
     use super::*;

@@ -1,0 +1,168 @@
+//! Batch evaluation (docs/cli.md, "evaluate --batch"): one design per JSON line in, one JSON
+//! line of responses (and optionally the exact Jacobian) or a named error out, for any tool in
+//! any language. A bad line gives an error line and never stops the stream.
+
+use super::{FrozenSteps, RESPONSES, StudyModel};
+use serde_json::{Map, Value, json};
+
+/// A design read from one input line: its values in variable order and the line's `id`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineDesign {
+    /// Every variable's value, in the study's variable order (fixed ones at their value).
+    pub x: Vec<f64>,
+    /// The line's `id` member, echoed in its output (`null` without one).
+    pub id: Value,
+}
+
+/// Parse one input line: a JSON array of every variable's value or of the free variables'
+/// values (in variable order), or an object `{ "name": value, ..., "id": any }` naming every
+/// free variable (fixed ones may be left out; given, they must equal their value).
+pub fn parse_line(model: &StudyModel, line: &str) -> Result<LineDesign, String> {
+    let vars = &model.study.variables;
+    let free: Vec<usize> = (0..vars.len()).filter(|&i| !vars[i].is_fixed()).collect();
+    let number = |v: &Value, what: &str| {
+        v.as_f64()
+            .filter(|f| f.is_finite())
+            .ok_or_else(|| format!("{what}: `{v}` is not a finite number"))
+    };
+    let value: Value = serde_json::from_str(line).map_err(|e| format!("not JSON: {e}"))?;
+    let mut x: Vec<f64> = vars.iter().map(|v| v.lower).collect();
+    match value {
+        Value::Array(a) => {
+            let slots: Vec<usize> = if a.len() == vars.len() {
+                (0..vars.len()).collect()
+            } else if a.len() == free.len() {
+                free.clone()
+            } else {
+                return Err(format!(
+                    "{} values; the study has {} variables ({} free)",
+                    a.len(),
+                    vars.len(),
+                    free.len()
+                ));
+            };
+            for (&i, v) in slots.iter().zip(&a) {
+                x[i] = number(v, vars[i].name)?;
+            }
+            check_fixed(model, &x)?;
+            Ok(LineDesign { x, id: Value::Null })
+        }
+        Value::Object(o) => {
+            let mut id = Value::Null;
+            let mut given = vec![false; vars.len()];
+            for (k, v) in &o {
+                if k == "id" {
+                    id = v.clone();
+                    continue;
+                }
+                let Some(i) = model.study.variable_index(k) else {
+                    let known: Vec<&str> = vars.iter().map(|v| v.name).collect();
+                    return Err(format!(
+                        "unknown variable `{k}`; the study's: {}",
+                        known.join(", ")
+                    ));
+                };
+                x[i] = number(v, k)?;
+                given[i] = true;
+            }
+            let missing: Vec<&str> = free
+                .iter()
+                .filter(|&&i| !given[i])
+                .map(|&i| vars[i].name)
+                .collect();
+            if !missing.is_empty() {
+                return Err(format!("missing variables: {}", missing.join(", ")));
+            }
+            check_fixed(model, &x)?;
+            Ok(LineDesign { x, id })
+        }
+        other => Err(format!(
+            "a design is a JSON array of numbers or an object of named variables, not `{other}`"
+        )),
+    }
+}
+
+/// A fixed variable given a value other than its own.
+fn check_fixed(model: &StudyModel, x: &[f64]) -> Result<(), String> {
+    for (v, &xi) in model.study.variables.iter().zip(x) {
+        if v.is_fixed() && xi != v.lower {
+            return Err(format!(
+                "`{}` is fixed at {} in the study; {xi} given",
+                v.name, v.lower
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The output of input line `line` (1-based) as one JSON object: `line`, `id`, then either
+/// `responses` (every response and the study's expressions by name) and, with `jacobian`,
+/// `jacobian` (`wrt`: the variable names; `rows`: each response's and expression's
+/// derivatives in that order, exact), or `error` (`kind`: `input` for a line that is not a
+/// design of the study, `evaluation` for a design karman cannot evaluate; `message`).
+pub fn evaluate_line(model: &StudyModel, line: usize, text: &str, jacobian: bool) -> Value {
+    let error = |kind: &str, message: String, id: Value| json!({ "line": line, "id": id, "error": { "kind": kind, "message": message } });
+    let design = match parse_line(model, text) {
+        Ok(d) => d,
+        Err(m) => {
+            let id = serde_json::from_str::<Value>(text).ok();
+            let id = id.as_ref().and_then(|v| v.get("id")).cloned();
+            return error("input", m, id.unwrap_or(Value::Null));
+        }
+    };
+    match responses(model, &design.x, jacobian) {
+        Ok((responses, jac)) => {
+            let mut out = Map::new();
+            out.insert("line".into(), json!(line));
+            out.insert("id".into(), design.id);
+            out.insert("responses".into(), Value::Object(responses));
+            if let Some(j) = jac {
+                out.insert("jacobian".into(), j);
+            }
+            Value::Object(out)
+        }
+        Err(e) => error("evaluation", e.to_string(), design.id),
+    }
+}
+
+/// Every response and expression by name at `x` and, with `jacobian`, the exact Jacobian.
+fn responses(
+    model: &StudyModel,
+    x: &[f64],
+    jacobian: bool,
+) -> Result<(Map<String, Value>, Option<Value>), crate::EvalError> {
+    let expressions = model.study.expressions();
+    let names: Vec<&str> = RESPONSES
+        .iter()
+        .map(|r| r.name)
+        .chain(expressions.iter().map(|(n, _)| *n))
+        .collect();
+    let with_expressions = |r: Vec<f64>| {
+        let ex: Vec<f64> = expressions.iter().map(|(_, ex)| ex.eval(x, &r)).collect();
+        r.into_iter().chain(ex).collect::<Vec<f64>>()
+    };
+    let (values, jac) = if jacobian {
+        // (the values of the adaptive evaluation, as without --jacobian; the derivatives on
+        // its recorded steps)
+        let (steps, r) = FrozenSteps::record_evaluated(model, x)?;
+        let (_, j) = crate::ad::jacobian(&steps.with_expressions(), x)?;
+        let rows: Map<String, Value> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.to_string(), json!(j.row(i).iter().collect::<Vec<_>>())))
+            .collect();
+        let wrt: Vec<&str> = model.study.variables.iter().map(|v| v.name).collect();
+        (
+            with_expressions(r),
+            Some(json!({ "wrt": wrt, "rows": rows })),
+        )
+    } else {
+        (with_expressions(model.evaluate::<f64>(x)?.responses), None)
+    };
+    let map = names
+        .iter()
+        .zip(values)
+        .map(|(n, v)| (n.to_string(), json!(v)))
+        .collect();
+    Ok((map, jac))
+}

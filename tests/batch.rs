@@ -1,0 +1,217 @@
+//! `karman evaluate --batch` and `--format json` (docs/cli.md): input forms, named errors per
+//! line, input order, and results equal to single evaluations.
+
+use crate::common::{karman_bin, repo};
+use crate::study::model;
+use karman::study::batch::{evaluate_line, parse_line};
+use karman::study::{R, RESPONSES, Study, StudyModel};
+use serde_json::Value;
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+const PARAFFIN: &str = "problems/sounding-100km-paraffin.toml";
+const SLENDER: &str = "problems/examples/sounding-100km-paraffin-slender.toml";
+
+fn table4(m: &StudyModel) -> Vec<f64> {
+    m.study.design("table4_10kg").unwrap().to_vec()
+}
+
+#[test]
+fn a_batch_line_is_an_array_or_an_object_of_named_variables() {
+    let m = model();
+    let x = table4(m);
+    let array = serde_json::to_string(&x).unwrap();
+    assert_eq!(parse_line(m, &array).unwrap().x, x);
+    let named: serde_json::Map<String, Value> = m
+        .study
+        .variables
+        .iter()
+        .zip(&x)
+        .map(|(v, xi)| (v.name.to_string(), (*xi).into()))
+        .chain([("id".to_string(), "run-7".into())])
+        .collect();
+    let d = parse_line(m, &Value::Object(named.clone()).to_string()).unwrap();
+    assert_eq!((d.x, d.id), (x.clone(), Value::from("run-7")));
+    // named errors
+    let mut unknown = named.clone();
+    unknown.insert("fin_span".into(), 0.3.into());
+    let e = parse_line(m, &Value::Object(unknown).to_string()).unwrap_err();
+    assert!(
+        e.contains("unknown variable `fin_span`") && e.contains("fin_root_chord"),
+        "{e}"
+    );
+    let mut missing = named.clone();
+    missing.remove("burn_time");
+    let e = parse_line(m, &Value::Object(missing).to_string()).unwrap_err();
+    assert_eq!(e, "missing variables: burn_time");
+    let mut text = named.clone();
+    text.insert("thrust".into(), "23 kN".into());
+    let e = parse_line(m, &Value::Object(text).to_string()).unwrap_err();
+    assert!(
+        e.contains("thrust") && e.contains("not a finite number"),
+        "{e}"
+    );
+    let e = parse_line(m, "[1, 2]").unwrap_err();
+    assert!(e.contains("2 values; the study has 19 variables"), "{e}");
+    assert!(
+        parse_line(m, "{\"a\": ")
+            .unwrap_err()
+            .starts_with("not JSON")
+    );
+    assert!(
+        parse_line(m, "3.5")
+            .unwrap_err()
+            .contains("array of numbers or an object")
+    );
+}
+
+#[test]
+fn a_batch_line_may_leave_out_fixed_variables_but_not_change_them() {
+    let m = StudyModel::new(Study::load(repo(SLENDER)).unwrap()).unwrap();
+    let i = m.study.variable_index("fin_tail_offset").unwrap();
+    assert!(m.study.variables[i].is_fixed());
+    let x = table4(&m);
+    let free: Vec<f64> = x
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k != i)
+        .map(|(_, v)| *v)
+        .collect();
+    assert_eq!(
+        parse_line(&m, &serde_json::to_string(&free).unwrap())
+            .unwrap()
+            .x,
+        x
+    );
+    let mut moved = x.clone();
+    moved[i] += 0.01;
+    let e = parse_line(&m, &serde_json::to_string(&moved).unwrap()).unwrap_err();
+    assert!(e.contains("`fin_tail_offset` is fixed at 0.15"), "{e}");
+}
+
+#[test]
+fn a_batch_line_gives_the_single_evaluation_and_its_exact_jacobian() {
+    let m = model();
+    let x = table4(m);
+    let e = m.evaluate::<f64>(&x).unwrap();
+    let line = serde_json::to_string(&x).unwrap();
+    let out = evaluate_line(m, 4, &line, false);
+    assert_eq!(out["line"], 4);
+    for (r, v) in RESPONSES.iter().zip(&e.responses) {
+        assert_eq!(out["responses"][r.name].as_f64(), Some(*v), "{}", r.name);
+    }
+    assert!(out.get("jacobian").is_none());
+    let with = evaluate_line(m, 4, &line, true);
+    assert_eq!(with["responses"], out["responses"]);
+    let wrt: Vec<&str> = with["jacobian"]["wrt"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(wrt.len(), 19);
+    // d apogee / d payload mass against a central difference (a heavier payload flies lower)
+    let k = wrt.iter().position(|n| *n == "payload_mass").unwrap();
+    let exact = with["jacobian"]["rows"]["apogee"][k].as_f64().unwrap();
+    let at = |dm: f64| {
+        let mut y = x.clone();
+        y[k] += dm;
+        m.evaluate::<f64>(&y).unwrap().get(R::Apogee)
+    };
+    let fd = (at(0.05) - at(-0.05)) / 0.1;
+    assert!(
+        exact < 0.0 && (exact - fd).abs() < 2e-3 * fd.abs(),
+        "{exact} vs {fd}"
+    );
+    // a design karman cannot evaluate is a named error of its line
+    let mut bad = x.clone();
+    bad[m.study.variable_index("nose_fineness").unwrap()] = 61.0;
+    let out = evaluate_line(m, 9, &serde_json::to_string(&bad).unwrap(), false);
+    assert_eq!(out["error"]["kind"], "evaluation");
+    assert!(
+        out["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("nose_fineness")
+    );
+}
+
+#[test]
+fn karman_evaluate_batch_streams_one_line_per_design_in_input_order() {
+    let m = model();
+    let x = table4(m);
+    let mut input = String::new();
+    let mut expect = Vec::new();
+    for k in 0..40 {
+        let mut y = x.clone();
+        y[0] = 5.0 + 0.25 * k as f64; // payload mass
+        match k % 10 {
+            3 => input.push_str("not a design\n"),
+            7 => input.push('\n'),
+            _ => input.push_str(&format!("{}\n", serde_json::to_string(&y).unwrap())),
+        }
+        expect.push((k + 1, y));
+    }
+    let mut child = Command::new(karman_bin())
+        .args(["evaluate", PARAFFIN, "--batch"])
+        .current_dir(repo(""))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "an error line: exit code 1");
+    let lines: Vec<Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 36, "no output for the blank lines");
+    let numbers: Vec<u64> = lines.iter().map(|l| l["line"].as_u64().unwrap()).collect();
+    let mut sorted = numbers.clone();
+    sorted.sort();
+    assert_eq!(numbers, sorted, "input order");
+    for l in &lines {
+        let k = l["line"].as_u64().unwrap() as usize;
+        let y = &expect[k - 1].1;
+        if (k - 1) % 10 == 3 {
+            assert_eq!(l["error"]["kind"], "input", "{l}");
+        } else if k.is_multiple_of(8) {
+            let e = m.evaluate::<f64>(y).unwrap();
+            assert_eq!(
+                l["responses"]["apogee"].as_f64(),
+                Some(e.get(R::Apogee)),
+                "{l}"
+            );
+        }
+    }
+    // one design: --format json has every response with its unit
+    let out = Command::new(karman_bin())
+        .args([
+            "evaluate",
+            PARAFFIN,
+            "--design",
+            "table4_10kg",
+            "--format",
+            "json",
+        ])
+        .current_dir(repo(""))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["units"]["apogee"], "m");
+    assert_eq!(
+        v["responses"]["apogee"].as_f64(),
+        Some(m.evaluate::<f64>(&x).unwrap().get(R::Apogee))
+    );
+    let vars: Vec<&String> = v["variables"].as_object().unwrap().keys().collect();
+    assert_eq!(vars[0], "payload_mass", "variables in the study's order");
+}
