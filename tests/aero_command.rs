@@ -244,3 +244,29 @@ fn aero_bad_ranges_are_errors_with_the_range() {
         "{out}"
     );
 }
+
+#[test]
+fn aero_names_another_kind_of_karman_file_as_such() {
+    // an airframe file (the seed paper's validation cases) and a study problem file
+    for (file, want) in [
+        (
+            "problems/validation/p1b.toml",
+            "is an airframe file: `karman airframe FILE`",
+        ),
+        (
+            "problems/sounding-100km-paraffin.toml",
+            "is a study problem file",
+        ),
+    ] {
+        let path = common::repo(file).display().to_string();
+        let (code, out, err) = aero(&[&path]);
+        assert_eq!(code, Some(2), "{file}: {err}");
+        assert!(out.is_empty(), "{file}: {out}");
+        assert!(err.contains(want), "{file}: `{want}` not in {err}");
+        assert!(
+            err.contains("schema") && err.contains("karman/vehicle/v1"),
+            "{err}"
+        );
+        assert!(!err.contains("unknown field"), "{file}: {err}");
+    }
+}

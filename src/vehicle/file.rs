@@ -736,17 +736,27 @@ fn build_airframe(
 pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
     let file = path.display().to_string();
     let text = read_text(path)?;
+    // (the schema first: another kind of karman file is named as such, not as unknown keys)
+    let doc: toml::Table = parse_toml(&file, &text)?;
+    if let Some(s) = doc.get("schema").and_then(|s| s.as_str())
+        && s != "karman/vehicle/v1"
+    {
+        let what = match s {
+            "karman/airframe/v1" => {
+                " is an airframe file: `karman airframe FILE` reports it, and a vehicle file \
+                 flies it by naming it in `[airframe] file`"
+            }
+            "karman/study/v1" => " is a study problem file (`karman study`, `karman evaluate`)",
+            _ => "",
+        };
+        return Err(Source::new(&file, &text).error(
+            "schema",
+            format!("`{s}`: this file{what}; a vehicle file has schema = \"karman/vehicle/v1\""),
+        ));
+    }
     let spec: VehicleFile = parse_toml(&file, &text)?;
     let src = Source::new(&file, &text);
     check_ranges(&src, &spec)?;
-    if let Some(s) = &spec.schema
-        && s != "karman/vehicle/v1"
-    {
-        return Err(src.error(
-            "schema",
-            format!("`{s}`: this karman reads karman/vehicle/v1"),
-        ));
-    }
     let (earth, profile_wind) = super::atmosphere::load(
         &src,
         path,
