@@ -215,3 +215,73 @@ fn karman_evaluate_batch_streams_one_line_per_design_in_input_order() {
     let vars: Vec<&String> = v["variables"].as_object().unwrap().keys().collect();
     assert_eq!(vars[0], "payload_mass", "variables in the study's order");
 }
+
+#[test]
+fn sensitivity_and_check_gradients_print_json_with_their_tables_content() {
+    let m = model();
+    let out_dir = std::env::temp_dir().join(format!("karman-sens-json-{}", std::process::id()));
+    let run = |args: &[&str]| {
+        let o = Command::new(karman_bin())
+            .args(args)
+            .current_dir(repo(""))
+            .output()
+            .unwrap();
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+            panic!(
+                "{args:?}: not JSON ({e}): {}",
+                String::from_utf8_lossy(&o.stdout)
+            )
+        });
+        (o.status.code(), v)
+    };
+    let out = out_dir.display().to_string();
+    let (code, s) = run(&[
+        "sensitivity",
+        PARAFFIN,
+        "--design",
+        "table4_10kg",
+        "--format",
+        "json",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(code, Some(0));
+    assert_eq!(s["variables"].as_array().unwrap().len(), 19);
+    let k = s["variables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|v| v == "payload_mass")
+        .unwrap();
+    // the exact Jacobian row of the batch path, and the elasticity (x/r) dr/dx
+    let line = serde_json::to_string(&table4(m)).unwrap();
+    let b = evaluate_line(m, 1, &line, true);
+    let d_apogee = s["wrt_variables"]["apogee"][k].as_f64().unwrap();
+    assert_eq!(Some(d_apogee), b["jacobian"]["rows"]["apogee"][k].as_f64());
+    let apogee = s["response_values"][R::Apogee as usize].as_f64().unwrap();
+    let el = s["elasticity_variables"]["apogee"][k].as_f64().unwrap();
+    assert!(
+        (el - 10.0 / apogee * d_apogee).abs() < 1e-12 * el.abs().max(1.0),
+        "{el}"
+    );
+    assert!(out_dir.join("sensitivity-variables.csv").exists());
+    let (code, g) = run(&[
+        "check-gradients",
+        PARAFFIN,
+        "--design",
+        "table4_10kg",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, Some(0), "{g}");
+    assert_eq!(g["passed"], true);
+    let rows = g["responses"].as_array().unwrap();
+    assert!(rows.len() >= RESPONSES.len());
+    let worst = rows
+        .iter()
+        .filter(|r| r["kink"] == false)
+        .map(|r| r["max_relative_error"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert_eq!(Some(worst), g["worst"].as_f64());
+    let _ = std::fs::remove_dir_all(&out_dir);
+}

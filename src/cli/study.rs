@@ -247,6 +247,9 @@ pub struct RefineArgs {
     /// SQP settings.
     #[command(flatten)]
     pub sqp: SqpArgs,
+    /// Output format: a table, or JSON (the refined set as refined.json holds it).
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 /// SQP settings of the refinement.
@@ -309,6 +312,9 @@ pub struct CheckArgs {
     /// Relative finite-difference step.
     #[arg(long, default_value_t = 1e-6)]
     pub step: f64,
+    /// Output format (docs/cli.md).
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 /// `karman report ...`.
@@ -320,6 +326,10 @@ pub enum ReportCommand {
     Constraints {
         /// Run folder.
         run: PathBuf,
+        /// Output format: tables, or JSON (each refined design's constraint rows and the
+        /// ranked activity of activity.json; docs/cli.md).
+        #[arg(long, value_enum, default_value_t = Format::Table)]
+        format: Format,
     },
 }
 
@@ -486,6 +496,11 @@ pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
     let _lock = lock(&a.from, false)?;
     let t0 = std::time::Instant::now();
     let set = crate::study::run::refine_run(&problem, &a.from, &which, sqp, a.force)?;
+    crate::study::report::write_report(&problem, &a.from)?;
+    if a.format == Format::Json {
+        crate::say!("{}", serde_json::to_string_pretty(&set)?);
+        return Ok(ExitCode::SUCCESS);
+    }
     crate::say!(
         "refined {} designs in {:.1} s -> {}",
         set.designs.len(),
@@ -493,7 +508,6 @@ pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
         a.from.join("refined.json").display()
     );
     print_refined(&set);
-    crate::study::report::write_report(&problem, &a.from)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -580,6 +594,7 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
         "finite diff.",
     ]);
     let mut worst = 0.0f64;
+    let mut json_rows = Vec::new();
     // the overall margin minimum is the smaller of the subsonic and supersonic ones (flight.md
     // Eq. 7c): where they tie (both on their bound at a refined design) it has a kink, and
     // neither side's derivative is the difference's; the studies constrain the two separately
@@ -607,6 +622,14 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
         if !kink {
             worst = worst.max(e);
         }
+        json_rows.push(serde_json::json!({
+            "response": row_name,
+            "max_relative_error": e,
+            "at_variable": model.study.variables[jw].name,
+            "dual": dual[(i, jw)],
+            "finite_difference": fd[(i, jw)],
+            "kink": kink,
+        }));
         t.row([
             if kink {
                 format!("{row_name} (kink: tie)")
@@ -635,6 +658,26 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
             )
         })
         .collect();
+    let code = if worst <= 1e-5 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    };
+    if a.format == Format::Json {
+        let out = serde_json::json!({
+            "study": model.study.name,
+            "design": name,
+            "step": a.step,
+            "worst": worst,
+            "tolerance": 1e-5,
+            "passed": worst <= 1e-5,
+            "responses": json_rows,
+            "one_sided": one_sided,
+            "static_margin_tie": tie,
+        });
+        crate::say!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(code);
+    }
     crate::say!(
         "{} at design `{name}` (step {:.0e})\n\n{t}\nworst {worst:.2e}",
         model.study.name,
@@ -651,24 +694,44 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
             "static_margin_min has a kink here: its subsonic and supersonic minima tie ({sub:.9} and {sup:.9} cal, within 1e-4), and central differences straddle it; left out of the worst error"
         );
     }
-    Ok(if worst <= 1e-5 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(3)
-    })
+    Ok(code)
 }
 
 /// Run `karman report constraints RUN`: each refined design's raw activity table, then its
 /// ranked levers, where its path constraints bind and the margins (docs/study.md section 4.1).
 pub fn report(c: &ReportCommand) -> anyhow::Result<ExitCode> {
     match c {
-        ReportCommand::Constraints { run } => {
+        ReportCommand::Constraints { run, format } => {
             let m: crate::study::run::Manifest =
                 crate::study::run::read_json(&run.join("manifest.json"))?;
             let problem = problem_of(Path::new(&m.problem_file))?;
             let _lock = lock(run, false)?;
             let set: crate::study::run::RefinedSet =
                 crate::study::run::read_json(&run.join("refined.json"))?;
+            if *format == Format::Json {
+                crate::study::report::write_report(&problem, run)?;
+                let act = crate::study::activity::ensure(&problem, run, &set)?;
+                let designs: Vec<serde_json::Value> = set
+                    .designs
+                    .iter()
+                    .map(|d| {
+                        serde_json::json!({
+                            "status": d.status,
+                            "objectives": d.objectives,
+                            "constraints": d.constraints,
+                        })
+                    })
+                    .collect();
+                let out = serde_json::json!({
+                    "run": run.display().to_string(),
+                    "objective": set.objective,
+                    "designs": designs,
+                    "activity": act,
+                    "report": run.join("report.md").display().to_string(),
+                });
+                crate::say!("{}", serde_json::to_string_pretty(&out)?);
+                return Ok(ExitCode::SUCCESS);
+            }
             for (i, d) in set.designs.iter().enumerate() {
                 crate::say!(
                     "refined design {i}: {}, payload {:.3} kg, {} {:.3}",
@@ -736,6 +799,9 @@ pub struct SensitivityArgs {
     /// Folder for sensitivity-variables.csv and sensitivity-parameters.csv.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Output format: the elasticity table, or JSON with every Jacobian (docs/cli.md).
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 fn matrix_csv(rows: &[&str], cols: &[&str], m: &nalgebra::DMatrix<f64>) -> String {
@@ -792,6 +858,35 @@ pub fn sensitivity(a: &SensitivityArgs) -> anyhow::Result<ExitCode> {
         &out.join("elasticity-variables.csv"),
         matrix_csv(&rows, &vars, &s.elasticity_variables).as_bytes(),
     )?;
+    if a.format == Format::Json {
+        let by_row = |m: &nalgebra::DMatrix<f64>| -> serde_json::Value {
+            let rows = rows.iter().enumerate().filter(|(i, _)| *i < m.nrows());
+            serde_json::Value::Object(
+                rows.map(|(i, r)| {
+                    let v: Vec<f64> = m.row(i).iter().copied().collect();
+                    (r.to_string(), v.into())
+                })
+                .collect(),
+            )
+        };
+        let out = serde_json::json!({
+            "study": model.study.name,
+            "design": a.design,
+            "variables": vars,
+            "x": s.x,
+            "parameters": pars,
+            "parameter_values": s.parameters,
+            "responses": rows,
+            "response_values": s.responses,
+            "wrt_variables": by_row(&s.wrt_variables),
+            "wrt_parameters": by_row(&s.wrt_parameters),
+            "elasticity_variables": by_row(&s.elasticity_variables),
+            "elasticity_parameters": by_row(&s.elasticity_parameters),
+            "files": out.display().to_string(),
+        });
+        crate::say!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(ExitCode::SUCCESS);
+    }
     let key = [
         "propellant_mass",
         "liftoff_mass",
