@@ -15,6 +15,7 @@ pub mod cli;
 pub mod config;
 pub mod data;
 pub mod db;
+pub mod dispersion;
 pub mod error;
 pub mod interp;
 pub mod optimize;

@@ -11,6 +11,7 @@ pub mod airframe;
 pub mod engine;
 pub mod fly;
 pub mod import;
+pub mod montecarlo;
 pub mod output;
 pub mod study;
 pub mod thermo;
@@ -41,6 +42,10 @@ pub enum Command {
     Data,
     /// Fly a vehicle file from the rail to apogee (or landing); writes trajectory CSV and plots.
     Fly(fly::FlyArgs),
+    /// Monte Carlo of a vehicle file's [dispersion]: samples.csv, summary.json (mean, sigma,
+    /// percentiles), histograms, landing ellipses, failures by reason.
+    #[command(alias = "monte-carlo")]
+    Montecarlo(montecarlo::MonteCarloArgs),
     /// Fly every validation vehicle and compare predicted with recorded apogees.
     Validate(validate::ValidateArgs),
     /// Aerodynamic coefficients of a vehicle file against Mach at one altitude (US76): CD
@@ -88,6 +93,7 @@ pub fn run() -> ExitCode {
     let result = match cli.command {
         Command::Data => data_dir(),
         Command::Fly(a) => fly::run(&a),
+        Command::Montecarlo(a) => montecarlo::run_command(&a),
         Command::Validate(a) => validate::run(&a),
         Command::Aero(a) => aero::run(&a),
         Command::Airframe { file, out } => airframe::run(&file, out.as_deref()),

@@ -51,6 +51,32 @@ pub enum Wind {
         /// Component towards north at each level, m/s.
         north: Vec<f64>,
     },
+    /// The wind `(east, north)` at `reference_height` scaled by a power law of the height,
+    /// `(z / z_ref)^exponent` (docs/montecarlo.md, Eq. 3a); the factor is held below 1e-3
+    /// `z_ref`.
+    PowerLaw {
+        /// Component towards east at the reference height, m/s.
+        east: f64,
+        /// Component towards north at the reference height, m/s.
+        north: f64,
+        /// Reference height above ground, m.
+        reference_height: f64,
+        /// Exponent.
+        exponent: f64,
+    },
+    /// The wind `(east, north)` at `reference_height` scaled by the logarithmic profile
+    /// `ln(z / z0) / ln(z_ref / z0)`, calm at and below the roughness length `z0`
+    /// (docs/montecarlo.md, Eq. 3b).
+    Logarithmic {
+        /// Component towards east at the reference height, m/s.
+        east: f64,
+        /// Component towards north at the reference height, m/s.
+        north: f64,
+        /// Reference height above ground, m.
+        reference_height: f64,
+        /// Roughness length z0, m (below the reference height).
+        roughness_length: f64,
+    },
 }
 
 impl Wind {
@@ -93,6 +119,33 @@ impl Wind {
                     f * (east[i + 1] - east[i]) + east[i],
                     f * (north[i + 1] - north[i]) + north[i],
                 )
+            }
+            Wind::PowerLaw {
+                east,
+                north,
+                reference_height: zr,
+                exponent,
+            } => {
+                let floor = 1e-3 * zr;
+                let z = if altitude.val() > floor {
+                    altitude
+                } else {
+                    D::from(floor)
+                };
+                let f = (z / *zr).powf(*exponent);
+                (f * *east, f * *north)
+            }
+            Wind::Logarithmic {
+                east,
+                north,
+                reference_height: zr,
+                roughness_length: z0,
+            } => {
+                if !(altitude.val() > *z0) {
+                    return (D::zero(), D::zero());
+                }
+                let f = (altitude / *z0).ln() / (zr / z0).ln();
+                (f * *east, f * *north)
             }
         }
     }

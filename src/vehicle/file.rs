@@ -98,6 +98,10 @@ pub struct VehicleFile {
     /// The recorded flight, for `karman validate`.
     #[serde(default)]
     pub recorded: Option<Recorded>,
+    /// Dispersions for `karman montecarlo` (docs/montecarlo.md), parsed and checked at load
+    /// into [`LoadedVehicle::dispersion`].
+    #[serde(default)]
+    pub dispersion: Option<toml::Value>,
 }
 
 /// A recorded flight to compare with.
@@ -475,7 +479,26 @@ pub struct LoadedVehicle {
     pub wind: Wind,
     /// Atmosphere and gravity.
     pub earth: Earth,
+    /// The `[dispersion]` table, checked (`None` when the file has none).
+    pub dispersion: Option<crate::dispersion::Dispersion>,
 }
+
+/// What loading a vehicle file again with other numbers need not redo: the engine
+/// simulation of each engine problem file and back pressure (a Monte Carlo rebuilds the vehicle
+/// for every sample of a key path; docs/montecarlo.md section 2).
+#[derive(Default)]
+pub struct LoadCache {
+    engines: std::sync::Mutex<Vec<CachedEngine>>,
+}
+
+type CachedEngine = (
+    (std::path::PathBuf, u64),
+    (
+        crate::propulsion::engine::EngineParams,
+        crate::propulsion::engine::EngineDesign<f64>,
+        EngineHistory<f64>,
+    ),
+);
 
 type BoxedAero = Box<dyn Aerodynamics<f64> + Send + Sync>;
 type BoxedMass = Box<dyn MassModel<f64> + Send + Sync>;
@@ -734,10 +757,20 @@ fn build_airframe(
 
 /// Load a vehicle file and the data files it names (paths relative to the file).
 pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
-    let file = path.display().to_string();
     let text = read_text(path)?;
-    let spec: VehicleFile = parse_toml(&file, &text)?;
-    let src = Source::new(&file, &text);
+    load_text(path, &text, None)
+}
+
+/// Load a vehicle file whose text is `text` (read from `path`, or patched), with data files
+/// relative to `path`; `cache` keeps the engine simulations of earlier loads.
+pub fn load_text(
+    path: &Path,
+    text: &str,
+    cache: Option<&LoadCache>,
+) -> Result<LoadedVehicle, Error> {
+    let file = path.display().to_string();
+    let spec: VehicleFile = parse_toml(&file, text)?;
+    let src = Source::new(&file, text);
     check_ranges(&src, &spec)?;
     if let Some(s) = &spec.schema
         && s != "karman/vehicle/v1"
@@ -807,31 +840,56 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
                         "with [engine] and [airframe] the masses come from the build-up; remove [mass]",
                     ));
                 }
-                let problem = EngineProblem::load(resolve(path, &e.problem))
-                    .map_err(data_error(&src, "engine.problem"))?;
-                let table = problem.thermo_table()?;
                 let pa = match e.ambient_pressure {
                     Some(p) => p,
                     None => {
                         AtmosphereModel::<f64>::air(&earth, spec.launch.site_altitude)?.pressure
                     }
                 };
-                let mut sched = StepSchedule::Adaptive;
-                let (design, history) = match (&problem.design, &problem.sizing) {
-                    (Some(d), _) => (*d, simulate(&problem.params, &table, d, pa, &mut sched)?),
-                    (None, Some((inputs, opts))) => {
-                        let (sized, h) =
-                            size_and_simulate(&problem.params, &table, inputs, opts, &mut sched)?;
-                        (sized.design, h)
-                    }
-                    (None, None) => {
-                        return Err(src.error(
-                            "engine.problem",
-                            "engine problem has neither [design] nor [sizing]",
-                        ));
+                let problem_path = resolve(path, &e.problem);
+                let key = (problem_path.clone(), pa.to_bits());
+                let cached = cache.and_then(|c| {
+                    let list = c.engines.lock().ok()?;
+                    list.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone())
+                });
+                let (params, design, history) = match cached {
+                    Some(v) => v,
+                    None => {
+                        let problem = EngineProblem::load(problem_path)
+                            .map_err(data_error(&src, "engine.problem"))?;
+                        let table = problem.thermo_table()?;
+                        let mut sched = StepSchedule::Adaptive;
+                        let (design, history) = match (&problem.design, &problem.sizing) {
+                            (Some(d), _) => {
+                                (*d, simulate(&problem.params, &table, d, pa, &mut sched)?)
+                            }
+                            (None, Some((inputs, opts))) => {
+                                let (sized, h) = size_and_simulate(
+                                    &problem.params,
+                                    &table,
+                                    inputs,
+                                    opts,
+                                    &mut sched,
+                                )?;
+                                (sized.design, h)
+                            }
+                            (None, None) => {
+                                return Err(src.error(
+                                    "engine.problem",
+                                    "engine problem has neither [design] nor [sizing]",
+                                ));
+                            }
+                        };
+                        let v = (problem.params.clone(), design, history);
+                        if let Some(c) = cache
+                            && let Ok(mut list) = c.engines.lock()
+                        {
+                            list.push((key, v.clone()));
+                        }
+                        v
                     }
                 };
-                let input = engine_input(&problem.params, &design, &history)?;
+                let input = engine_input(&params, &design, &history)?;
                 let built = build_airframe(path, a, Some(&input))?;
                 let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
                 engine_history = Some(history);
@@ -1000,6 +1058,26 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
             }
         }
     };
+    let dispersion = match &spec.dispersion {
+        None => None,
+        Some(d) => {
+            let doc: toml::Table = parse_toml(&file, text)?;
+            let loc = crate::dispersion::spec::Located { file: &file, text };
+            let nominal = crate::dispersion::spec::Nominals {
+                launch: spec.launch,
+                recovery: spec.recovery,
+            };
+            let d = crate::dispersion::spec::parse(&loc, d, &doc, &nominal)?;
+            if d.wind.is_some() && !matches!(wind, Wind::Calm) {
+                return Err(src.error(
+                    "dispersion.wind",
+                    "the vehicle has its own wind ([wind] or a profile's): give the wind either \
+                     there or dispersed in [dispersion.wind], not both",
+                ));
+            }
+            Some(d)
+        }
+    };
     Ok(LoadedVehicle {
         spec,
         aero,
@@ -1009,6 +1087,7 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
         engine: engine_history,
         wind,
         earth,
+        dispersion,
     })
 }
 

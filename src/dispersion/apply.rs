@@ -1,0 +1,390 @@
+//! One dispersed vehicle: the named factors applied to a loaded vehicle's models by thin
+//! wrappers (docs/montecarlo.md section 2, Eqs. 1a-1f), launch and recovery settings patched,
+//! key paths patched into the file's TOML and the vehicle rebuilt. Zero offsets and unit scales
+//! leave every number as the nominal vehicle computes it (bit for bit).
+
+use super::spec::{Dispersion, Factor, PathPart, Target, WindProfile, patch};
+use crate::error::{Error, EvalError};
+use crate::trajectory::vehicle::{
+    AeroCoefficients, Aerodynamics, Air, Flow, MassModel, MassState, Propulsion,
+};
+use crate::trajectory::{FlightResult, Recovery, StopAt, Wind};
+use crate::vehicle::file::{LoadCache, LoadedVehicle, load_text};
+use std::path::{Path, PathBuf};
+
+/// Aerodynamics with scaled drag and normal-force slope and a moved centre of pressure
+/// (Eq. 1a).
+pub struct DispersedAero<'a> {
+    /// The nominal model.
+    pub inner: &'a (dyn Aerodynamics<f64> + Send + Sync),
+    /// Power-off axial coefficient factor.
+    pub drag_power_off: f64,
+    /// Power-on axial coefficient factor.
+    pub drag_power_on: f64,
+    /// Normal-force slope factor.
+    pub cn_alpha: f64,
+    /// Centre of pressure moved aft, m.
+    pub cp_offset: f64,
+}
+
+impl Aerodynamics<f64> for DispersedAero<'_> {
+    fn reference_area(&self) -> f64 {
+        self.inner.reference_area()
+    }
+    fn reference_length(&self) -> f64 {
+        self.inner.reference_length()
+    }
+    fn coefficients(
+        &self,
+        flow: &Flow<f64>,
+        powered: bool,
+    ) -> Result<AeroCoefficients<f64>, EvalError> {
+        let mut c = self.inner.coefficients(flow, powered)?;
+        c.axial *= if powered {
+            self.drag_power_on
+        } else {
+            self.drag_power_off
+        };
+        c.normal_slope *= self.cn_alpha;
+        if self.cp_offset != 0.0 {
+            c.cp += self.cp_offset;
+        }
+        Ok(c)
+    }
+    fn center_of_pressure(&self, flow: &Flow<f64>, powered: bool) -> Result<f64, EvalError> {
+        let cp = self.inner.center_of_pressure(flow, powered)?;
+        Ok(if self.cp_offset != 0.0 {
+            cp + self.cp_offset
+        } else {
+            cp
+        })
+    }
+    fn flutter_speed(&self, air: &Air<f64>) -> Option<f64> {
+        self.inner.flutter_speed(air)
+    }
+}
+
+/// Mass properties with the burn stretched in time, a point mass added at the lift-off centre
+/// of mass, extra propellant and a moved centre of mass (Eqs. 1c-1f).
+pub struct DispersedMass<'a> {
+    /// The nominal model.
+    pub inner: &'a (dyn MassModel<f64> + Send + Sync),
+    /// Burn-time factor k: the nominal state at t / k.
+    pub time_scale: f64,
+    /// Added mass, kg, at `added_at`.
+    pub added_mass: f64,
+    /// Where the added mass sits, m from the nose tip (the nominal lift-off CG).
+    pub added_at: f64,
+    /// Added propellant, kg, burned in proportion to the nominal propellant.
+    pub added_propellant: f64,
+    /// Nominal lift-off mass and burnout mass, kg.
+    pub mass_range: (f64, f64),
+    /// Centre of mass moved aft, m.
+    pub cg_offset: f64,
+}
+
+impl MassModel<f64> for DispersedMass<'_> {
+    fn mass_state(&self, t: f64) -> Result<MassState<f64>, EvalError> {
+        let k = self.time_scale;
+        let mut s = self.inner.mass_state(if k == 1.0 { t } else { t / k })?;
+        if k != 1.0 {
+            s.mass_rate /= k;
+            s.inertia_axial_rate /= k;
+            s.inertia_transverse_rate /= k;
+        }
+        if self.added_propellant != 0.0 {
+            // Eq. 1e: the extra propellant burns as the nominal one, at the vehicle's CG
+            let (m0, mb) = self.mass_range;
+            let burned = m0 - mb;
+            if burned > 0.0 {
+                let remaining = ((s.mass - mb) / burned).clamp(0.0, 1.0);
+                s.mass += self.added_propellant * remaining;
+                s.mass_rate += self.added_propellant * s.mass_rate / burned;
+            }
+        }
+        if self.added_mass != 0.0 {
+            // Eq. 1d: a point mass on the axis, parallel-axis theorem about the new CG
+            let (m, dm) = (s.mass, self.added_mass);
+            let total = m + dm;
+            if !(total > 0.0) {
+                return Err(EvalError::unphysical(
+                    "dispersion",
+                    format!("dry_mass_offset {dm} kg leaves a mass of {total} kg"),
+                ));
+            }
+            let cg = (m * s.cg + dm * self.added_at) / total;
+            s.inertia_transverse += m * (s.cg - cg).powi(2) + dm * (self.added_at - cg).powi(2);
+            s.cg = cg;
+            s.mass = total;
+        }
+        if self.cg_offset != 0.0 {
+            s.cg += self.cg_offset;
+        }
+        Ok(s)
+    }
+}
+
+/// Thrust scaled and stretched in time at the same impulse (Eq. 1b):
+/// `F'(t) = s F(t / k) / k`.
+pub struct DispersedThrust<'a> {
+    /// The nominal model.
+    pub inner: &'a (dyn Propulsion<f64> + Send + Sync),
+    /// Thrust factor s.
+    pub scale: f64,
+    /// Burn-time factor k.
+    pub time_scale: f64,
+}
+
+impl Propulsion<f64> for DispersedThrust<'_> {
+    fn thrust(&self, t: f64, ambient_pressure: f64) -> f64 {
+        let k = self.time_scale;
+        if k == 1.0 {
+            return self.scale * self.inner.thrust(t, ambient_pressure);
+        }
+        self.scale * self.inner.thrust(t / k, ambient_pressure) / k
+    }
+    fn burnout_time(&self) -> f64 {
+        self.inner.burnout_time() * self.time_scale
+    }
+    fn nozzle_exit_radius(&self) -> f64 {
+        self.inner.nozzle_exit_radius()
+    }
+    fn nozzle_exit_position(&self) -> f64 {
+        self.inner.nozzle_exit_position()
+    }
+    fn discontinuities(&self) -> Vec<f64> {
+        let k = self.time_scale;
+        let d = self.inner.discontinuities();
+        if k == 1.0 {
+            return d;
+        }
+        d.into_iter().map(|t| t * k).collect()
+    }
+    fn thrust_before(&self, t: f64, ambient_pressure: f64, end: f64) -> f64 {
+        let k = self.time_scale;
+        if k == 1.0 {
+            return self.scale * self.inner.thrust_before(t, ambient_pressure, end);
+        }
+        self.scale * self.inner.thrust_before(t / k, ambient_pressure, end / k) / k
+    }
+}
+
+/// Rebuilds a vehicle with key paths patched into its file (the `[dispersion]` table
+/// removed), sharing a cache of what the patches cannot change (the engine simulation).
+pub struct Rebuilder {
+    path: PathBuf,
+    doc: toml::Table,
+    cache: LoadCache,
+}
+
+impl Rebuilder {
+    /// The rebuilder of the vehicle file `path` with text `text`.
+    pub fn new(path: &Path, text: &str) -> Result<Self, Error> {
+        let mut doc: toml::Table = crate::config::parse_toml(&path.display().to_string(), text)?;
+        doc.remove("dispersion");
+        Ok(Rebuilder {
+            path: path.to_path_buf(),
+            doc,
+            cache: LoadCache::default(),
+        })
+    }
+
+    /// The vehicle with each `(path, value)` written into the file.
+    pub fn build(&self, patches: &[(&[PathPart], f64)]) -> Result<LoadedVehicle, Error> {
+        let mut doc = self.doc.clone();
+        for (p, v) in patches {
+            patch(&mut doc, p, *v).map_err(|m| Error::invalid("key path", "", m))?;
+        }
+        let text = toml::to_string(&doc).map_err(|e| Error::invalid("key path", "", e.to_string()))?;
+        load_text(&self.path, &text, Some(&self.cache))
+    }
+}
+
+/// Why a sample did not give a flight's responses.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Failure {
+    /// A drawn input outside its valid range.
+    InputOutOfRange(String),
+    /// The vehicle with the patched key paths did not load.
+    Rebuild(String),
+    /// The flight failed to evaluate.
+    Flight(String),
+}
+
+impl Failure {
+    /// Short reason, for the failure count.
+    pub fn reason(&self) -> String {
+        match self {
+            Failure::InputOutOfRange(_) => "input-out-of-range".into(),
+            Failure::Rebuild(_) => "rebuild-refused".into(),
+            Failure::Flight(m) => format!("flight-error: {m}"),
+        }
+    }
+    /// The whole message.
+    pub fn message(&self) -> &str {
+        match self {
+            Failure::InputOutOfRange(m) | Failure::Rebuild(m) | Failure::Flight(m) => m,
+        }
+    }
+}
+
+/// Fly the vehicle `base` dispersed by `values` (one per input of `d`, in order) to `stop`.
+pub fn fly_dispersed(
+    base: &LoadedVehicle,
+    rebuild: Option<&Rebuilder>,
+    d: &Dispersion,
+    values: &[f64],
+    stop: StopAt,
+) -> Result<FlightResult<f64>, Failure> {
+    for (i, v) in d.inputs.iter().zip(values) {
+        if let Err(m) = i.range.check(*v) {
+            return Err(Failure::InputOutOfRange(format!("{} = {m}", i.name)));
+        }
+    }
+    let patches: Vec<(&[PathPart], f64)> = d
+        .inputs
+        .iter()
+        .zip(values)
+        .filter_map(|(i, v)| match &i.target {
+            Target::KeyPath(p) => Some((p.as_slice(), *v)),
+            _ => None,
+        })
+        .collect();
+    let owned;
+    let v: &LoadedVehicle = if patches.is_empty() {
+        base
+    } else {
+        let Some(r) = rebuild else {
+            return Err(Failure::Rebuild("no rebuilder for key paths".into()));
+        };
+        owned = r
+            .build(&patches)
+            .map_err(|e| Failure::Rebuild(e.to_string()))?;
+        &owned
+    };
+    let mut f = [1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0];
+    let mut launch = v.spec.launch;
+    let mut recovery: Option<Recovery> = v.spec.recovery;
+    let (mut speed, mut from) = (0.0, 0.0);
+    for (i, &x) in d.inputs.iter().zip(values) {
+        match &i.target {
+            Target::Factor(fac) => match fac {
+                Factor::ThrustScale => f[0] = x,
+                Factor::BurnTimeScale => f[1] = x,
+                Factor::DragPowerOffScale => f[2] = x,
+                Factor::DragPowerOnScale => f[3] = x,
+                Factor::CnAlphaScale => f[4] = x,
+                Factor::CpOffset => f[5] = x,
+                Factor::DryMassOffset => f[6] = x,
+                Factor::CgOffset => f[7] = x,
+                Factor::PropellantMassOffset => f[8] = x,
+                Factor::ElevationDeg => launch.elevation_deg = x,
+                Factor::HeadingDeg => launch.heading_deg = x,
+                Factor::DrogueDragArea => {
+                    if let Some(r) = recovery.as_mut() {
+                        r.drogue_drag_area = x
+                    }
+                }
+                Factor::MainDragArea => {
+                    if let Some(r) = recovery.as_mut() {
+                        r.main_drag_area = x
+                    }
+                }
+                Factor::DrogueDelay => {
+                    if let Some(r) = recovery.as_mut() {
+                        r.drogue_delay = x
+                    }
+                }
+                Factor::MainAltitude => {
+                    if let Some(r) = recovery.as_mut() {
+                        r.main_altitude = x
+                    }
+                }
+            },
+            Target::WindSpeed => speed = x,
+            Target::WindFromDeg => from = x,
+            Target::KeyPath(_) => {}
+        }
+    }
+    let aero = DispersedAero {
+        inner: v.aero.as_ref(),
+        drag_power_off: f[2],
+        drag_power_on: f[3],
+        cn_alpha: f[4],
+        cp_offset: f[5],
+    };
+    let (mass_range, added_at) = if f[6] != 0.0 || f[8] != 0.0 {
+        let s0 = v
+            .mass
+            .mass_state(0.0)
+            .map_err(|e| Failure::Flight(e.to_string()))?;
+        let sb = v
+            .mass
+            .mass_state(v.propulsion.burnout_time())
+            .map_err(|e| Failure::Flight(e.to_string()))?;
+        if f[8] != 0.0 && !(s0.mass - sb.mass + f[8] > 0.0) {
+            return Err(Failure::InputOutOfRange(format!(
+                "propellant_mass_offset = {} kg leaves no propellant (nominal {} kg)",
+                f[8],
+                s0.mass - sb.mass
+            )));
+        }
+        ((s0.mass, sb.mass), s0.cg)
+    } else {
+        ((0.0, 0.0), 0.0)
+    };
+    let mass = DispersedMass {
+        inner: v.mass.as_ref(),
+        time_scale: f[1],
+        added_mass: f[6],
+        added_at,
+        added_propellant: f[8],
+        mass_range,
+        cg_offset: f[7],
+    };
+    let propulsion = DispersedThrust {
+        inner: v.propulsion.as_ref(),
+        scale: f[0],
+        time_scale: f[1],
+    };
+    let wind_owned;
+    let wind = match &d.wind {
+        None => &v.wind,
+        Some(w) => {
+            let b = from.to_radians();
+            let (east, north) = (-speed * b.sin(), -speed * b.cos());
+            wind_owned = match w.profile {
+                WindProfile::PowerLaw { exponent } => Wind::PowerLaw {
+                    east,
+                    north,
+                    reference_height: w.reference_height,
+                    exponent,
+                },
+                WindProfile::Logarithmic { roughness_length } => Wind::Logarithmic {
+                    east,
+                    north,
+                    reference_height: w.reference_height,
+                    roughness_length,
+                },
+            };
+            &wind_owned
+        }
+    };
+    let mut options = v.spec.options;
+    options.stop_at = stop;
+    options.record = false;
+    let vehicle = crate::trajectory::Vehicle {
+        aero: &aero,
+        mass: &mass,
+        propulsion: &propulsion,
+    };
+    crate::trajectory::fly(
+        &vehicle,
+        &v.earth,
+        wind,
+        &launch,
+        recovery.as_ref(),
+        &options,
+    )
+    .map_err(|e| Failure::Flight(e.to_string()))
+}

@@ -1,0 +1,9 @@
+//! Dispersions and Monte Carlo of a vehicle's flight (docs/montecarlo.md): the `[dispersion]`
+//! table of a vehicle file ([`spec`]), the dispersed vehicle ([`apply`]) and the Monte Carlo
+//! run with its statistics ([`montecarlo`]).
+
+pub mod apply;
+pub mod montecarlo;
+pub mod spec;
+
+pub use spec::{Dispersion, Distribution, Input, Target};
