@@ -14,6 +14,7 @@ mod engine;
 mod flight;
 mod flights;
 mod import;
+mod montecarlo;
 mod optimize;
 mod propulsion;
 mod repository;
