@@ -637,3 +637,60 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for Desce
         Some(dy[2].val())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Wind;
+    use num_dual::{Dual64, DualNum};
+
+    fn power() -> Wind {
+        Wind::PowerLaw {
+            east: 3.0,
+            north: -4.0,
+            reference_height: 10.0,
+            exponent: 1.0 / 7.0,
+        }
+    }
+    fn log() -> Wind {
+        Wind::Logarithmic {
+            east: 3.0,
+            north: -4.0,
+            reference_height: 10.0,
+            roughness_length: 0.03,
+        }
+    }
+
+    /// The profiles of docs/montecarlo.md Eqs. 3a-3b: the reference wind at the reference
+    /// height, the closed-form ratio at other heights, calm at the roughness length.
+    #[test]
+    fn wind_profiles_match_their_closed_forms() {
+        for w in [power(), log()] {
+            let (e, n) = w.at(10.0f64);
+            assert!((e - 3.0).abs() < 1e-12 && (n + 4.0).abs() < 1e-12);
+        }
+        let (e, _) = power().at(1000.0f64);
+        assert!((e / 3.0 - 100f64.powf(1.0 / 7.0)).abs() < 1e-12);
+        let (e, _) = log().at(1000.0f64);
+        assert!((e / 3.0 - (1000.0f64 / 0.03).ln() / (10.0f64 / 0.03).ln()).abs() < 1e-12);
+        assert_eq!(log().at(0.02f64), (0.0, 0.0));
+        // below 1e-3 z_ref the power law is held
+        assert_eq!(power().at(0.0f64), power().at(0.01f64));
+    }
+
+    /// Dual derivatives of both profiles against central finite differences.
+    #[test]
+    fn wind_profile_derivatives_match_finite_differences() {
+        for w in [power(), log()] {
+            for z in [0.5, 7.0, 350.0, 20e3] {
+                let (e, n) = w.at(Dual64::new(z, 1.0));
+                let h = 1e-6 * z;
+                let (ep, np) = w.at(z + h);
+                let (em, nm) = w.at(z - h);
+                for (d, fd) in [(e.eps, (ep - em) / (2.0 * h)), (n.eps, (np - nm) / (2.0 * h))] {
+                    assert!((d - fd).abs() <= 1e-6 * fd.abs().max(1e-9), "{w:?} {z}: {d} {fd}");
+                }
+                assert!(e.re().is_finite());
+            }
+        }
+    }
+}
