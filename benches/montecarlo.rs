@@ -21,7 +21,10 @@ fn montecarlo(c: &mut Criterion) {
     let mut g = c.benchmark_group("montecarlo_100km_2_threads");
     g.throughput(Throughput::Elements(n));
     g.sample_size(10);
-    for (name, stop) in [("to_apogee", StopAt::Apogee), ("to_landing", StopAt::Landing)] {
+    for (name, stop) in [
+        ("to_apogee", StopAt::Apogee),
+        ("to_landing", StopAt::Landing),
+    ] {
         let mut seed = 0;
         g.bench_function(name, |b| {
             b.iter(|| {

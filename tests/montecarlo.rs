@@ -1,9 +1,9 @@
 //! Dispersions and Monte Carlo of vehicle files (issue 24 section 1, docs/montecarlo.md).
 
 use crate::common::{karman_bin, repo};
+use karman::dispersion::Dispersion;
 use karman::dispersion::apply::{Rebuilder, fly_dispersed};
 use karman::dispersion::montecarlo::{LandingEllipse, draw, run, stats};
-use karman::dispersion::Dispersion;
 use karman::trajectory::StopAt;
 use karman::vehicle::file::{LoadedVehicle, load};
 use std::path::{Path, PathBuf};
@@ -78,7 +78,12 @@ from_deg = { distribution = "normal", sigma = 0.0 }
 fn zero_dispersion_reproduces_the_nominal_flight_exactly() {
     let p = vehicle("zero", ZERO);
     let (v, d, r) = loaded(&p);
-    assert_eq!(d.inputs.len(), 19, "{:?}", d.inputs.iter().map(|i| &i.name).collect::<Vec<_>>());
+    assert_eq!(
+        d.inputs.len(),
+        19,
+        "{:?}",
+        d.inputs.iter().map(|i| &i.name).collect::<Vec<_>>()
+    );
     for stop in [StopAt::Apogee, StopAt::Landing] {
         let mut nominal = load(&p).unwrap();
         nominal.spec.options.stop_at = stop;
@@ -129,11 +134,20 @@ fn each_factor_moves_the_flight_the_way_physics_says() {
     assert!(apogee("thrust_scale", 1.05) > a0 + 100.0);
     assert!(apogee("drag_power_off_scale", 1.1) < a0 - 50.0);
     assert!(apogee("dry_mass_offset", 3.0) < a0 - 100.0);
-    assert!(apogee("propellant_mass_offset", 2.0) < a0, "more mass, same impulse");
+    assert!(
+        apogee("propellant_mass_offset", 2.0) < a0,
+        "more mass, same impulse"
+    );
     assert!(apogee("elevation_deg", 80.0) < a0 - 10.0);
-    assert!(apogee("mass.dry_mass", 33.0) < a0 - 100.0, "key path rebuilds");
+    assert!(
+        apogee("mass.dry_mass", 33.0) < a0 - 100.0,
+        "key path rebuilds"
+    );
     let wind = apogee("wind.speed", 10.0);
-    assert!(wind < a0 - 10.0, "weathercocking into the wind costs apogee");
+    assert!(
+        wind < a0 - 10.0,
+        "weathercocking into the wind costs apogee"
+    );
 }
 
 fn se_check(name: &str, x: &[f64], mean: f64, sigma: f64) {
@@ -185,7 +199,10 @@ elevation_deg = { distribution = "values", values = [83.0, 84.0, 87.0] }
     se_check("truncated", &col("cp_offset"), 0.0, ratio * 0.02);
     let tn = d.inputs.iter().find(|i| i.name == "cp_offset").unwrap();
     let (m, s) = tn.distribution.moments(0.0);
-    assert!(m.abs() < 1e-9 && (s / 0.02 - ratio).abs() < 1e-6, "{m} {s} {ratio}");
+    assert!(
+        m.abs() < 1e-9 && (s / 0.02 - ratio).abs() < 1e-6,
+        "{m} {s} {ratio}"
+    );
     assert!(col("cp_offset").iter().all(|v| v.abs() <= 0.02));
     se_check("uniform", &col("dry_mass_offset"), 0.5, 3.0 / 12f64.sqrt());
     let vals = col("elevation_deg");
@@ -195,7 +212,10 @@ elevation_deg = { distribution = "values", values = [83.0, 84.0, 87.0] }
     se_check("values", &vals, mean, sd.sqrt());
     // independence: correlation of two inputs, and of sample i with sample i + 1
     let corr = |a: &[f64], b: &[f64]| {
-        let (sa, sb) = (stats(a.iter().copied()).unwrap(), stats(b.iter().copied()).unwrap());
+        let (sa, sb) = (
+            stats(a.iter().copied()).unwrap(),
+            stats(b.iter().copied()).unwrap(),
+        );
         a.iter()
             .zip(b)
             .map(|(x, y)| (x - sa.mean) * (y - sb.mean))
@@ -279,7 +299,10 @@ fn apogee_spread_of_a_small_thrust_dispersion_is_the_first_order_one() {
     let recs = run(&v, r.as_ref(), &d, (n, 9, StopAt::Apogee), &|| {});
     let s: Vec<f64> = recs.iter().map(|r| r.inputs[0]).collect();
     let a: Vec<f64> = recs.iter().map(|r| r.result.as_ref().unwrap()[0]).collect();
-    let (ss, sa) = (stats(s.iter().copied()).unwrap(), stats(a.iter().copied()).unwrap());
+    let (ss, sa) = (
+        stats(s.iter().copied()).unwrap(),
+        stats(a.iter().copied()).unwrap(),
+    );
     let cov = s
         .iter()
         .zip(&a)
@@ -434,7 +457,15 @@ from_deg = { distribution = "uniform", lower = 0.0, upper = 360.0 }
         let mut c = std::process::Command::new(karman_bin());
         c.arg("montecarlo")
             .arg(&p)
-            .args(["--samples", "40", "--seed", "2", "--to", "landing", "--quiet"])
+            .args([
+                "--samples",
+                "40",
+                "--seed",
+                "2",
+                "--to",
+                "landing",
+                "--quiet",
+            ])
             .args(["--threads", threads, "--format", "json", "--out"])
             .arg(&out);
         if force {
@@ -471,7 +502,9 @@ from_deg = { distribution = "uniform", lower = 0.0, upper = 360.0 }
     }
     let csv1 = std::fs::read_to_string(out.join("samples.csv")).unwrap();
     assert_eq!(csv1.lines().count(), 41);
-    assert!(csv1.starts_with("sample,drogue_drag_area,thrust_scale,wind.speed,wind.from_deg,status,apogee_m"));
+    assert!(csv1.starts_with(
+        "sample,drogue_drag_area,thrust_scale,wind.speed,wind.from_deg,status,apogee_m"
+    ));
     let again = mc("2", false);
     assert_eq!(again.status.code(), Some(2));
     assert!(

@@ -195,7 +195,11 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let t0 = std::time::Instant::now();
-    let go = || run(&v, rebuild.as_ref(), &d, (a.samples, a.seed, stop), &|| bar.inc(1));
+    let go = || {
+        run(&v, rebuild.as_ref(), &d, (a.samples, a.seed, stop), &|| {
+            bar.inc(1)
+        })
+    };
     let records = match a.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -207,7 +211,10 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
     let summary = summarise(&d, &records, (a.samples, a.seed, stop), nominal.as_ref());
-    write_atomic(&out.join("samples.csv"), samples_csv(&d, &records).as_bytes())?;
+    write_atomic(
+        &out.join("samples.csv"),
+        samples_csv(&d, &records).as_bytes(),
+    )?;
     write_atomic(
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
@@ -267,9 +274,15 @@ fn histogram(values: &[f64]) -> Vec<(f64, f64)> {
     }
     let (lo, hi) = v
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     let bins = ((v.len() as f64).sqrt().round() as usize).clamp(5, 60);
-    let width = if hi > lo { (hi - lo) / bins as f64 } else { 1.0 };
+    let width = if hi > lo {
+        (hi - lo) / bins as f64
+    } else {
+        1.0
+    };
     let mut count = vec![0usize; bins];
     for x in &v {
         let i = (((x - lo) / width) as usize).min(bins - 1);
@@ -286,7 +299,10 @@ fn histogram(values: &[f64]) -> Vec<(f64, f64)> {
 }
 
 fn figures(out: &Path, records: &[SampleRecord], s: &Summary) -> anyhow::Result<()> {
-    let ok: Vec<&[f64; 9]> = records.iter().filter_map(|r| r.result.as_ref().ok()).collect();
+    let ok: Vec<&[f64; 9]> = records
+        .iter()
+        .filter_map(|r| r.result.as_ref().ok())
+        .collect();
     let n = if s.to == StopAt::Landing { 9 } else { 6 };
     for (k, name) in RESPONSES.iter().enumerate().take(n) {
         let values: Vec<f64> = ok.iter().map(|r| r[k]).collect();

@@ -195,7 +195,8 @@ impl Rebuilder {
         for (p, v) in patches {
             patch(&mut doc, p, *v).map_err(|m| Error::invalid("key path", "", m))?;
         }
-        let text = toml::to_string(&doc).map_err(|e| Error::invalid("key path", "", e.to_string()))?;
+        let text =
+            toml::to_string(&doc).map_err(|e| Error::invalid("key path", "", e.to_string()))?;
         load_text(&self.path, &text, Some(&self.cache))
     }
 }
@@ -209,6 +210,9 @@ pub enum Failure {
     Rebuild(String),
     /// The flight failed to evaluate.
     Flight(String),
+    /// The flight ended otherwise than completed (`stuck-on-rail`, `ground-before-apogee`,
+    /// `unstable-ascent`, `time-limit`, `no-landing`).
+    Outcome(String),
 }
 
 impl Failure {
@@ -218,12 +222,16 @@ impl Failure {
             Failure::InputOutOfRange(_) => "input-out-of-range".into(),
             Failure::Rebuild(_) => "rebuild-refused".into(),
             Failure::Flight(m) => format!("flight-error: {m}"),
+            Failure::Outcome(m) => m.clone(),
         }
     }
     /// The whole message.
     pub fn message(&self) -> &str {
         match self {
-            Failure::InputOutOfRange(m) | Failure::Rebuild(m) | Failure::Flight(m) => m,
+            Failure::InputOutOfRange(m)
+            | Failure::Rebuild(m)
+            | Failure::Flight(m)
+            | Failure::Outcome(m) => m,
         }
     }
 }

@@ -57,12 +57,12 @@ pub fn responses(r: &FlightResult<f64>, stop: StopAt) -> Result<Responses, Failu
             .ok()
             .and_then(|v| v.as_str().map(String::from))
             .unwrap_or_default();
-        return Err(Failure::Flight(name));
+        return Err(Failure::Outcome(name));
     }
     let nan = f64::NAN;
     let (e, n) = match (stop, r.landing) {
         (StopAt::Landing, Some((_, e, n))) => (e, n),
-        (StopAt::Landing, None) => return Err(Failure::Flight("no-landing".into())),
+        (StopAt::Landing, None) => return Err(Failure::Outcome("no-landing".into())),
         (StopAt::Apogee, _) => (nan, nan),
     };
     Ok([
@@ -91,8 +91,8 @@ pub fn run(
         .into_par_iter()
         .map(|index| {
             let inputs = draw(d, seed, index);
-            let result = fly_dispersed(base, rebuild, d, &inputs, stop)
-                .and_then(|r| responses(&r, stop));
+            let result =
+                fly_dispersed(base, rebuild, d, &inputs, stop).and_then(|r| responses(&r, stop));
             progress();
             SampleRecord {
                 index,
@@ -225,7 +225,10 @@ impl LandingEllipse {
         (0..=count)
             .map(|i| {
                 let t = std::f64::consts::TAU * i as f64 / count as f64;
-                let (a, c) = (k * self.sigma_major * t.cos(), k * self.sigma_minor * t.sin());
+                let (a, c) = (
+                    k * self.sigma_major * t.cos(),
+                    k * self.sigma_minor * t.sin(),
+                );
                 (
                     self.mean_east + a * ue + c * ve,
                     self.mean_north + a * un + c * vn,

@@ -134,21 +134,6 @@ impl Distribution {
             }
         }
     }
-
-    /// Whether every draw is the nominal value itself (zero dispersion).
-    pub fn is_degenerate_at_nominal(&self) -> bool {
-        match self {
-            Distribution::Normal { mean, sigma } => *mean == 0.0 && *sigma == 0.0,
-            Distribution::TruncatedNormal {
-                mean,
-                sigma,
-                lower,
-                upper,
-            } => (*sigma == 0.0 || lower == upper) && mean.clamp(*lower, *upper) == 0.0,
-            Distribution::Uniform { lower, upper } => *lower == 0.0 && *upper == 0.0,
-            Distribution::Values(_) => false,
-        }
-    }
 }
 
 /// A standard normal draw (Box-Muller, one of the pair: the stream of a sample does not depend
@@ -170,9 +155,14 @@ pub fn phi_cdf(x: f64) -> f64 {
     let t = 1.0 / (1.0 + 0.327_591_1 * z);
     let poly = t
         * (0.254_829_592
-            + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     let erfc = poly * (-z * z).exp();
-    if x >= 0.0 { 1.0 - 0.5 * erfc } else { 0.5 * erfc }
+    if x >= 0.0 {
+        1.0 - 0.5 * erfc
+    } else {
+        0.5 * erfc
+    }
 }
 
 /// A named factor of the vehicle (docs/montecarlo.md, Table 1).
@@ -416,11 +406,7 @@ fn number(v: &toml::Value) -> Option<f64> {
 }
 
 /// Parse one distribution table at `parts`.
-fn distribution(
-    loc: &Located<'_>,
-    parts: &[&str],
-    t: &toml::Table,
-) -> Result<Distribution, Error> {
+fn distribution(loc: &Located<'_>, parts: &[&str], t: &toml::Table) -> Result<Distribution, Error> {
     let err = |sub: &str, m: String| {
         let mut p = parts.to_vec();
         if !sub.is_empty() {
@@ -429,7 +415,10 @@ fn distribution(
         loc.error(&p, m)
     };
     let Some(kind) = t.get("distribution").and_then(|v| v.as_str()) else {
-        return Err(err("distribution", format!("missing or not a string; {DIST_FORMS}")));
+        return Err(err(
+            "distribution",
+            format!("missing or not a string; {DIST_FORMS}"),
+        ));
     };
     let allowed: &[&str] = match kind {
         "normal" => &["distribution", "mean", "sigma"],
@@ -523,7 +512,10 @@ fn distribution(
         }
         _ => {
             let Some(toml::Value::Array(a)) = t.get("values") else {
-                return Err(err("values", format!("must be an array of numbers; {DIST_FORMS}")));
+                return Err(err(
+                    "values",
+                    format!("must be an array of numbers; {DIST_FORMS}"),
+                ));
             };
             let mut v = Vec::with_capacity(a.len());
             for x in a {
@@ -572,17 +564,19 @@ fn check_support(loc: &Located<'_>, parts: &[&str], input: &Input) -> Result<(),
 /// Parse a key path written as one TOML key: `mass.dry_mass`, `fins[0].span`.
 fn key_path(name: &str) -> Option<Vec<PathPart>> {
     name.split('.')
-        .map(|p| match p.strip_suffix(']').and_then(|p| p.split_once('[')) {
-            Some((k, i)) => Some(PathPart {
-                key: k.to_string(),
-                index: Some(i.parse().ok()?),
-            }),
-            None if !p.is_empty() && !p.contains('[') => Some(PathPart {
-                key: p.to_string(),
-                index: None,
-            }),
-            None => None,
-        })
+        .map(
+            |p| match p.strip_suffix(']').and_then(|p| p.split_once('[')) {
+                Some((k, i)) => Some(PathPart {
+                    key: k.to_string(),
+                    index: Some(i.parse().ok()?),
+                }),
+                None if !p.is_empty() && !p.contains('[') => Some(PathPart {
+                    key: p.to_string(),
+                    index: None,
+                }),
+                None => None,
+            },
+        )
         .collect()
 }
 
@@ -638,7 +632,8 @@ pub fn patch(doc: &mut toml::Table, path: &[PathPart], value: f64) -> Result<(),
         let v = table
             .get_mut(&part.key)
             .ok_or_else(|| format!("no key `{}`", part.key))?;
-        let is_tables = matches!(v, toml::Value::Array(a) if a.first().is_some_and(|e| e.is_table()));
+        let is_tables =
+            matches!(v, toml::Value::Array(a) if a.first().is_some_and(|e| e.is_table()));
         let v = if is_tables {
             let i = part.index.unwrap_or(0);
             let toml::Value::Array(a) = v else {
@@ -713,7 +708,10 @@ pub fn parse(
             if !known.contains(&k.as_str()) {
                 return Err(loc.error(
                     &["dispersion", "wind", k],
-                    format!("unknown key (the keys of [dispersion.wind]: {})", known.join(", ")),
+                    format!(
+                        "unknown key (the keys of [dispersion.wind]: {})",
+                        known.join(", ")
+                    ),
                 ));
             }
         }
@@ -835,9 +833,11 @@ fn collect(
     let input = if let Some((_, f, range)) = FACTORS.iter().find(|(k, _, _)| *k == name) {
         let launch = &nominal.launch;
         let rec = |pick: fn(&crate::trajectory::Recovery) -> f64| -> Result<f64, Error> {
-            nominal.recovery.as_ref().map(pick).ok_or_else(|| {
-                loc.error(parts, "the vehicle has no [recovery] to disperse")
-            })
+            nominal
+                .recovery
+                .as_ref()
+                .map(pick)
+                .ok_or_else(|| loc.error(parts, "the vehicle has no [recovery] to disperse"))
         };
         let nominal = match f {
             Factor::ThrustScale

@@ -641,7 +641,7 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for Desce
 #[cfg(test)]
 mod tests {
     use super::Wind;
-    use num_dual::{Dual64, DualNum};
+    use num_dual::Dual64;
 
     fn power() -> Wind {
         Wind::PowerLaw {
@@ -686,10 +686,16 @@ mod tests {
                 let h = 1e-6 * z;
                 let (ep, np) = w.at(z + h);
                 let (em, nm) = w.at(z - h);
-                for (d, fd) in [(e.eps, (ep - em) / (2.0 * h)), (n.eps, (np - nm) / (2.0 * h))] {
-                    assert!((d - fd).abs() <= 1e-6 * fd.abs().max(1e-9), "{w:?} {z}: {d} {fd}");
+                for (d, fd) in [
+                    (e.eps, (ep - em) / (2.0 * h)),
+                    (n.eps, (np - nm) / (2.0 * h)),
+                ] {
+                    assert!(
+                        (d - fd).abs() <= 1e-6 * fd.abs().max(1e-9),
+                        "{w:?} {z}: {d} {fd}"
+                    );
                 }
-                assert!(e.re().is_finite());
+                assert!(e.re.is_finite());
             }
         }
     }
