@@ -160,6 +160,8 @@ pub struct Progress<'a> {
     pub population: &'a [Individual],
     /// Evaluation counters so far.
     pub counters: Counters,
+    /// Failed evaluations so far by reason (`EvalError::reason`).
+    pub failures: &'a BTreeMap<String, u64>,
 }
 
 /// The NSGA-II optimiser.
@@ -505,6 +507,7 @@ impl Nsga2 {
                 total: o.generations,
                 population: &st.pop,
                 counters: counters(&st),
+                failures: &st.failures,
             };
             if observer(&progress).is_break() {
                 status = Nsga2Status::Stopped;

@@ -5,6 +5,9 @@
 pub mod activity;
 pub mod design;
 pub mod expr;
+pub mod figures;
+pub mod history;
+pub mod html;
 pub mod problem_file;
 
 pub use design::{

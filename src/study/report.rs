@@ -7,7 +7,6 @@ use super::design::{R, RESPONSES, StudyModel, VARIABLES};
 use super::run::{DesignSet, Manifest, RefinedSet, StudyProblem, read_json};
 use crate::error::Error;
 use crate::optimize::{Problem, RefineStatus};
-use crate::report::plot::{Series, line_plot};
 use crate::report::write_atomic;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -307,16 +306,6 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         "### GA designs at payload steps of 5 kg (as the paper's Table 4)",
         &ga_sel,
     );
-    let mut series = vec![Series {
-        label: "NSGA-II front",
-        points: front
-            .designs
-            .iter()
-            .filter(|d| !d.responses.is_empty())
-            .map(|d| (d.responses[ip], d.responses[im]))
-            .collect(),
-        markers: true,
-    }];
     if let Some(rs) = &refined {
         let _ = writeln!(
             s,
@@ -362,27 +351,10 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             .iter()
             .filter(|d| d.status == RefineStatus::Refined)
             .collect();
-        series.push(Series {
-            label: "refined (KKT)",
-            points: ok
-                .iter()
-                .map(|d| (d.objectives[ip], d.objectives[im]))
-                .collect(),
-            markers: true,
-        });
-        let improved: Vec<_> = rs
+        let improved = rs
             .designs
             .iter()
-            .filter(|d| d.status == RefineStatus::Improved)
-            .collect();
-        series.push(Series {
-            label: "improved (not certified)",
-            points: improved
-                .iter()
-                .map(|d| (d.objectives[ip], d.objectives[im]))
-                .collect(),
-            markers: true,
-        });
+            .filter(|d| d.status == RefineStatus::Improved);
         let ok: Vec<_> = ok.into_iter().chain(improved).collect();
         let xs: Vec<Vec<f64>> = ok.iter().map(|d| d.x.clone()).collect();
         design_table(
@@ -586,13 +558,78 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                 .join(", ")
         );
     }
-    line_plot(
-        &run.join("pareto.svg"),
-        &format!("{}: Pareto front", manifest.study),
-        "payload [kg]",
-        "propellant [kg]",
-        &series,
-    )?;
+    // figures (docs/study.md section 4.2), listed in the report and inlined in report.html
+    let names = (
+        spec.objectives[ip].name.as_str(),
+        spec.objectives[im].name.as_str(),
+    );
+    let paper = PaperFuel::of(fuel)
+        .filter(|_| names == ("payload", "propellant_mass"))
+        .map(|f| {
+            (
+                format!("paper's Table 6 ({})", f.label()),
+                f.columns().iter().map(|(m, c)| (*m, c[3])).collect::<Vec<_>>(),
+            )
+        });
+    let mut figures: Vec<(String, String, String)> = Vec::new();
+    let pareto = super::figures::pareto(
+        model,
+        (ip, im),
+        names,
+        &front.designs,
+        refined.as_ref(),
+        paper.as_ref().map(|(l, p)| (l.as_str(), p.clone())),
+    );
+    figures.push((
+        "Pareto front: the GA front, the refined designs (line: KKT-certified), the problem file's designs evaluated by karman and the paper's points".into(),
+        "pareto.svg".into(),
+        pareto.write(&run.join("pareto.svg"))?,
+    ));
+    let history_path = run.join(super::run::HISTORY_FILE);
+    if history_path.exists() {
+        let history: super::history::History = read_json(&history_path)?;
+        figures.push((
+            "NSGA-II convergence: hypervolume of the feasible front (a fraction of the box between the run's ideal and nadir points), feasible share of the population and failed evaluations by reason, per generation".into(),
+            "history.svg".into(),
+            history.figure(&manifest.study).write(&run.join("history.svg"))?,
+        ));
+    }
+    for old in super::run::design_figures(run) {
+        let p = run.join(&old);
+        std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+    }
+    if let Some(rs) = &refined {
+        for (n, d) in rs.designs.iter().enumerate() {
+            if d.status == RefineStatus::KeptSeed {
+                continue;
+            }
+            let file = format!("refined-{n}.svg");
+            let svg = super::figures::design_flight(model, n, d)?.write(&run.join(&file))?;
+            figures.push((
+                format!("Refined design {n} ({}): altitude, Mach number, dynamic pressure, static margin over the stability window and flutter ratio with their bounds, thrust, tank and chamber pressure against time", d.status),
+                file,
+                svg,
+            ));
+            let file = format!("refined-{n}-rocket.svg");
+            let svg = super::figures::design_schematic(model, n, d)?;
+            write_atomic(&run.join(&file), svg.as_bytes())?;
+            figures.push((
+                format!("Refined design {n}: to-scale side view with the CG at lift-off and burnout and the CP at rail exit"),
+                file,
+                svg,
+            ));
+        }
+    }
+    let _ = writeln!(s, "\n## Figures\n");
+    for (caption, file, _) in &figures {
+        let _ = writeln!(s, "![{caption}]({file})\n");
+    }
     write_atomic(&run.join("report.md"), s.as_bytes())?;
+    let svgs: Vec<(&str, &str)> = figures
+        .iter()
+        .map(|(_, f, svg)| (f.as_str(), svg.as_str()))
+        .collect();
+    let html = super::html::page(&format!("{}: design study report", manifest.study), &s, &svgs);
+    write_atomic(&run.join("report.html"), html.as_bytes())?;
     Ok(s)
 }

@@ -142,9 +142,10 @@ pub struct OptimiseOptions {
     pub force: bool,
 }
 
-/// Files karman writes into a run folder (docs/study.md section 4); `--force` removes these
-/// (and their temporary `.tmp` siblings of an interrupted atomic write) and nothing else.
-pub const RUN_FILES: [&str; 11] = [
+/// Files karman writes into a run folder (docs/study.md section 4); `--force` removes these,
+/// the refined designs' figures ([`is_design_figure`]) and their temporary `.tmp` siblings of
+/// an interrupted atomic write, and nothing else.
+pub const RUN_FILES: [&str; 15] = [
     "manifest.json",
     "checkpoint.json",
     "population.json",
@@ -156,7 +157,37 @@ pub const RUN_FILES: [&str; 11] = [
     "report.md",
     "pareto.svg",
     "activity.json",
+    "history.json",
+    "history.svg",
+    "report.html",
+    "refined-designs.svg",
 ];
+
+/// Whether a file name is a refined design's figure (`refined-<n>.svg`,
+/// `refined-<n>-rocket.svg`), which the report writes one per refined design.
+pub fn is_design_figure(name: &str) -> bool {
+    name.strip_prefix("refined-")
+        .and_then(|r| r.strip_suffix(".svg"))
+        .and_then(|r| r.split('-').next().map(|n| (n, r)))
+        .is_some_and(|(n, r)| {
+            !n.is_empty()
+                && n.bytes().all(|b| b.is_ascii_digit())
+                && (r == n || r.strip_prefix(n) == Some("-rocket"))
+        })
+}
+
+/// The refined designs' figures in `dir` ([`is_design_figure`]), sorted.
+pub fn design_figures(dir: &Path) -> Vec<String> {
+    let mut out: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|n| is_design_figure(n))
+        .collect();
+    out.sort();
+    out
+}
 
 /// The lock file of a run folder ([`RunLock`]).
 pub const LOCK_FILE: &str = "karman.lock";
@@ -284,10 +315,12 @@ fn process_alive(pid: u32) -> bool {
 /// Make `dir` ready for a new run: refused when it holds any of karman's run files
 /// ([`RUN_FILES`]) unless `force`, which removes them (and only them) first.
 pub fn clear_for_new_run(dir: &Path, force: bool) -> Result<(), Error> {
+    let figures = design_figures(dir);
     let found: Vec<&str> = RUN_FILES
         .iter()
         .copied()
         .filter(|f| dir.join(f).exists())
+        .chain(figures.iter().map(String::as_str))
         .collect();
     if found.is_empty() {
         return Ok(());
@@ -303,7 +336,8 @@ pub fn clear_for_new_run(dir: &Path, force: bool) -> Result<(), Error> {
             ),
         ));
     }
-    remove_run_files(dir, &RUN_FILES)
+    remove_run_files(dir, &RUN_FILES)?;
+    remove_run_files(dir, &figures.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
 /// Remove these run files of `dir` and their `.tmp` siblings, where present.
@@ -376,6 +410,15 @@ pub fn check_checkpoint(
         ));
     }
     Ok(info)
+}
+
+/// The run's history file ([`super::history::History`]).
+pub const HISTORY_FILE: &str = "history.json";
+
+/// [`json`] without indentation (a file rewritten every generation).
+fn json_compact<T: Serialize>(path: &Path, v: &T) -> Result<(), Error> {
+    let text = serde_json::to_string(v).map_err(|e| Error::invalid("json", e, "serialisable"))?;
+    write_atomic(path, text.as_bytes())
 }
 
 fn json<T: Serialize>(path: &Path, v: &T) -> Result<(), Error> {
@@ -532,6 +575,30 @@ pub fn optimise(
     std::fs::create_dir_all(&o.out).map_err(|e| Error::io(&o.out, e))?;
     let _lock = RunLock::acquire(&o.out)?;
     let checkpoint = o.out.join("checkpoint.json");
+    let spec = problem.spec();
+    let new_history = || super::history::History {
+        objectives: spec.objectives.iter().map(|o| o.name.clone()).collect(),
+        senses: spec.objectives.iter().map(|o| o.sense).collect(),
+        generations: Vec::new(),
+    };
+    let history_path = o.out.join(HISTORY_FILE);
+    // a resume continues the run's history (a run made before the history was kept starts
+    // one at its checkpoint)
+    let mut history = if o.resume && history_path.exists() {
+        read_json(&history_path)?
+    } else {
+        new_history()
+    };
+    let mut history_error = None;
+    // the history after every generation (it reads the population only)
+    let mut observer = |p: &Progress| {
+        history.record(p.generation, p.counters.values, p.population, p.failures);
+        if let Err(e) = json_compact(&history_path, &history) {
+            history_error = Some(e);
+            return ControlFlow::Break(());
+        }
+        observer(p)
+    };
     let r = if o.resume {
         if o.force {
             return Err(Error::invalid(
@@ -571,13 +638,21 @@ pub fn optimise(
             ));
         }
         if info.generation < generations {
-            remove_run_files(&o.out, &RUN_FILES[2..])?;
+            // (the history up to the checkpoint stays: the resumed run continues it)
+            let made: Vec<&str> = RUN_FILES[2..]
+                .iter()
+                .copied()
+                .filter(|f| *f != HISTORY_FILE)
+                .collect();
+            remove_run_files(&o.out, &made)?;
+            let figures = design_figures(&o.out);
+            remove_run_files(&o.out, &figures.iter().map(String::as_str).collect::<Vec<_>>())?;
         }
         json(
             &o.out.join("manifest.json"),
             &manifest(problem, m.population, generations, m.seed),
         )?;
-        Nsga2::resume(&checkpoint, problem, Some(generations), observer)?
+        Nsga2::resume(&checkpoint, problem, Some(generations), &mut observer)?
     } else {
         clear_for_new_run(&o.out, o.force)?;
         let st = &problem.model().study.optimiser;
@@ -605,8 +680,11 @@ pub fn optimise(
             initial_designs,
             ..Default::default()
         };
-        Nsga2::new(opts).run_with(problem, observer)?
+        Nsga2::new(opts).run_with(problem, &mut observer)?
     };
+    if let Some(e) = history_error {
+        return Err(e);
+    }
     write_set(problem, &o.out, "population", &r, &r.population)?;
     write_set(problem, &o.out, "front", &r, &r.front)?;
     Ok(r)
