@@ -23,6 +23,7 @@ mod shape;
 mod solid_motor_file;
 mod study;
 mod study_expr;
+mod study_figures;
 mod thermo;
 mod validation;
 mod vehicle_shape;

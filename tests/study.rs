@@ -226,7 +226,7 @@ fn seed_designs_choose_the_named_designs_in_the_first_population() {
     assert_eq!(all.seed_designs().count(), 2);
 }
 
-fn problem() -> &'static StudyProblem {
+pub(crate) fn problem() -> &'static StudyProblem {
     static P: OnceLock<StudyProblem> = OnceLock::new();
     P.get_or_init(|| {
         ModelProblem::new(StudyModel::new(Study::load(repo(PARAFFIN)).unwrap()).unwrap()).unwrap()
@@ -321,7 +321,12 @@ pub(crate) fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn ga(out: &Path, generations: usize, resume: bool, stop_after: Option<usize>) -> DesignSet {
+pub(crate) fn ga(
+    out: &Path,
+    generations: usize,
+    resume: bool,
+    stop_after: Option<usize>,
+) -> DesignSet {
     let o = OptimiseOptions {
         population: Some(12),
         generations: Some(generations),

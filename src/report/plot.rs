@@ -113,7 +113,6 @@ pub fn line_plot(
     super::write_atomic(path, svg.as_bytes())
 }
 
-
 /// How a [`Curve`] is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mark {

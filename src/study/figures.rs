@@ -118,7 +118,6 @@ pub fn pareto(
     )
 }
 
-
 /// Limit lines of the study's constraints on the responses `rs`: value in display units
 /// (divided by `factor`), one line per distinct bound, labelled with the bound and the
 /// constraints' names. `invert`: the flutter factor's `vf / V >= b` drawn as the ratio's
@@ -172,9 +171,9 @@ fn bounds_of(model: &StudyModel, rs: &[R], factor: f64, invert: bool) -> Vec<(St
 /// static margin over the stability window and flutter ratio over the ascent, each with its
 /// bound; thrust; tank and chamber pressure; all against time since ignition.
 pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Result<Figure, Error> {
-    let e = model
-        .evaluate_recorded(&rec.x)
-        .map_err(|err| Error::invalid(format!("refined design {n}"), "its flight", err.to_string()))?;
+    let e = model.evaluate_recorded(&rec.x).map_err(|err| {
+        Error::invalid(format!("refined design {n}"), "its flight", err.to_string())
+    })?;
     let site = model.study.launch.site_altitude;
     let earth = StandardEarth {
         gravity: crate::atmosphere::Gravity::Wgs84 {
@@ -197,10 +196,7 @@ pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Resul
     let t = |f: &dyn Fn(&crate::trajectory::flight::Sample) -> f64| -> Vec<(f64, f64)> {
         ascent.iter().map(|s| (s.time, f(s))).collect()
     };
-    let free: Vec<_> = ascent
-        .iter()
-        .filter(|s| s.phase != Phase::Rail)
-        .collect();
+    let free: Vec<_> = ascent.iter().filter(|s| s.phase != Phase::Rail).collect();
     // the stability window: off the rail until the coast's dynamic pressure falls below the
     // flight's threshold (flight.md Eq. 7b)
     let stable: Vec<(f64, f64)> = free
@@ -216,7 +212,10 @@ pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Resul
         .into_iter()
         .filter(|t| *t >= 0.0 && *t <= burn)
         .collect();
-    let tank: Vec<(f64, f64)> = times.iter().map(|&t| (t, engine.tank_pressure(t) / 1e6)).collect();
+    let tank: Vec<(f64, f64)> = times
+        .iter()
+        .map(|&t| (t, engine.tank_pressure(t) / 1e6))
+        .collect();
     let chamber: Vec<(f64, f64)> = times
         .iter()
         .map(|&t| (t, engine.chamber_pressure(t) / 1e6))
@@ -259,12 +258,17 @@ pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Resul
             .and_then(|k| rec.x.get(k).copied())
     };
     let pressure_limits: Vec<(String, f64)> = variable("chamber_pressure")
-        .map(|p| (format!("design chamber pressure {:.2} MPa", p / 1e6), p / 1e6))
+        .map(|p| {
+            (
+                format!("design chamber pressure {:.2} MPa", p / 1e6),
+                p / 1e6,
+            )
+        })
         .into_iter()
         .collect();
     Ok(Figure {
         title: format!(
-            "refined design {n} ({}, payload {:.1} kg): flight",
+            "refined design {n}, {}, payload {:.1} kg: flight",
             rec.status,
             variable("payload_mass").unwrap_or(f64::NAN)
         ),
@@ -285,12 +289,20 @@ pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Resul
             ),
             panel(
                 "dynamic pressure [kPa]",
-                vec![Curve::new("dynamic pressure", t(&|s| q(s) / 1e3), Mark::Line)],
+                vec![Curve::new(
+                    "dynamic pressure",
+                    t(&|s| q(s) / 1e3),
+                    Mark::Line,
+                )],
                 bounds_of(model, &[R::MaxDynamicPressure], 1e3, false),
             ),
             panel(
                 "static margin [cal]",
-                vec![Curve::new("static margin (stability window)", stable, Mark::Line)],
+                vec![Curve::new(
+                    "static margin (stability window)",
+                    stable,
+                    Mark::Line,
+                )],
                 margin_bounds,
             ),
             panel(
@@ -326,10 +338,14 @@ pub fn xml_escape(s: &str) -> String {
 /// A to-scale side view of refined design `n` (`rec`): the outer mould line, two of its fins
 /// in planform, the CG at lift-off and at burnout and the CP at rail exit (static margin of
 /// the first free-flight sample times the body diameter aft of the CG), a 1 m scale bar.
-pub fn design_schematic(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Result<String, Error> {
-    let e = model
-        .evaluate_recorded(&rec.x)
-        .map_err(|err| Error::invalid(format!("refined design {n}"), "its flight", err.to_string()))?;
+pub fn design_schematic(
+    model: &StudyModel,
+    n: usize,
+    rec: &RefinedRecord,
+) -> Result<String, Error> {
+    let e = model.evaluate_recorded(&rec.x).map_err(|err| {
+        Error::invalid(format!("refined design {n}"), "its flight", err.to_string())
+    })?;
     let g = &e.vehicle.aero().geometry;
     let length = g.total_length();
     let radius = g.radius();
@@ -417,7 +433,12 @@ pub fn design_schematic(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Re
     // markers: CG (lift-off, burnout), CP (rail exit)
     let mut marks = vec![
         ("cg", format!("CG lift-off {cg0:.2} m"), cg0, "#000000"),
-        ("cg", format!("CG burnout {cg_burnout:.2} m"), cg_burnout, "#555555"),
+        (
+            "cg",
+            format!("CG burnout {cg_burnout:.2} m"),
+            cg_burnout,
+            "#555555",
+        ),
     ];
     if let Some((cp, mach)) = cp {
         marks.push((
@@ -429,10 +450,16 @@ pub fn design_schematic(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Re
     }
     // labels in a column beside the markers (right of the rightmost, else left of the
     // leftmost), each joined to its marker by a leader line
-    let xs: Vec<f64> = marks.iter().map(|m| px(m.2)).filter(|x| x.is_finite()).collect();
+    let xs: Vec<f64> = marks
+        .iter()
+        .map(|m| px(m.2))
+        .filter(|x| x.is_finite())
+        .collect();
     let (lo, hi) = xs
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     let (column, anchor) = if hi + 330.0 < w {
         (hi + 24.0, "start")
     } else {
@@ -459,7 +486,11 @@ pub fn design_schematic(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Re
             );
         }
         let ly = axis_y + half + 24.0 + 20.0 * k as f64;
-        let tx = if anchor == "start" { column - 4.0 } else { column + 4.0 };
+        let tx = if anchor == "start" {
+            column - 4.0
+        } else {
+            column + 4.0
+        };
         let _ = write!(
             out,
             r##"<polyline points="{cx:.2},{:.2} {cx:.2},{:.2} {tx:.2},{:.2}" fill="none" stroke="{colour}" stroke-width="1"/><text x="{column:.2}" y="{ly:.2}" font-family="sans-serif" font-size="15" text-anchor="{anchor}" fill="{colour}">{}</text>"##,

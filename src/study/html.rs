@@ -85,9 +85,9 @@ pub fn page(title: &str, markdown: &str, figures: &[(&str, &str)]) -> String {
         if t.is_empty() {
             flush(&mut para, &mut body);
             i += 1;
-        } else if let Some(level) = (1..=6).find(|&k| {
-            t.starts_with(&"#".repeat(k)) && t[k..].starts_with(' ')
-        }) {
+        } else if let Some(level) =
+            (1..=6).find(|&k| t.starts_with(&"#".repeat(k)) && t[k..].starts_with(' '))
+        {
             flush(&mut para, &mut body);
             body.push_str(&format!(
                 "<h{level}>{}</h{level}>\n",

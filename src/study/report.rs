@@ -568,7 +568,10 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         .map(|f| {
             (
                 format!("paper's Table 6 ({})", f.label()),
-                f.columns().iter().map(|(m, c)| (*m, c[3])).collect::<Vec<_>>(),
+                f.columns()
+                    .iter()
+                    .map(|(m, c)| (*m, c[3]))
+                    .collect::<Vec<_>>(),
             )
         });
     let mut figures: Vec<(String, String, String)> = Vec::new();
@@ -629,7 +632,11 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         .iter()
         .map(|(_, f, svg)| (f.as_str(), svg.as_str()))
         .collect();
-    let html = super::html::page(&format!("{}: design study report", manifest.study), &s, &svgs);
+    let html = super::html::page(
+        &format!("{}: design study report", manifest.study),
+        &s,
+        &svgs,
+    );
     write_atomic(&run.join("report.html"), html.as_bytes())?;
     Ok(s)
 }

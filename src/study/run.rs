@@ -646,7 +646,10 @@ pub fn optimise(
                 .collect();
             remove_run_files(&o.out, &made)?;
             let figures = design_figures(&o.out);
-            remove_run_files(&o.out, &figures.iter().map(String::as_str).collect::<Vec<_>>())?;
+            remove_run_files(
+                &o.out,
+                &figures.iter().map(String::as_str).collect::<Vec<_>>(),
+            )?;
         }
         json(
             &o.out.join("manifest.json"),
