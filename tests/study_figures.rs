@@ -569,3 +569,49 @@ fn report_html_renders_in_headless_chromium() {
     assert!(status.success());
     let _ = std::fs::remove_dir_all(out);
 }
+
+/// The tornado chart: one bar per entry, largest magnitude at the top, signs in two colours,
+/// each bar's name level with it and its value printed.
+#[test]
+fn tornado_chart_sorts_bars_by_magnitude() {
+    let bars = vec![
+        ("a".to_string(), 0.5),
+        ("b".to_string(), -1.2),
+        ("c".to_string(), 0.1),
+    ];
+    let svg = karman::study::figures::tornado("t", "elasticity [-]", &bars).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let rects = |fill: &str| -> Vec<(f64, f64)> {
+        doc.descendants()
+            .filter(|n| n.has_tag_name("rect") && n.attribute("fill") == Some(fill))
+            .map(|n| (num(&n, "y"), num(&n, "width")))
+            .collect()
+    };
+    let (pos, neg) = (rects("#D62728"), rects("#1F77B4"));
+    assert_eq!((pos.len(), neg.len()), (2, 1), "{svg}");
+    // the negative bar (|-1.2|) is the top one and the longest
+    assert!(pos.iter().all(|p| p.0 > neg[0].0 && p.1 < neg[0].1));
+    // names from top to bottom: b, a, c
+    let mut named: Vec<(f64, String)> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| {
+            let t: String = n
+                .descendants()
+                .filter(|t| t.is_text())
+                .filter_map(|t| t.text())
+                .collect();
+            let t = t.trim().to_string();
+            ["a", "b", "c"]
+                .contains(&t.as_str())
+                .then(|| (num(&n, "y"), t))
+        })
+        .collect();
+    named.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let order: Vec<&str> = named.iter().map(|n| n.1.as_str()).collect();
+    assert_eq!(order, ["b", "a", "c"]);
+    let t = texts(&doc);
+    for label in ["+0.500", "-1.200", "+0.100", "elasticity [-]"] {
+        assert!(has(&t, label), "{label} missing in {t:?}");
+    }
+}

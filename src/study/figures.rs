@@ -513,3 +513,93 @@ pub fn design_schematic(
     out.push_str("</svg>\n");
     Ok(out)
 }
+
+/// A tornado chart of `bars` (name, value): one horizontal bar per entry from zero, sorted by
+/// magnitude (largest at the top), positive and negative values in two colours, each bar's
+/// value printed beside it.
+pub fn tornado(title: &str, x_label: &str, bars: &[(String, f64)]) -> Result<String, Error> {
+    use plotters::prelude::*;
+    let mut sorted: Vec<&(String, f64)> = bars.iter().filter(|b| b.1.is_finite()).collect();
+    sorted.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()).then(a.0.cmp(&b.0)));
+    let n = sorted.len().max(1);
+    let m = sorted
+        .iter()
+        .map(|b| b.1.abs())
+        .fold(0.0_f64, f64::max)
+        .max(1e-12)
+        * 1.25;
+    let height = 110 + 30 * n as u32;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (960, height)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| Error::invalid("plot", title, e.to_string());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let names: Vec<String> = sorted.iter().map(|b| b.0.clone()).collect();
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(50)
+            .y_label_area_size(230)
+            .build_cartesian_2d(-m..m, 0.0..n as f64)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .y_labels(0)
+            .x_desc(x_label)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 17))
+            .draw()
+            .map_err(|e| err(&e))?;
+        let (pos, neg) = (RGBColor(214, 39, 40), RGBColor(31, 119, 180));
+        for (k, (_, v)) in sorted.iter().enumerate() {
+            let y0 = (n - k - 1) as f64 + 0.15;
+            let c = if *v >= 0.0 { pos } else { neg };
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(0.0, y0), (*v, y0 + 0.7)],
+                    c.filled(),
+                )))
+                .map_err(|e| err(&e))?;
+            let label = format!("{v:+.3}");
+            let x = if *v >= 0.0 {
+                *v + 0.02 * m
+            } else {
+                *v - 0.02 * m
+            };
+            let anchor = if *v >= 0.0 {
+                plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Left,
+                    plotters::style::text_anchor::VPos::Center,
+                )
+            } else {
+                plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Right,
+                    plotters::style::text_anchor::VPos::Center,
+                )
+            };
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    label,
+                    (x, y0 + 0.35),
+                    TextStyle::from(("sans-serif", 14).into_font()).pos(anchor),
+                )))
+                .map_err(|e| err(&e))?;
+            // the bar's name left of the axes, level with the bar
+            let (px, py) = chart.backend_coord(&(-m, y0 + 0.35));
+            root.draw(&Text::new(
+                names[k].clone(),
+                (px - 8, py),
+                TextStyle::from(("sans-serif", 15).into_font()).pos(
+                    plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Right,
+                        plotters::style::text_anchor::VPos::Center,
+                    ),
+                ),
+            ))
+            .map_err(|e| err(&e))?;
+        }
+        root.present().map_err(|e| err(&e))?;
+    }
+    Ok(svg)
+}

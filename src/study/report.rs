@@ -181,7 +181,8 @@ fn parameter_budget(
     f: f64,
     rows: &[crate::optimize::ActivityRow],
     paper: f64,
-) {
+) -> Vec<(String, f64)> {
+    let mut elasticities = Vec::new();
     let name = objective.name.as_str();
     let unit = objective.expr.response().map_or("-", |r| RESPONSES[r].unit);
     let _ = writeln!(
@@ -211,12 +212,14 @@ fn parameter_budget(
                     "| {pname} | {p:.4e} | {dk:.4e} | {:+.3} | {needed} |",
                     p / f * dk
                 );
+                elasticities.push((pname.to_string(), p / f * dk));
             }
         }
         Err(e) => {
             let _ = writeln!(out, "cannot be evaluated: {e}");
         }
     }
+    elasticities
 }
 
 fn design_table(out: &mut String, title: &str, sel: &[(f64, Vec<f64>, Vec<f64>)]) {
@@ -393,6 +396,8 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         _ => ga_sel.clone(),
     };
     let fuel = &model.study.engine.propellants.1;
+    // the 10 kg optimum's parameter elasticities (objective name, (parameter, elasticity))
+    let mut tornado: Option<(String, Vec<(String, f64)>)> = None;
     match PaperFuel::of(fuel) {
         Some(paper_fuel) => {
             let columns = paper_fuel.columns();
@@ -505,7 +510,8 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                             f64::NAN
                         };
                         let f = o.expr.eval(x, r);
-                        parameter_budget(&mut s, model, x, o, f, &d.constraints, paper);
+                        let e = parameter_budget(&mut s, model, x, o, f, &d.constraints, paper);
+                        tornado = Some((o.name.clone(), e));
                     }
                 }
             }
@@ -595,6 +601,22 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
             "NSGA-II convergence: hypervolume of the feasible front (a fraction of the box between the run's ideal and nadir points), feasible share of the population and failed evaluations by reason, per generation".into(),
             "history.svg".into(),
             history.figure(&manifest.study).write(&run.join("history.svg"))?,
+        ));
+    }
+    if let Some((objective, bars)) = tornado.filter(|t| !t.1.is_empty()) {
+        let svg = super::figures::tornado(
+            &format!(
+                "{}: the refined 10 kg optimum's elasticities",
+                manifest.study
+            ),
+            &format!("elasticity of the optimal {objective} [-] (d ln f* / d ln p)"),
+            &bars,
+        )?;
+        write_atomic(&run.join("tornado.svg"), svg.as_bytes())?;
+        figures.push((
+            format!("Tornado: the elasticity of the refined 10 kg design's optimal {objective} to each model parameter (envelope theorem, docs/study.md Eq. 5.2), largest first"),
+            "tornado.svg".into(),
+            svg,
         ));
     }
     for old in super::run::design_figures(run) {

@@ -160,7 +160,7 @@ pub const RUN_FILES: [&str; 15] = [
     "history.json",
     "history.svg",
     "report.html",
-    "refined-designs.svg",
+    "tornado.svg",
 ];
 
 /// Whether a file name is a refined design's figure (`refined-<n>.svg`,
