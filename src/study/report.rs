@@ -1,7 +1,8 @@
-//! The study report (`report.md`) and figures (`pareto.svg`) of a run folder: GA summary and
-//! failures by reason, selected designs at payload steps of 5 kg (like the paper's Tables 4-5),
-//! the refined designs with their KKT certificates and the improvement over their GA seeds,
-//! the comparison with the paper's Table 6, and the constraint activity.
+//! The study report (`report.md`, `report.html`) and figures (docs/study.md section 4.2) of a
+//! run folder: GA summary and failures by reason, selected designs at payload steps of 5 kg
+//! (like the paper's Tables 4-5), the refined designs with their KKT certificates and the
+//! improvement over their GA seeds, the comparison with the paper's Table 6, and the
+//! constraint activity.
 
 use super::design::{R, RESPONSES, StudyModel, VARIABLES};
 use super::run::{DesignSet, Manifest, RefinedSet, StudyProblem, read_json};
@@ -250,7 +251,8 @@ fn design_table(out: &mut String, title: &str, sel: &[(f64, Vec<f64>, Vec<f64>)]
     table(out, title, &heads, &rows);
 }
 
-/// Write `report.md` and `pareto.svg` into the run folder; returns the report text.
+/// Write `report.md`, the figures ([`super::figures`], [`super::history`]) and `report.html`
+/// ([`super::html`]) into the run folder; returns the report text.
 pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error> {
     let model = problem.model();
     let manifest: Manifest = read_json(&run.join("manifest.json"))?;
