@@ -6,6 +6,9 @@ pub mod activity;
 pub mod batch;
 pub mod design;
 pub mod expr;
+pub mod figures;
+pub mod history;
+pub mod html;
 pub mod problem_file;
 
 pub use design::{
