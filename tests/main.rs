@@ -10,6 +10,7 @@ mod bad_input;
 mod batch;
 mod cli_output;
 mod common;
+mod compare;
 mod drag;
 mod engine;
 mod flight;

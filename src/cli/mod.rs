@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 pub mod aero;
 pub mod airframe;
+pub mod compare;
 pub mod engine;
 pub mod fly;
 pub mod import;
@@ -85,6 +86,9 @@ pub enum Command {
     /// Import an OpenRocket design (.ork) as a vehicle file: outer shape by components, dry
     /// mass and CG by OpenRocket's rules, motor thrust curve, launch conditions, recovery.
     Import(import::ImportArgs),
+    /// The refined fronts of several runs on one figure and a table at common objective
+    /// values (e.g. paraffin against HTPB circular and star).
+    Compare(compare::CompareArgs),
 }
 
 /// Parse the process arguments, run the command and map failures to exit codes.
@@ -107,6 +111,7 @@ pub fn run() -> ExitCode {
         Command::Study(a) => study::study(&a),
         Command::Engine(a) => engine::run(&a),
         Command::Import(a) => import::run(&a),
+        Command::Compare(a) => compare::run(&a),
     };
     let written = output::finish();
     match result {
