@@ -334,7 +334,7 @@ fn load_error(name: &str, extra: &str) -> String {
 /// Bad dispersions are refused at load, naming the file, the line and the key.
 #[test]
 fn bad_dispersions_are_located_errors() {
-    let cases: [(&str, &str, &str, &str); 9] = [
+    let cases: [(&str, &str, &str, &str); 10] = [
         (
             "negative-sigma",
             "[dispersion]\nthrust_scale = { distribution = \"normal\", sigma = -0.1 }\n",
@@ -391,6 +391,13 @@ fn bad_dispersions_are_located_errors() {
             "[dispersion.wind]\nreference_height = 10.0\nprofile = \"power-law\"\nalpha = 0.14\n",
             "dispersion.wind.alpha",
             "unknown key",
+        ),
+        (
+            "wind-ceiling-low",
+            "[dispersion.wind]\nreference_height = 10.0\nprofile = \"power-law\"\nexponent = 0.14\n\
+             ceiling = 5.0\n",
+            "dispersion.wind.ceiling",
+            "outside the valid range [10, 100000] m",
         ),
     ];
     for (name, extra, key, words) in cases {

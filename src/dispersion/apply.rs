@@ -367,12 +367,14 @@ pub fn fly_dispersed(
                     north,
                     reference_height: w.reference_height,
                     exponent,
+                    ceiling: w.ceiling,
                 },
                 WindProfile::Logarithmic { roughness_length } => Wind::Logarithmic {
                     east,
                     north,
                     reference_height: w.reference_height,
                     roughness_length,
+                    ceiling: w.ceiling,
                 },
             };
             &wind_owned

@@ -319,6 +319,11 @@ pub struct Input {
     pub range: Range,
 }
 
+/// Default height above which a dispersed wind profile is constant: the gradient height of
+/// open terrain, 274 m (900 ft; ASCE 7-16 Table 26.11-1, exposure C), above which wind
+/// engineering takes the wind as the free-stream (gradient) wind (docs/montecarlo.md Eq. 3c).
+pub const DEFAULT_WIND_CEILING: f64 = 274.0;
+
 /// Height profile of the dispersed wind.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WindProfile {
@@ -339,6 +344,9 @@ pub enum WindProfile {
 pub struct WindDispersion {
     /// Reference height above ground, m.
     pub reference_height: f64,
+    /// Height above ground above which the wind is constant, m (default
+    /// [`DEFAULT_WIND_CEILING`]).
+    pub ceiling: f64,
     /// Height profile.
     pub profile: WindProfile,
 }
@@ -701,6 +709,7 @@ pub fn parse(
             "profile",
             "exponent",
             "roughness_length",
+            "ceiling",
             "speed",
             "from_deg",
         ];
@@ -725,6 +734,10 @@ pub fn parse(
             Ok(x)
         };
         let reference_height = num("reference_height", Range::open_closed(0.0, 1000.0, "m"))?;
+        let ceiling = match t.get("ceiling") {
+            None => DEFAULT_WIND_CEILING.max(reference_height),
+            Some(_) => num("ceiling", Range::closed(reference_height, 1e5, "m"))?,
+        };
         let profile = match t.get("profile").and_then(|v| v.as_str()) {
             Some("power-law") => {
                 if t.contains_key("roughness_length") {
@@ -787,6 +800,7 @@ pub fn parse(
         }
         d.wind = Some(WindDispersion {
             reference_height,
+            ceiling,
             profile,
         });
     }

@@ -52,8 +52,8 @@ pub enum Wind {
         north: Vec<f64>,
     },
     /// The wind `(east, north)` at `reference_height` scaled by a power law of the height,
-    /// `(z / z_ref)^exponent` (docs/montecarlo.md, Eq. 3a); the factor is held below 1e-3
-    /// `z_ref`.
+    /// `(z / z_ref)^exponent` (docs/montecarlo.md, Eq. 3a) up to `ceiling`, constant above;
+    /// the factor is held below 1e-3 `z_ref`.
     PowerLaw {
         /// Component towards east at the reference height, m/s.
         east: f64,
@@ -63,10 +63,12 @@ pub enum Wind {
         reference_height: f64,
         /// Exponent.
         exponent: f64,
+        /// Height above ground above which the wind is constant (the gradient height), m.
+        ceiling: f64,
     },
     /// The wind `(east, north)` at `reference_height` scaled by the logarithmic profile
-    /// `ln(z / z0) / ln(z_ref / z0)`, calm at and below the roughness length `z0`
-    /// (docs/montecarlo.md, Eq. 3b).
+    /// `ln(z / z0) / ln(z_ref / z0)`, calm at and below the roughness length `z0`, up to
+    /// `ceiling`, constant above (docs/montecarlo.md, Eq. 3b).
     Logarithmic {
         /// Component towards east at the reference height, m/s.
         east: f64,
@@ -76,6 +78,8 @@ pub enum Wind {
         reference_height: f64,
         /// Roughness length z0, m (below the reference height).
         roughness_length: f64,
+        /// Height above ground above which the wind is constant, m.
+        ceiling: f64,
     },
 }
 
@@ -125,9 +129,12 @@ impl Wind {
                 north,
                 reference_height: zr,
                 exponent,
+                ceiling,
             } => {
                 let floor = 1e-3 * zr;
-                let z = if altitude.val() > floor {
+                let z = if altitude.val() >= *ceiling {
+                    D::from(*ceiling)
+                } else if altitude.val() > floor {
                     altitude
                 } else {
                     D::from(floor)
@@ -140,11 +147,17 @@ impl Wind {
                 north,
                 reference_height: zr,
                 roughness_length: z0,
+                ceiling,
             } => {
                 if !(altitude.val() > *z0) {
                     return (D::zero(), D::zero());
                 }
-                let f = (altitude / *z0).ln() / (zr / z0).ln();
+                let z = if altitude.val() >= *ceiling {
+                    D::from(*ceiling)
+                } else {
+                    altitude
+                };
+                let f = (z / *z0).ln() / (zr / z0).ln();
                 (f * *east, f * *north)
             }
         }
@@ -649,6 +662,7 @@ mod tests {
             north: -4.0,
             reference_height: 10.0,
             exponent: 1.0 / 7.0,
+            ceiling: 5000.0,
         }
     }
     fn log() -> Wind {
@@ -657,6 +671,7 @@ mod tests {
             north: -4.0,
             reference_height: 10.0,
             roughness_length: 0.03,
+            ceiling: 5000.0,
         }
     }
 
@@ -673,8 +688,15 @@ mod tests {
         let (e, _) = log().at(1000.0f64);
         assert!((e / 3.0 - (1000.0f64 / 0.03).ln() / (10.0f64 / 0.03).ln()).abs() < 1e-12);
         assert_eq!(log().at(0.02f64), (0.0, 0.0));
-        // below 1e-3 z_ref the power law is held
+        // below 1e-3 z_ref the power law is held; above the ceiling both are constant
         assert_eq!(power().at(0.0f64), power().at(0.01f64));
+        for w in [power(), log()] {
+            assert_eq!(w.at(5000.0f64), w.at(80e3f64));
+            let top = w.at(Dual64::new(6000.0, 1.0));
+            assert_eq!((top.0.eps, top.1.eps), (0.0, 0.0));
+        }
+        let (e, _) = power().at(5000.0f64);
+        assert!((e / 3.0 - 500f64.powf(1.0 / 7.0)).abs() < 1e-12);
     }
 
     /// Dual derivatives of both profiles against central finite differences.
