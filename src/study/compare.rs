@@ -147,16 +147,15 @@ fn value_at(p: &[(f64, f64)], x: f64, tol: f64) -> Value {
     }
 }
 
-/// The fronts on one figure: each run's certified front as a line through its points, its
-/// uncertified points as rings. `units` are the objectives' units for the axis labels.
+/// The fronts on one figure: each run's certified front as a line through its points (one
+/// colour per run), its uncertified points as rings. `units` are the objectives' units for the axis labels.
 pub fn figure(fronts: &[RunFront], units: (&str, &str)) -> Figure {
-    let marks = [Mark::LineDots, Mark::Line, Mark::Dashed];
     let mut curves = Vec::new();
-    for (k, f) in fronts.iter().enumerate() {
+    for f in fronts {
         curves.push(Curve::new(
             format!("{}: certified ({})", f.label, f.certified.len()),
             f.certified.clone(),
-            marks[k % marks.len()],
+            Mark::LineDots,
         ));
         if !f.uncertified.is_empty() {
             curves.push(Curve::new(
