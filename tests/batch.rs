@@ -285,3 +285,50 @@ fn sensitivity_and_check_gradients_print_json_with_their_tables_content() {
     assert_eq!(Some(worst), g["worst"].as_f64());
     let _ = std::fs::remove_dir_all(&out_dir);
 }
+
+#[test]
+fn refine_and_report_constraints_print_json_of_the_run_folder() {
+    let out = crate::study::tmp("refine-json");
+    crate::study::ga(&out, 2, false, None);
+    let cmd = |args: &[&str]| {
+        let o = Command::new(karman_bin())
+            .args(args)
+            .current_dir(repo(""))
+            .output()
+            .unwrap();
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+            panic!(
+                "{args:?}: not JSON ({e}): {}",
+                String::from_utf8_lossy(&o.stderr)
+            )
+        });
+        (o.status.code(), v)
+    };
+    let dir = out.display().to_string();
+    let (code, set) = cmd(&[
+        "refine",
+        PARAFFIN,
+        "--from",
+        &dir,
+        "--payloads",
+        "10",
+        "--max-iterations",
+        "2",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, Some(0), "{set}");
+    let file: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("refined.json")).unwrap()).unwrap();
+    assert_eq!(set, file, "the JSON is the refined set of refined.json");
+    assert_eq!(set["designs"].as_array().unwrap().len(), 1);
+    let (code, rep) = cmd(&["report", "constraints", &dir, "--format", "json"]);
+    assert_eq!(code, Some(0), "{rep}");
+    assert_eq!(rep["objective"], set["objective"]);
+    assert_eq!(
+        rep["designs"][0]["constraints"],
+        set["designs"][0]["constraints"]
+    );
+    assert!(rep["activity"]["designs"].is_array(), "{rep}");
+    let _ = std::fs::remove_dir_all(&out);
+}
