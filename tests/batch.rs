@@ -12,6 +12,23 @@ use std::process::{Command, Stdio};
 const PARAFFIN: &str = "problems/sounding-100km-paraffin.toml";
 const SLENDER: &str = "problems/examples/sounding-100km-paraffin-slender.toml";
 
+/// `karman args` in the repository: its exit code and its standard output as JSON.
+fn json_of(args: &[&str]) -> (Option<i32>, Value) {
+    let o = Command::new(karman_bin())
+        .args(args)
+        .current_dir(repo(""))
+        .output()
+        .unwrap();
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{args:?}: not JSON ({e}): {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    (o.status.code(), v)
+}
+
 fn table4(m: &StudyModel) -> Vec<f64> {
     m.study.design("table4_10kg").unwrap().to_vec()
 }
@@ -220,22 +237,8 @@ fn karman_evaluate_batch_streams_one_line_per_design_in_input_order() {
 fn sensitivity_and_check_gradients_print_json_with_their_tables_content() {
     let m = model();
     let out_dir = std::env::temp_dir().join(format!("karman-sens-json-{}", std::process::id()));
-    let run = |args: &[&str]| {
-        let o = Command::new(karman_bin())
-            .args(args)
-            .current_dir(repo(""))
-            .output()
-            .unwrap();
-        let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-            panic!(
-                "{args:?}: not JSON ({e}): {}",
-                String::from_utf8_lossy(&o.stdout)
-            )
-        });
-        (o.status.code(), v)
-    };
     let out = out_dir.display().to_string();
-    let (code, s) = run(&[
+    let (code, s) = json_of(&[
         "sensitivity",
         PARAFFIN,
         "--design",
@@ -265,7 +268,7 @@ fn sensitivity_and_check_gradients_print_json_with_their_tables_content() {
         "{el}"
     );
     assert!(out_dir.join("sensitivity-variables.csv").exists());
-    let (code, g) = run(&[
+    let (code, g) = json_of(&[
         "check-gradients",
         PARAFFIN,
         "--design",
@@ -290,22 +293,8 @@ fn sensitivity_and_check_gradients_print_json_with_their_tables_content() {
 fn refine_and_report_constraints_print_json_of_the_run_folder() {
     let out = crate::study::tmp("refine-json");
     crate::study::ga(&out, 2, false, None);
-    let cmd = |args: &[&str]| {
-        let o = Command::new(karman_bin())
-            .args(args)
-            .current_dir(repo(""))
-            .output()
-            .unwrap();
-        let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-            panic!(
-                "{args:?}: not JSON ({e}): {}",
-                String::from_utf8_lossy(&o.stderr)
-            )
-        });
-        (o.status.code(), v)
-    };
     let dir = out.display().to_string();
-    let (code, set) = cmd(&[
+    let (code, set) = json_of(&[
         "refine",
         PARAFFIN,
         "--from",
@@ -322,7 +311,7 @@ fn refine_and_report_constraints_print_json_of_the_run_folder() {
         serde_json::from_str(&std::fs::read_to_string(out.join("refined.json")).unwrap()).unwrap();
     assert_eq!(set, file, "the JSON is the refined set of refined.json");
     assert_eq!(set["designs"].as_array().unwrap().len(), 1);
-    let (code, rep) = cmd(&["report", "constraints", &dir, "--format", "json"]);
+    let (code, rep) = json_of(&["report", "constraints", &dir, "--format", "json"]);
     assert_eq!(code, Some(0), "{rep}");
     assert_eq!(rep["objective"], set["objective"]);
     assert_eq!(

@@ -39,25 +39,14 @@ pub fn parse_design(study: &Study, text: &str) -> anyhow::Result<Vec<f64>> {
     }
     let x: Result<Vec<f64>, _> = text.split(',').map(|s| s.trim().parse::<f64>()).collect();
     let x = x.map_err(|e| anyhow::anyhow!("--design: {e}"))?;
-    let free: Vec<usize> = (0..study.variables.len())
-        .filter(|&i| !study.variables[i].is_fixed())
-        .collect();
-    if x.len() == study.variables.len() {
-        Ok(x)
-    } else if x.len() == free.len() {
-        let mut all: Vec<f64> = study.variables.iter().map(|v| v.lower).collect();
-        for (&i, v) in free.iter().zip(x) {
-            all[i] = v;
-        }
-        Ok(all)
-    } else {
-        anyhow::bail!(
-            "--design: {} values, the study has {} variables ({} free)",
-            x.len(),
-            study.variables.len(),
-            free.len()
-        )
+    let slots = study
+        .value_slots(x.len())
+        .map_err(|m| anyhow::anyhow!("--design: {m}"))?;
+    let mut all: Vec<f64> = study.variables.iter().map(|v| v.lower).collect();
+    for (&i, v) in slots.iter().zip(x) {
+        all[i] = v;
     }
+    Ok(all)
 }
 
 /// Load the study and build its model (thermochemistry table included).

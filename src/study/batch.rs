@@ -29,18 +29,7 @@ pub fn parse_line(model: &StudyModel, line: &str) -> Result<LineDesign, String> 
     let mut x: Vec<f64> = vars.iter().map(|v| v.lower).collect();
     match value {
         Value::Array(a) => {
-            let slots: Vec<usize> = if a.len() == vars.len() {
-                (0..vars.len()).collect()
-            } else if a.len() == free.len() {
-                free.clone()
-            } else {
-                return Err(format!(
-                    "{} values; the study has {} variables ({} free)",
-                    a.len(),
-                    vars.len(),
-                    free.len()
-                ));
-            };
+            let slots = model.study.value_slots(a.len())?;
             for (&i, v) in slots.iter().zip(&a) {
                 x[i] = number(v, vars[i].name)?;
             }

@@ -104,19 +104,17 @@ pub fn table(fronts: &[RunFront]) -> Result<Vec<Row>, Error> {
             ),
         ));
     }
-    let all: Vec<f64> = fronts
+    let mut sorted: Vec<f64> = fronts
         .iter()
         .flat_map(|f| f.certified.iter().map(|p| p.0))
         .collect();
-    let (lo, hi) = all
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-    let tol = (1e-3 * (hi - lo)).max(1e-6);
-    let mut at: Vec<f64> = Vec::new();
-    let mut sorted = all.clone();
     sorted.sort_by(f64::total_cmp);
+    let span = match (sorted.first(), sorted.last()) {
+        (Some(lo), Some(hi)) => hi - lo,
+        _ => 0.0,
+    };
+    let tol = (1e-3 * span).max(1e-6);
+    let mut at: Vec<f64> = Vec::new();
     for v in sorted {
         if at.last().is_none_or(|&l| v - l > tol) {
             at.push(v);

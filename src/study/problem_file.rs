@@ -849,6 +849,26 @@ impl Study {
             .collect()
     }
 
+    /// Where `n` values given in variable order go: every variable's slot when `n` is their
+    /// count, else the free variables' slots (the fixed ones keep their value); an error in
+    /// words when `n` is neither.
+    pub fn value_slots(&self, n: usize) -> Result<Vec<usize>, String> {
+        let all = self.variables.len();
+        let free: Vec<usize> = (0..all)
+            .filter(|&i| !self.variables[i].is_fixed())
+            .collect();
+        if n == all {
+            Ok((0..all).collect())
+        } else if n == free.len() {
+            Ok(free)
+        } else {
+            Err(format!(
+                "{n} values; the study has {all} variables ({} free)",
+                free.len()
+            ))
+        }
+    }
+
     /// Index of a design variable by name.
     pub fn variable_index(&self, name: &str) -> Option<usize> {
         self.variables.iter().position(|v| v.name == name)

@@ -755,6 +755,24 @@ fn build_airframe(
     Ok(BuiltAirframe { file: af, airframe })
 }
 
+/// The error of a file whose `schema` is not karman/vehicle/v1, naming what it is; `None`
+/// for a vehicle file.
+fn other_kind(src: &Source<'_>, schema: &str) -> Option<Error> {
+    let what = match schema {
+        "karman/vehicle/v1" => return None,
+        "karman/airframe/v1" => {
+            " is an airframe file: `karman airframe FILE` reports it, and a vehicle file \
+             flies it by naming it in `[airframe] file`"
+        }
+        "karman/study/v1" => " is a study problem file (`karman study`, `karman evaluate`)",
+        _ => "",
+    };
+    Some(src.error(
+        "schema",
+        format!("`{schema}`: this file{what}; a vehicle file has schema = \"karman/vehicle/v1\""),
+    ))
+}
+
 /// Load a vehicle file and the data files it names (paths relative to the file).
 pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
     let text = read_text(path)?;
@@ -769,26 +787,17 @@ pub fn load_text(
     cache: Option<&LoadCache>,
 ) -> Result<LoadedVehicle, Error> {
     let file = path.display().to_string();
-    // (the schema first: another kind of karman file is named as such, not as unknown keys)
-    let doc: toml::Table = parse_toml(&file, text)?;
-    if let Some(s) = doc.get("schema").and_then(|s| s.as_str())
-        && s != "karman/vehicle/v1"
-    {
-        let what = match s {
-            "karman/airframe/v1" => {
-                " is an airframe file: `karman airframe FILE` reports it, and a vehicle file \
-                 flies it by naming it in `[airframe] file`"
-            }
-            "karman/study/v1" => " is a study problem file (`karman study`, `karman evaluate`)",
-            _ => "",
-        };
-        return Err(Source::new(&file, text).error(
-            "schema",
-            format!("`{s}`: this file{what}; a vehicle file has schema = \"karman/vehicle/v1\""),
-        ));
-    }
-    let spec: VehicleFile = parse_toml(&file, text)?;
     let src = Source::new(&file, text);
+    // (another kind of karman file is named as such, not by its first unknown key: the
+    // schema is looked at when the file does not parse as a vehicle file, and after)
+    let spec: VehicleFile = parse_toml(&file, text).map_err(|e| {
+        let doc: Option<toml::Table> = parse_toml(&file, text).ok();
+        let schema = doc.as_ref().and_then(|d| d.get("schema")?.as_str());
+        schema.and_then(|s| other_kind(&src, s)).unwrap_or(e)
+    })?;
+    if let Some(e) = spec.schema.as_deref().and_then(|s| other_kind(&src, s)) {
+        return Err(e);
+    }
     check_ranges(&src, &spec)?;
     let (earth, profile_wind) = super::atmosphere::load(
         &src,
