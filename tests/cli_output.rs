@@ -117,3 +117,42 @@ fn statuses_are_printed_as_words() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `karman engine --calibrate`: the fit is printed beside the calibrated engine and is in the
+/// JSON; an unknown parameter and a file without measured thrust are errors (exit 2) naming
+/// them.
+#[test]
+fn engine_calibrate_prints_the_fit_and_refuses_what_it_cannot_fit() {
+    let out = std::env::temp_dir().join(format!("karman-calibrate-{}", std::process::id()));
+    let engine = |file: &str, names: &str, json: bool| {
+        let mut c = Command::new(common::karman_bin());
+        c.arg("engine")
+            .arg(common::repo(file))
+            .args(["--calibrate", names, "--out"])
+            .arg(&out);
+        if json {
+            c.args(["--format", "json"]);
+        }
+        c.output().unwrap()
+    };
+    let o = engine("problems/engines/kismet.toml", "cstar_efficiency", true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let c = &v["calibration"];
+    assert_eq!(c["names"][0], "cstar_efficiency");
+    assert!(c["rms_fitted"].as_f64().unwrap() <= c["rms_initial"].as_f64().unwrap());
+    let fitted = c["fitted"][0].as_f64().unwrap();
+    assert!(fitted > 0.5 && fitted <= 1.0, "{c}");
+    let o = engine("problems/engines/kismet.toml", "eta", false);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("eta") && e.contains("injector_discharge_coefficient"),
+        "{e}"
+    );
+    let o = engine("problems/engines/p1b.toml", "cstar_efficiency", false);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("p1b.toml") && e.contains("[validation]"), "{e}");
+    let _ = std::fs::remove_dir_all(&out);
+}

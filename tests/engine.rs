@@ -956,3 +956,39 @@ fn cli_engine_writes_summary_history_eng_and_plots() {
     assert_eq!(bad.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The calibration (docs/models/engine.md, "Calibration") recovers the parameters that made a
+/// curve: Kismet simulated at the file's c* efficiency (0.82) and injector C_d (0.32), sampled
+/// every 0.1 s, is fitted from 0.76 and 0.35 back to them, with no residual left.
+#[test]
+fn calibration_recovers_the_parameters_of_a_simulated_static_fire() {
+    use karman::propulsion::calibration::{MeasuredThrust, calibrate};
+    let (p, table) = kismet();
+    let design = p.design.unwrap();
+    let pa = p.ambient_pressure;
+    let h = simulate(&p.params, table, &design, pa, &mut StepSchedule::Adaptive).unwrap();
+    let time: Vec<f64> = (1..(h.burn_time * 10.0) as usize)
+        .map(|i| i as f64 * 0.1)
+        .collect();
+    let data = MeasuredThrust {
+        thrust: time.iter().map(|&t| h.thrust_at(t, pa)).collect(),
+        time,
+    };
+    let mut start = p.params.clone();
+    start.chamber.cstar_efficiency = 0.76;
+    start.injector_discharge_coefficient = 0.35;
+    let names = ["cstar_efficiency", "injector_discharge_coefficient"].map(String::from);
+    let c = calibrate(&start, table, &design, pa, &names, &data).unwrap();
+    println!("{c:?}");
+    assert!(c.rms_initial > 0.05, "{c:?}");
+    assert!(c.rms_fitted < 1e-4, "{c:?}");
+    assert!(rel(c.fitted[0], 0.82) < 1e-3, "{c:?}");
+    assert!(rel(c.fitted[1], 0.32) < 1e-3, "{c:?}");
+    assert_eq!(c.failures, 0);
+    // named errors: an unknown parameter lists the known ones, a repeated one, none
+    let e = calibrate(&start, table, &design, pa, &["eta".into()], &data).unwrap_err();
+    assert!(e.to_string().contains("cstar_efficiency"), "{e}");
+    let twice = ["regression_n", "regression_n"].map(String::from);
+    assert!(calibrate(&start, table, &design, pa, &twice, &data).is_err());
+    assert!(calibrate(&start, table, &design, pa, &[], &data).is_err());
+}

@@ -2,6 +2,7 @@
 //! print the summary, write the history (CSV), a RASP `.eng` thrust curve and SVG plots.
 
 use super::Format;
+use crate::propulsion::calibration::{Calibration, MeasuredThrust, calibrate};
 use crate::propulsion::engine::{EngineHistory, G0, simulate};
 use crate::propulsion::problem::EngineProblem;
 use crate::propulsion::sizing::size_and_simulate;
@@ -23,6 +24,12 @@ pub struct EngineArgs {
     /// Folder for history.csv, the .eng file and the SVG plots (default runs/<file name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Fit these model parameters (comma-separated: cstar_efficiency, nozzle_thrust_efficiency,
+    /// injector_discharge_coefficient, regression_a, regression_n) to the file's [validation]
+    /// thrust curve before simulating (docs/models/engine.md, "Calibration"); the summary and
+    /// files are then of the calibrated engine.
+    #[arg(long, value_delimiter = ',')]
+    pub calibrate: Vec<String>,
 }
 
 /// The printed (and JSON) summary.
@@ -48,13 +55,28 @@ struct Summary {
     tank_volume_m3: f64,
     steps: usize,
     warnings: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    calibration: Option<Calibration>,
 }
 
 /// Run `karman engine`.
 pub fn run(args: &EngineArgs) -> anyhow::Result<ExitCode> {
-    let p = EngineProblem::load(&args.file)?;
+    let mut p = EngineProblem::load(&args.file)?;
     let table = p.thermo_table()?;
     let pa = p.ambient_pressure;
+    let calibration = if args.calibrate.is_empty() {
+        None
+    } else {
+        let c = calibrated(&args.file, &p, &table, &args.calibrate)?;
+        for (name, v) in c.names.iter().zip(&c.fitted) {
+            let which = crate::propulsion::calibration::CALIBRATABLE
+                .iter()
+                .find(|k| k.name == name)
+                .expect("a fitted parameter is calibratable");
+            which.set(&mut p.params, *v);
+        }
+        Some(c)
+    };
     let (design, h, sized) = match (&p.sizing, &p.design) {
         (Some((inp, opts)), _) => {
             let (s, h) =
@@ -110,6 +132,7 @@ pub fn run(args: &EngineArgs) -> anyhow::Result<ExitCode> {
         tank_volume_m3: design.tank_volume,
         steps: h.steps,
         warnings: h.warnings.clone(),
+        calibration,
     };
     match args.format {
         Format::Json => crate::say!("{}", serde_json::to_string_pretty(&summary)?),
@@ -167,6 +190,23 @@ pub fn run(args: &EngineArgs) -> anyhow::Result<ExitCode> {
                 format!("{:.2}", summary.tank_volume_m3 * 1e3),
             );
             crate::put!("{t}");
+            if let Some(c) = &summary.calibration {
+                let mut t = TextTable::new(["calibrated parameter", "file", "fitted"]);
+                for ((n, a), b) in c.names.iter().zip(&c.initial).zip(&c.fitted) {
+                    t.row([n.clone(), format!("{a:.4}"), format!("{b:.4}")]);
+                }
+                crate::put!("{t}");
+                crate::say!(
+                    "thrust RMS error (of the measured peak): {:.2} % with the file's values, \
+                     {:.2} % fitted ({} iterations, {} simulations, {} failed; {})",
+                    c.rms_initial * 100.0,
+                    c.rms_fitted * 100.0,
+                    c.iterations,
+                    c.simulations,
+                    c.failures,
+                    c.termination
+                );
+            }
             for w in &summary.warnings {
                 crate::say!("warning: {w}");
             }
@@ -359,6 +399,42 @@ fn write_outputs(
         &pressure,
     )?;
     Ok(())
+}
+
+/// The fit of `names` to the [validation] thrust curve of engine problem `p` (file `file`).
+fn calibrated(
+    file: &Path,
+    p: &EngineProblem,
+    table: &crate::thermo::PerformanceTable,
+    names: &[String],
+) -> anyhow::Result<Calibration> {
+    let Some(v) = &p.validation else {
+        anyhow::bail!(
+            "{}: `--calibrate` fits to the measured thrust of a [validation] table \
+             (thrust_csv), which this file does not have",
+            file.display()
+        );
+    };
+    let Some(design) = &p.design else {
+        anyhow::bail!(
+            "{}: `--calibrate` fits the model parameters of a built engine: give its [design] \
+             (a [sizing] engine changes with the parameters fitted)",
+            file.display()
+        );
+    };
+    let points = read_columns(&p.relative(&v.thrust_csv), &[0, 2])?;
+    let data = MeasuredThrust {
+        time: points.iter().map(|p| p.0).collect(),
+        thrust: points.iter().map(|p| p.1).collect(),
+    };
+    Ok(calibrate(
+        &p.params,
+        table,
+        design,
+        p.ambient_pressure,
+        names,
+        &data,
+    )?)
 }
 
 /// Two numeric columns of a CSV file with `#` comments and a header line.

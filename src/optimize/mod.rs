@@ -26,6 +26,7 @@
 //! ```
 
 pub mod activity;
+pub mod argmin;
 pub mod hypervolume;
 pub mod nsga2;
 pub mod problem;
@@ -37,6 +38,7 @@ pub use activity::{
     ActivityRow, BoundRef, Decisions, Lever, Margin, Moved, Quantity, Resolve, activity_report,
     decisions, format_activity, resolve, round_step,
 };
+pub use argmin::ArgminProblem;
 pub use hypervolume::{hypervolume, non_dominated};
 pub use nsga2::{Individual, Nsga2, Nsga2Options, Nsga2Result, Nsga2Status, Progress};
 pub use problem::{

@@ -17,6 +17,7 @@
 //! 5. `Tank::derivatives(phase, &tank_state, oxidiser_flow)`;
 //! 6. `Nozzle::performance(p_c, p_a, area_ratio, gamma)` -> thrust coefficient, regime.
 
+pub mod calibration;
 pub mod chamber;
 pub mod engine;
 pub mod grain;

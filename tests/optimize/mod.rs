@@ -2,6 +2,7 @@
 //! determinism and resume, the epsilon-constraint refiner and post-optimal sensitivities.
 
 mod activity;
+mod argmin;
 mod hs;
 
 #[test]
