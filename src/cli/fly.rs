@@ -3,7 +3,7 @@
 
 use super::Format;
 use crate::report::plot::{Series, line_plot};
-use crate::report::{TextTable, csv_text, write_atomic};
+use crate::report::{TextTable, write_atomic};
 use crate::trajectory::flight::{Extremum, Sample};
 use crate::trajectory::{FlightOutcome, StopAt};
 use std::path::PathBuf;
@@ -137,32 +137,9 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn write_outputs(out: &std::path::Path, s: &[Sample]) -> anyhow::Result<()> {
-    let rows = s.iter().map(|p| {
-        let mut r = vec![p.time];
-        r.extend(p.position);
-        r.extend(p.velocity);
-        r.push((p.velocity[0].powi(2) + p.velocity[1].powi(2) + p.velocity[2].powi(2)).sqrt());
-        r.extend([p.mach, p.static_margin, p.flutter_ratio, p.thrust, p.mass]);
-        r
-    });
-    let header = [
-        "time_s",
-        "east_m",
-        "north_m",
-        "up_m",
-        "v_east_mps",
-        "v_north_mps",
-        "v_up_mps",
-        "speed_mps",
-        "mach",
-        "static_margin_cal",
-        "flutter_ratio",
-        "thrust_N",
-        "mass_kg",
-    ];
     write_atomic(
         &out.join("trajectory.csv"),
-        csv_text(&header, rows).as_bytes(),
+        crate::report::trajectory_csv(s).as_bytes(),
     )?;
     let series = |f: &dyn Fn(&Sample) -> f64| -> Vec<(f64, f64)> {
         s.iter().map(|p| (p.time, f(p))).collect()

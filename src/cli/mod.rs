@@ -10,6 +10,7 @@ pub mod aero;
 pub mod airframe;
 pub mod compare;
 pub mod engine;
+pub mod export;
 pub mod fly;
 pub mod import;
 pub mod montecarlo;
@@ -86,6 +87,9 @@ pub enum Command {
     /// Import an OpenRocket design (.ork) as a vehicle file: outer shape by components, dry
     /// mass and CG by OpenRocket's rules, motor thrust curve, launch conditions, recovery.
     Import(import::ImportArgs),
+    /// One design of a run (refined, front or named) as a self-contained vehicle file set:
+    /// vehicle, engine and airframe files, RASP .eng, trajectory CSV, figures.
+    Export(export::ExportArgs),
     /// The refined fronts of several runs on one figure and a table at common objective
     /// values (e.g. paraffin against HTPB circular and star).
     Compare(compare::CompareArgs),
@@ -112,6 +116,7 @@ pub fn run() -> ExitCode {
         Command::Engine(a) => engine::run(&a),
         Command::Import(a) => import::run(&a),
         Command::Compare(a) => compare::run(&a),
+        Command::Export(a) => export::run(&a),
     };
     let written = output::finish();
     match result {

@@ -90,3 +90,33 @@ pub fn csv_text(header: &[&str], rows: impl IntoIterator<Item = Vec<f64>>) -> St
     }
     s
 }
+
+/// The trajectory CSV of a recorded flight (`karman fly`, `karman export`; docs/cli.md): time,
+/// position (east, north, up above the site), velocity and speed, Mach, static margin,
+/// flutter ratio, thrust and mass at each recorded sample.
+pub fn trajectory_csv(samples: &[crate::trajectory::flight::Sample]) -> String {
+    let rows = samples.iter().map(|p| {
+        let mut r = vec![p.time];
+        r.extend(p.position);
+        r.extend(p.velocity);
+        r.push((p.velocity[0].powi(2) + p.velocity[1].powi(2) + p.velocity[2].powi(2)).sqrt());
+        r.extend([p.mach, p.static_margin, p.flutter_ratio, p.thrust, p.mass]);
+        r
+    });
+    let header = [
+        "time_s",
+        "east_m",
+        "north_m",
+        "up_m",
+        "v_east_mps",
+        "v_north_mps",
+        "v_up_mps",
+        "speed_mps",
+        "mach",
+        "static_margin_cal",
+        "flutter_ratio",
+        "thrust_N",
+        "mass_kg",
+    ];
+    csv_text(&header, rows)
+}

@@ -171,9 +171,25 @@ fn bounds_of(model: &StudyModel, rs: &[R], factor: f64, invert: bool) -> Vec<(St
 /// static margin over the stability window and flutter ratio over the ascent, each with its
 /// bound; thrust; tank and chamber pressure; all against time since ignition.
 pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Result<Figure, Error> {
-    let e = model.evaluate_recorded(&rec.x).map_err(|err| {
-        Error::invalid(format!("refined design {n}"), "its flight", err.to_string())
-    })?;
+    flight_figure(
+        model,
+        &format!("refined design {n}"),
+        &format!("refined design {n}, {}", rec.status),
+        &rec.x,
+    )
+}
+
+/// The flight figure of [`design_flight`] for any design `x` of the study: `what` names the
+/// design in errors, `title` heads the figure (with the payload after it).
+pub fn flight_figure(
+    model: &StudyModel,
+    what: &str,
+    title: &str,
+    x: &[f64],
+) -> Result<Figure, Error> {
+    let e = model
+        .evaluate_recorded(x)
+        .map_err(|err| Error::invalid(what, "its flight", err.to_string()))?;
     let site = model.study.launch.site_altitude;
     let earth = StandardEarth {
         gravity: crate::atmosphere::Gravity::Wgs84 {
@@ -255,7 +271,7 @@ pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Resul
         super::design::VARIABLES
             .iter()
             .position(|v| *v == name)
-            .and_then(|k| rec.x.get(k).copied())
+            .and_then(|k| x.get(k).copied())
     };
     let pressure_limits: Vec<(String, f64)> = variable("chamber_pressure")
         .map(|p| {
@@ -268,8 +284,7 @@ pub fn design_flight(model: &StudyModel, n: usize, rec: &RefinedRecord) -> Resul
         .collect();
     Ok(Figure {
         title: format!(
-            "refined design {n}, {}, payload {:.1} kg: flight",
-            rec.status,
+            "{title}, payload {:.1} kg: flight",
             variable("payload_mass").unwrap_or(f64::NAN)
         ),
         panels: vec![
@@ -343,16 +358,22 @@ pub fn design_schematic(
     n: usize,
     rec: &RefinedRecord,
 ) -> Result<String, Error> {
-    let e = model.evaluate_recorded(&rec.x).map_err(|err| {
-        Error::invalid(format!("refined design {n}"), "its flight", err.to_string())
-    })?;
+    schematic(model, &format!("refined design {n}"), &rec.x)
+}
+
+/// The schematic of [`design_schematic`] for any design `x` of the study, `what` naming it
+/// in the title and in errors.
+pub fn schematic(model: &StudyModel, what: &str, x: &[f64]) -> Result<String, Error> {
+    let e = model
+        .evaluate_recorded(x)
+        .map_err(|err| Error::invalid(what, "its flight", err.to_string()))?;
     let g = &e.vehicle.aero().geometry;
     let length = g.total_length();
     let radius = g.radius();
     let f = &g.fins;
     let v = e.vehicle.as_vehicle();
     let bad = |err: crate::error::EvalError| {
-        Error::invalid(format!("refined design {n}"), "its mass", err.to_string())
+        Error::invalid(what, "its mass", err.to_string())
     };
     let cg0 = v.mass.mass_state(0.0).map_err(bad)?.cg;
     let burn = e.vehicle.engine().burn_time;
@@ -384,7 +405,7 @@ pub fn design_schematic(
         r#"<text x="{:.1}" y="28" font-family="sans-serif" font-size="22" text-anchor="middle">{}</text>"#,
         w / 2.0,
         xml_escape(&format!(
-            "refined design {n}: to scale, length {length:.2} m, body diameter {:.3} m",
+            "{what}: to scale, length {length:.2} m, body diameter {:.3} m",
             g.diameter
         ))
     );

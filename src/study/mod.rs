@@ -6,6 +6,7 @@ pub mod activity;
 pub mod batch;
 pub mod compare;
 pub mod design;
+pub mod export;
 pub mod expr;
 pub mod figures;
 pub mod history;
