@@ -13,6 +13,7 @@ mod common;
 mod compare;
 mod drag;
 mod engine;
+mod export;
 mod flight;
 mod flights;
 mod import;

@@ -1,5 +1,5 @@
 //! `karman export RUN --design N --out DIR`: one design of a run folder as a vehicle file set
-//! (docs/study.md section 5, docs/cli.md). Parsing and printing only.
+//! (docs/study.md section 4.4, docs/cli.md). Parsing and printing only.
 
 use super::Format;
 use std::path::PathBuf;

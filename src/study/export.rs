@@ -1,4 +1,4 @@
-//! `karman export RUN --design N --out DIR` (docs/study.md section 5): one design of a run
+//! `karman export RUN --design N --out DIR` (docs/study.md section 4.4): one design of a run
 //! folder as a self-contained vehicle file set that `karman fly` flies as the study flew it —
 //! the vehicle file (launch, flight options, `[airframe]` and `[engine]`), the engine problem
 //! file with the sized `[design]` (no re-sizing on load), the airframe file (Table 3 geometry,
@@ -485,16 +485,23 @@ fn dense_thrust(h: &EngineHistory<f64>, pa: f64) -> Vec<(f64, f64)> {
 /// in the `.eng` curve, s (RASP times increase strictly).
 pub const BREAK_STEP: f64 = 1e-4;
 
-/// Points of `curve` kept so that straight lines between them stay within `tol` of every
-/// dropped point (greedy, from t = 0; the first and last points kept).
+/// Points of `curve` kept so that both readings of the kept points stay within `tol` of
+/// every point of `curve`: straight lines between them (RASP readers: OpenRocket, RocketPy)
+/// and karman's own monotone cubic (`[motor] interpolation = "cubic"`, the default;
+/// docs/vehicle-file.md, "Tables are interpolated"). Greedy straight lines from t = 0 first,
+/// then the worst point of either reading added back until none is off by more than `tol`
+/// (a cubic's end slopes next to a drop of the thrust bend long straight pieces); the first
+/// and last points are kept.
 pub fn thin_curve(curve: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
-    if curve.len() <= 2 {
+    let n = curve.len();
+    if n <= 2 {
         return curve.to_vec();
     }
-    let mut out = vec![curve[0]];
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[n - 1] = true;
     let mut start = 0;
-    let mut j = 2;
-    while j < curve.len() {
+    for j in 2..n {
         let (a, b) = (curve[start], curve[j]);
         let fits = curve[start + 1..j].iter().all(|&(t, f)| {
             let line = a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0);
@@ -502,12 +509,37 @@ pub fn thin_curve(curve: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
         });
         if !fits {
             start = j - 1;
-            out.push(curve[start]);
+            keep[start] = true;
         }
-        j += 1;
     }
-    out.push(curve[curve.len() - 1]);
-    out
+    loop {
+        let kept: Vec<(f64, f64)> = (0..n).filter(|&i| keep[i]).map(|i| curve[i]).collect();
+        let (t, f): (Vec<f64>, Vec<f64>) = kept.iter().copied().unzip();
+        let cubic = crate::interp::Curve::new("thinned thrust", t, f).ok();
+        let mut worst = (0.0, None);
+        let mut seg = 0;
+        for (i, &(ti, fi)) in curve.iter().enumerate() {
+            if keep[i] {
+                continue;
+            }
+            while kept[seg + 1].0 < ti {
+                seg += 1;
+            }
+            let (a, b) = (kept[seg], kept[seg + 1]);
+            let line = a.1 + (b.1 - a.1) * (ti - a.0) / (b.0 - a.0);
+            let smooth = cubic.as_ref().map_or(fi, |c| {
+                c.eval(ti, crate::interp::Extrapolation::Hold)
+            });
+            let off = (fi - line).abs().max((fi - smooth).abs());
+            if off > tol && off > worst.0 {
+                worst = (off, Some(i));
+            }
+        }
+        match worst.1 {
+            Some(i) => keep[i] = true,
+            None => return kept,
+        }
+    }
 }
 
 /// Trapezoidal impulse of a point curve, N s.
@@ -589,12 +621,14 @@ pub fn export_design(
         .find(|c| c.0 == "chamber_fits")
         .map_or(0.0, |c| c.1);
     if chamber_fits > 0.0 {
-        return Err(Error::invalid(
-            format!("design `{label}`"),
-            format!("chamber {:.1} mm wider than the body", chamber_fits * 2e3),
-            "a design whose combustion chamber fits in the body (a vehicle file builds only \
-             such airframes)",
-        ));
+        return Err(Error::Eval(crate::error::EvalError::unphysical(
+            "export",
+            format!(
+                "design `{label}`: its combustion chamber is {:.1} mm wider than the body; a \
+                 vehicle file builds only airframes whose chamber fits",
+                chamber_fits * 2e3
+            ),
+        )));
     }
     let engine_parts = [
         "tank_wall",
@@ -660,15 +694,18 @@ pub fn export_design(
         ..exported
     };
     let rel = (exported.flown_apogee - exported.apogee).abs() / exported.apogee.abs();
-    if rel > APOGEE_TOLERANCE {
-        return Err(Error::invalid(
-            format!("{}/vehicle.toml", out.display()),
+    if !(rel <= APOGEE_TOLERANCE) {
+        return Err(Error::Eval(crate::error::EvalError::unphysical(
+            "export",
             format!(
-                "apogee {:.6} m against the study's {:.6} m (relative {rel:.2e})",
-                exported.flown_apogee, exported.apogee
+                "{}/vehicle.toml flies to {:.6} m against the study's {:.6} m (relative \
+                 {rel:.2e} > {APOGEE_TOLERANCE:e}): the export does not reproduce the design \
+                 (a bug; the folder is kept for inspection)",
+                out.display(),
+                exported.flown_apogee,
+                exported.apogee
             ),
-            format!("the design's apogee within {APOGEE_TOLERANCE:e} relative (a bug: please report)"),
-        ));
+        )));
     }
     Ok(exported)
 }
@@ -711,7 +748,7 @@ fn write_set(
         "{designation}: hybrid engine of design `{label}` of study `{}`, simulated by karman\n\
          thrust at {pa:.0} Pa ambient; propellant = N2O + fuel loaded; total = propellant + \
          tank, injector bulkhead, chamber and nozzle hardware\n\
-         {} of {} simulated points (straight lines within {:.1} % of the peak thrust)",
+         {} of {} simulated points (straight lines, and karman's monotone cubic, within {:.1} % of the peak thrust)",
         s.name,
         curve.len(),
         dense.len(),

@@ -145,7 +145,7 @@ pub struct OptimiseOptions {
 /// Files karman writes into a run folder (docs/study.md section 4); `--force` removes these,
 /// the refined designs' figures ([`is_design_figure`]) and their temporary `.tmp` siblings of
 /// an interrupted atomic write, and nothing else.
-pub const RUN_FILES: [&str; 15] = [
+pub const RUN_FILES: [&str; 16] = [
     "manifest.json",
     "checkpoint.json",
     "population.json",
@@ -161,6 +161,7 @@ pub const RUN_FILES: [&str; 15] = [
     "history.svg",
     "report.html",
     "tornado.svg",
+    "schema.json",
 ];
 
 /// Whether a file name is a refined design's figure (`refined-<n>.svg`,
@@ -489,6 +490,111 @@ pub fn variable_column(name: &str) -> String {
     format!("x_{name}")
 }
 
+/// The run folder's `schema.json` (docs/study.md section 4): every design variable by name
+/// with its CSV column and unit, every optimiser response (objectives, then constraints) by
+/// name with what it is and its unit, every response of an evaluation by name with its unit,
+/// the study's expression quantities, and the layout of each CSV and JSON file by these names.
+pub fn schema(problem: &StudyProblem) -> serde_json::Value {
+    use serde_json::json;
+    let study = &problem.model().study;
+    let spec = problem.spec();
+    let unit_of = |expr: &super::expr::Expr| {
+        expr.response()
+            .map_or("(expression)", |r| RESPONSES[r].unit)
+    };
+    let variables: Vec<_> = study
+        .variables
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            json!({
+                "name": v.name,
+                "column": variable_column(v.name),
+                "unit": super::design::VARIABLE_UNITS[k].0,
+                "lower": v.lower,
+                "upper": v.upper,
+                "fixed": v.is_fixed(),
+            })
+        })
+        .collect();
+    let mut optimiser: Vec<_> = study
+        .objectives
+        .iter()
+        .map(|o| {
+            json!({
+                "name": o.name, "kind": "objective", "sense": format!("{:?}", o.sense).to_lowercase(),
+                "quantity": o.expr.text, "unit": unit_of(&o.expr),
+            })
+        })
+        .collect();
+    optimiser.extend(study.constraints.iter().map(|c| {
+        let (relation, bound) = match c.bound {
+            crate::optimize::Bound::Lower(b) => (">=", b),
+            crate::optimize::Bound::Upper(b) => ("<=", b),
+            crate::optimize::Bound::Equal(b) => ("=", b),
+        };
+        json!({
+            "name": c.name, "kind": "constraint", "quantity": c.expr.text,
+            "relation": relation, "bound": bound, "unit": unit_of(&c.expr),
+        })
+    }));
+    let responses: Vec<_> = RESPONSES
+        .iter()
+        .map(|r| json!({ "name": r.name, "unit": r.unit, "description": r.description }))
+        .collect();
+    let expressions: Vec<_> = study
+        .expressions()
+        .iter()
+        .map(|(n, e)| json!({ "name": n, "expression": e.text }))
+        .collect();
+    let names = |v: &[serde_json::Value]| -> Vec<String> {
+        v.iter()
+            .filter_map(|x| x["name"].as_str().map(String::from))
+            .collect()
+    };
+    let var_names: Vec<&str> = spec.variables.iter().map(|v| v.name.as_str()).collect();
+    let expression_names: Vec<&str> = study.expressions().iter().map(|e| e.0).collect();
+    json!({
+        "schema": "karman/run-schema/v1",
+        "study": study.name,
+        "variables": variables,
+        "optimiser_responses": optimiser,
+        "responses": responses,
+        "expressions": expressions,
+        "files": {
+            "population.csv": designs_header(problem),
+            "front.csv": designs_header(problem),
+            "refined.csv": refined_header(&var_names, &expression_names),
+            "front.json": {
+                "designs[].x": names(&variables),
+                "designs[].responses": names(&optimiser),
+            },
+            "population.json": {
+                "designs[].x": names(&variables),
+                "designs[].responses": names(&optimiser),
+            },
+            "refined.json": {
+                "designs[].x": names(&variables),
+                "designs[].seed": names(&variables),
+                "designs[].objectives": study.objectives.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
+                "designs[].all_responses": names(&responses),
+            },
+        },
+        "columns": {
+            "violation": "total scaled constraint violation (0: feasible)",
+            "rank": "non-domination rank (0: the front)",
+            "failure": "why the evaluation failed (empty: it did not)",
+            "status": "Refined (KKT-certified), Improved (feasible, not certified) or KeptSeed",
+            "stationarity, feasibility, complementarity": "scaled KKT residuals of a refined design",
+        },
+    })
+}
+
+/// Write `schema.json` ([`schema`]) into run folder `out`.
+pub fn write_schema(problem: &StudyProblem, out: &Path) -> Result<(), Error> {
+    json(&out.join("schema.json"), &schema(problem))
+}
+
 /// Population and front CSV columns: variables ([`variable_column`]), the optimiser's
 /// responses, violation, rank, failure.
 pub fn designs_header(problem: &StudyProblem) -> Vec<String> {
@@ -655,6 +761,7 @@ pub fn optimise(
             &o.out.join("manifest.json"),
             &manifest(problem, m.population, generations, m.seed),
         )?;
+        write_schema(problem, &o.out)?;
         Nsga2::resume(&checkpoint, problem, Some(generations), &mut observer)?
     } else {
         clear_for_new_run(&o.out, o.force)?;
@@ -666,6 +773,7 @@ pub fn optimise(
             &o.out.join("manifest.json"),
             &manifest(problem, population, generations, seed),
         )?;
+        write_schema(problem, &o.out)?;
         // the problem file's seed designs (e.g. the paper's Table 4 columns) join the population
         let initial_designs = problem
             .model()
@@ -1124,6 +1232,7 @@ pub fn refine_run(
         csv.push('\n');
     }
     write_atomic(&run.join("refined.csv"), csv.as_bytes())?;
+    write_schema(problem, run)?;
     // what binds and what relaxing it buys (activity.json; docs/study.md section 4.1)
     super::activity::write(run, &super::activity::activity(problem, &set, &options))?;
     Ok(set)
