@@ -109,8 +109,16 @@ fn an_exported_refined_point_flies_to_its_apogee_and_impulse() {
         study.get(R::Apogee),
         study.get(R::TotalImpulse)
     );
-    assert!(ra < 1e-6, "apogee {apogee} against {}", study.get(R::Apogee));
-    assert!(ri < 1e-6, "impulse {impulse} against {}", study.get(R::TotalImpulse));
+    assert!(
+        ra < 1e-6,
+        "apogee {apogee} against {}",
+        study.get(R::Apogee)
+    );
+    assert!(
+        ri < 1e-6,
+        "impulse {impulse} against {}",
+        study.get(R::TotalImpulse)
+    );
     // the exported airframe file is the design's: its fin root chord and payload as written
     let af = karman::structures::AirframeFile::load(out.join("airframe.toml")).unwrap();
     let k = model().study.variable_index("fin_root_chord").unwrap();
@@ -130,13 +138,26 @@ fn an_exported_named_design_flies_with_karman_fly() {
         .args(["--out", out.to_str().unwrap(), "--format", "json"])
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let fly = Command::new(karman_bin())
         .args(["fly", out.join("vehicle.toml").to_str().unwrap()])
-        .args(["--format", "json", "--out", out.join("flown").to_str().unwrap()])
+        .args([
+            "--format",
+            "json",
+            "--out",
+            out.join("flown").to_str().unwrap(),
+        ])
         .output()
         .unwrap();
-    assert!(fly.status.success(), "{}", String::from_utf8_lossy(&fly.stderr));
+    assert!(
+        fly.status.success(),
+        "{}",
+        String::from_utf8_lossy(&fly.stderr)
+    );
     let r: serde_json::Value = serde_json::from_slice(&fly.stdout).unwrap();
     let flown = r["apogee_asl"].as_f64().unwrap();
     let x = model().study.design("table4_10kg").unwrap();
@@ -177,8 +198,16 @@ fn the_eng_parses_and_its_impulse_is_the_historys_within_the_thinning() {
     assert_eq!(header.len(), 7, "{header:?}");
     let num = |i: usize| header[i].parse::<f64>().unwrap();
     let d_body = x[model().study.variable_index("body_diameter").unwrap()];
-    assert!(num(1) > 0.5 * d_body * 1e3 && num(1) <= d_body * 1e3, "case diameter {}", num(1));
-    assert!(num(2) > 1e3 && num(2) < 1e3 * study.get(R::Length), "length {}", num(2));
+    assert!(
+        num(1) > 0.5 * d_body * 1e3 && num(1) <= d_body * 1e3,
+        "case diameter {}",
+        num(1)
+    );
+    assert!(
+        num(2) > 1e3 && num(2) < 1e3 * study.get(R::Length),
+        "length {}",
+        num(2)
+    );
     let propellant = h.initial_oxidiser_mass + h.initial_fuel_mass;
     assert!(rel(num(4), propellant) < 1e-4, "propellant {}", num(4));
     assert!(num(5) > num(4), "total mass includes the hardware");
@@ -207,7 +236,10 @@ fn the_eng_parses_and_its_impulse_is_the_historys_within_the_thinning() {
         rel(read, simulated),
         bound / simulated
     );
-    assert!((read - simulated).abs() <= bound, "{read} against {simulated}");
+    assert!(
+        (read - simulated).abs() <= bound,
+        "{read} against {simulated}"
+    );
     assert!(rel(e.eng_impulse, simulated) < 1e-3);
     assert!(points.len() >= 4 && points.len() <= 200);
 }
@@ -215,7 +247,10 @@ fn the_eng_parses_and_its_impulse_is_the_historys_within_the_thinning() {
 #[test]
 fn thinning_keeps_a_curve_within_its_tolerance() {
     // a parabola's chords deviate by h^2/4 at mid-interval (f = t^2): a closed form
-    let curve: Vec<(f64, f64)> = (0..=1000).map(|i| i as f64 / 1000.0).map(|t| (t, t * t)).collect();
+    let curve: Vec<(f64, f64)> = (0..=1000)
+        .map(|i| i as f64 / 1000.0)
+        .map(|t| (t, t * t))
+        .collect();
     let tol = 1e-3;
     let thin = thin_curve(&curve, tol);
     assert_eq!(thin[0], curve[0]);
@@ -225,13 +260,23 @@ fn thinning_keeps_a_curve_within_its_tolerance() {
         let (a, b) = (thin[j - 1], thin[j]);
         a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
     };
-    let worst = curve.iter().map(|&(t, f)| (at(t) - f).abs()).fold(0.0, f64::max);
+    let worst = curve
+        .iter()
+        .map(|&(t, f)| (at(t) - f).abs())
+        .fold(0.0, f64::max);
     assert!(worst <= tol, "worst {worst}");
     // chords of length h deviate by h^2/4 <= tol: at least 1/(2 sqrt(tol)) intervals
     let least = (1.0 / (2.0 * tol.sqrt())).floor() as usize;
-    assert!(thin.len() - 1 >= least && thin.len() - 1 <= 2 * least + 2, "{}", thin.len());
+    assert!(
+        (least..=2 * least + 2).contains(&(thin.len() - 1)),
+        "{}",
+        thin.len()
+    );
     // trapezoids of a triangle: exact
-    assert_eq!(trapezoid_impulse(&[(0.0, 0.0), (1.0, 10.0), (3.0, 0.0)]), 15.0);
+    assert_eq!(
+        trapezoid_impulse(&[(0.0, 0.0), (1.0, 10.0), (3.0, 0.0)]),
+        15.0
+    );
 }
 
 #[test]
@@ -241,18 +286,32 @@ fn a_bad_design_names_the_valid_choices() {
     let err = export_with(model(), &run, "refined-7", &out)
         .unwrap_err()
         .to_string();
-    for want in ["refined-7", "refined-0", "front-0", "table4_10kg", "ga_19kg"] {
+    for want in [
+        "refined-7",
+        "refined-0",
+        "front-0",
+        "table4_10kg",
+        "ga_19kg",
+    ] {
         assert!(err.contains(want), "`{want}` in: {err}");
     }
     assert!(!out.exists(), "nothing written");
     let st = Command::new(karman_bin())
-        .args(["export", run.to_str().unwrap(), "--design", "no_such_design"])
+        .args([
+            "export",
+            run.to_str().unwrap(),
+            "--design",
+            "no_such_design",
+        ])
         .args(["--out", out.to_str().unwrap()])
         .output()
         .unwrap();
     assert_eq!(st.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&st.stderr);
-    assert!(stderr.contains("no_such_design") && stderr.contains("front-0"), "{stderr}");
+    assert!(
+        stderr.contains("no_such_design") && stderr.contains("front-0"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -264,8 +323,15 @@ fn a_folder_that_is_not_empty_is_refused() {
     let err = export_with(model(), &run, "table4_10kg", &out)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("not empty"), "{err}");
-    assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
+    assert!(
+        err.contains("the folder is not empty (it holds `notes.txt`)")
+            && err.contains("export into a new or empty folder"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1, "nothing added");
     // the run folder itself (another run's files) is refused too
     let err = export_with(model(), &run, "table4_10kg", &run)
@@ -332,9 +398,10 @@ fn schema_json_names_every_variable_and_response_with_units() {
     }
     assert_eq!(unit(optimiser, "payload"), "kg");
     // the JSON vectors' layouts: front.json's x has one value per named variable
-    let front: DesignSet =
-        karman::study::run::read_json(&out.join("front.json")).unwrap();
-    let xs = schema["files"]["front.json"]["designs[].x"].as_array().unwrap();
+    let front: DesignSet = karman::study::run::read_json(&out.join("front.json")).unwrap();
+    let xs = schema["files"]["front.json"]["designs[].x"]
+        .as_array()
+        .unwrap();
     for d in &front.designs {
         assert_eq!(d.x.len(), xs.len());
     }

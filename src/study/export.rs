@@ -65,11 +65,13 @@ impl RunDesigns<'_> {
         }
         if !self.named.is_empty() {
             let names: Vec<&str> = self.named.iter().map(|(n, _)| n.as_str()).collect();
-            parts.push(format!("{} (the problem file's [designs])", names.join(", ")));
+            parts.push(format!(
+                "{} (the problem file's [designs])",
+                names.join(", ")
+            ));
         }
         if parts.is_empty() {
-            "none: the run has no refined or front designs and the problem file names none"
-                .into()
+            "none: the run has no refined or front designs and the problem file names none".into()
         } else {
             parts.join("; ")
         }
@@ -102,7 +104,10 @@ impl RunDesigns<'_> {
                     d.x.clone()
                 }
             }),
-            _ => self.front.and_then(|s| s.designs.get(i)).map(|d| d.x.clone()),
+            _ => self
+                .front
+                .and_then(|s| s.designs.get(i))
+                .map(|d| d.x.clone()),
         };
         let x = x.ok_or_else(bad)?;
         if x.len() != VARIABLES.len() {
@@ -178,9 +183,7 @@ pub fn export_with(
     let refined: Option<RefinedSet> = optional("refined.json")?
         .map(|p| read_json(&p))
         .transpose()?;
-    let front: Option<DesignSet> = optional("front.json")?
-        .map(|p| read_json(&p))
-        .transpose()?;
+    let front: Option<DesignSet> = optional("front.json")?.map(|p| read_json(&p)).transpose()?;
     let designs = RunDesigns {
         refined: refined.as_ref(),
         front: front.as_ref(),
@@ -214,7 +217,10 @@ fn check_out(out: &Path) -> Result<(), Error> {
             v["run"].as_str().unwrap_or("?")
         ),
         Err(_) if out.join("manifest.json").exists() => "a run folder".into(),
-        Err(_) => format!("{} files", entries.len()),
+        Err(_) => match entries.len() {
+            1 => format!("`{}`", entries[0]),
+            n => format!("{n} files"),
+        },
     };
     Err(Error::config(
         file,
@@ -312,7 +318,8 @@ fn engine_file(
         }
     }
     doc.insert("design".into(), d.into());
-    let body = toml::to_string(&doc).map_err(|e| Error::invalid("engine file", "", e.to_string()))?;
+    let body =
+        toml::to_string(&doc).map_err(|e| Error::invalid("engine file", "", e.to_string()))?;
     Ok(format!(
         "# Engine problem file of design `{label}` of study `{}`, written by `karman export`:\n\
          # the propellants and models of {}, the engine sized by the study in [design]\n\
@@ -355,7 +362,10 @@ fn airframe_file(
     doc.insert("name".into(), format!("{} {label}", s.name).into());
     doc.insert("payload_mass".into(), x[0].into());
     let mut g = toml::Table::new();
-    g.insert("nose_shape".into(), value("nose_shape", &s.fixed.nose_shape)?);
+    g.insert(
+        "nose_shape".into(),
+        value("nose_shape", &s.fixed.nose_shape)?,
+    );
     g.insert("fin_count".into(), (s.fixed.fin_count as i64).into());
     for (i, name) in VARIABLES.iter().enumerate().skip(6) {
         g.insert((*name).into(), x[i].into());
@@ -527,9 +537,9 @@ pub fn thin_curve(curve: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
             }
             let (a, b) = (kept[seg], kept[seg + 1]);
             let line = a.1 + (b.1 - a.1) * (ti - a.0) / (b.0 - a.0);
-            let smooth = cubic.as_ref().map_or(fi, |c| {
-                c.eval(ti, crate::interp::Extrapolation::Hold)
-            });
+            let smooth = cubic
+                .as_ref()
+                .map_or(fi, |c| c.eval(ti, crate::interp::Extrapolation::Hold));
             let off = (fi - line).abs().max((fi - smooth).abs());
             if off > tol && off > worst.0 {
                 worst = (off, Some(i));

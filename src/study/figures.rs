@@ -372,9 +372,7 @@ pub fn schematic(model: &StudyModel, what: &str, x: &[f64]) -> Result<String, Er
     let radius = g.radius();
     let f = &g.fins;
     let v = e.vehicle.as_vehicle();
-    let bad = |err: crate::error::EvalError| {
-        Error::invalid(what, "its mass", err.to_string())
-    };
+    let bad = |err: crate::error::EvalError| Error::invalid(what, "its mass", err.to_string());
     let cg0 = v.mass.mass_state(0.0).map_err(bad)?.cg;
     let burn = e.vehicle.engine().burn_time;
     let cg_burnout = v.mass.mass_state(burn).map_err(bad)?.cg;
