@@ -50,9 +50,44 @@ struct Summary {
     warnings: Vec<String>,
 }
 
-/// Run `karman engine`.
-pub fn run(args: &EngineArgs) -> anyhow::Result<ExitCode> {
-    let p = EngineProblem::load(&args.file)?;
+/// Columns of the history samples (`history.csv`, [`Simulated::samples`]).
+pub const HISTORY_COLUMNS: [&str; 11] = [
+    "time_s",
+    "thrust_n",
+    "chamber_pressure_pa",
+    "tank_pressure_pa",
+    "oxidiser_flow_kgps",
+    "fuel_flow_kgps",
+    "mixture_ratio",
+    "cstar_mps",
+    "isp_s",
+    "oxidiser_mass_kg",
+    "fuel_mass_kg",
+];
+
+/// An engine problem file sized (when it gives targets) and simulated, as `karman engine`
+/// prints and writes it.
+pub struct Simulated {
+    /// The summary `--format json` prints.
+    pub summary: serde_json::Value,
+    /// 401 samples of the burn, columns [`HISTORY_COLUMNS`] (`history.csv`).
+    pub samples: Vec<[f64; 11]>,
+}
+
+/// Size and simulate the engine problem file `file` (what `karman engine` does, without
+/// writing anything).
+pub fn simulate_file(file: &Path) -> anyhow::Result<Simulated> {
+    let (_, _, summary, samples) = simulated(file)?;
+    Ok(Simulated {
+        summary: serde_json::to_value(&summary)?,
+        samples,
+    })
+}
+
+type Run = (EngineProblem, EngineHistory<f64>, Summary, Vec<[f64; 11]>);
+
+fn simulated(file: &Path) -> anyhow::Result<Run> {
+    let p = EngineProblem::load(file)?;
     let table = p.thermo_table()?;
     let pa = p.ambient_pressure;
     let (design, h, sized) = match (&p.sizing, &p.design) {
@@ -70,20 +105,10 @@ pub fn run(args: &EngineArgs) -> anyhow::Result<ExitCode> {
         ),
         (None, None) => anyhow::bail!(
             "{}: give [sizing] targets or a [design]",
-            args.file.display()
+            file.display()
         ),
     };
-    let stem = args
-        .file
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "engine".into());
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&stem));
     let samples = sample(&h, pa, 400);
-    write_outputs(&out, &stem, &p, &h, &samples)?;
     let impulse = h.total_impulse(pa);
     let fuel_end = h.fuel_mass(h.burn_time);
     let burnt =
@@ -111,13 +136,29 @@ pub fn run(args: &EngineArgs) -> anyhow::Result<ExitCode> {
         steps: h.steps,
         warnings: h.warnings.clone(),
     };
+    Ok((p, h, summary, samples))
+}
+
+/// Run `karman engine`.
+pub fn run(args: &EngineArgs) -> anyhow::Result<ExitCode> {
+    let (p, h, summary, samples) = simulated(&args.file)?;
+    let stem = args
+        .file
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "engine".into());
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(&stem));
+    write_outputs(&out, &stem, &p, &h, &samples)?;
     match args.format {
         Format::Json => crate::say!("{}", serde_json::to_string_pretty(&summary)?),
         Format::Table => {
             crate::say!(
                 "{} — {}{}",
                 p.name,
-                if sized { "sized, " } else { "" },
+                if summary.sized { "sized, " } else { "" },
                 summary.end
             );
             let mut t = TextTable::new(["quantity", "value"]);
@@ -251,19 +292,7 @@ fn write_outputs(
     h: &EngineHistory<f64>,
     rows: &[[f64; 11]],
 ) -> anyhow::Result<()> {
-    let header = [
-        "time_s",
-        "thrust_n",
-        "chamber_pressure_pa",
-        "tank_pressure_pa",
-        "oxidiser_flow_kgps",
-        "fuel_flow_kgps",
-        "mixture_ratio",
-        "cstar_mps",
-        "isp_s",
-        "oxidiser_mass_kg",
-        "fuel_mass_kg",
-    ];
+    let header = HISTORY_COLUMNS;
     write_atomic(
         &out.join("history.csv"),
         csv_text(&header, rows.iter().map(|r| r.to_vec())).as_bytes(),

@@ -126,6 +126,30 @@ fn parse_number(text: &str) -> Result<f64, Error> {
     Ok(v)
 }
 
+/// One case of `karman thermo --format json` with the bundled databases: the same document
+/// (chamber, shifting and frozen expansions) the command prints, or the error it reports.
+pub fn case_json(
+    ox: &str,
+    fuel: &str,
+    pc: f64,
+    of: f64,
+    exit: Exit<f64>,
+    ambient: f64,
+    threshold: f64,
+) -> Result<serde_json::Value, Error> {
+    let tdb = ThermoDb::bundled()?;
+    let pdb = PropellantDb::bundled(&tdb)?;
+    let o = pdb.get(ox)?.clone();
+    let f = pdb.get(fuel)?.clone();
+    let mut rocket = Rocket::new(&tdb, &o, &f)?;
+    let mut inp = RocketInputs::new(pc, of, exit);
+    inp.ambient = ambient;
+    let out = rocket.solve(&inp).and_then(|r| physical(&r).map(|()| r))?;
+    Ok(json_case(
+        &o.name, &f.name, pc, of, ambient, &out, threshold,
+    ))
+}
+
 /// Run `karman thermo`.
 pub fn run(a: ThermoArgs) -> anyhow::Result<ExitCode> {
     let mut tdb = ThermoDb::bundled()?;

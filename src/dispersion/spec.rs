@@ -570,7 +570,7 @@ fn check_support(loc: &Located<'_>, parts: &[&str], input: &Input) -> Result<(),
 }
 
 /// Parse a key path written as one TOML key: `mass.dry_mass`, `fins[0].span`.
-fn key_path(name: &str) -> Option<Vec<PathPart>> {
+pub fn key_path(name: &str) -> Option<Vec<PathPart>> {
     name.split('.')
         .map(
             |p| match p.strip_suffix(']').and_then(|p| p.split_once('[')) {

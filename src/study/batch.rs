@@ -18,57 +18,96 @@ pub struct LineDesign {
 /// values (in variable order), or an object `{ "name": value, ..., "id": any }` naming every
 /// free variable (fixed ones may be left out; given, they must equal their value).
 pub fn parse_line(model: &StudyModel, line: &str) -> Result<LineDesign, String> {
-    let vars = &model.study.variables;
-    let free: Vec<usize> = (0..vars.len()).filter(|&i| !vars[i].is_fixed()).collect();
     let number = |v: &Value, what: &str| {
         v.as_f64()
             .filter(|f| f.is_finite())
             .ok_or_else(|| format!("{what}: `{v}` is not a finite number"))
     };
     let value: Value = serde_json::from_str(line).map_err(|e| format!("not JSON: {e}"))?;
-    let mut x: Vec<f64> = vars.iter().map(|v| v.lower).collect();
     match value {
         Value::Array(a) => {
+            let vars = &model.study.variables;
             let slots = model.study.value_slots(a.len())?;
-            for (&i, v) in slots.iter().zip(&a) {
-                x[i] = number(v, vars[i].name)?;
-            }
-            check_fixed(model, &x)?;
+            let values = slots
+                .iter()
+                .zip(&a)
+                .map(|(&i, v)| number(v, vars[i].name))
+                .collect::<Result<Vec<f64>, String>>()?;
+            let x = design_of_values(model, &values)?;
             Ok(LineDesign { x, id: Value::Null })
         }
         Value::Object(o) => {
             let mut id = Value::Null;
-            let mut given = vec![false; vars.len()];
+            let mut named = Vec::with_capacity(o.len());
             for (k, v) in &o {
                 if k == "id" {
                     id = v.clone();
                     continue;
                 }
-                let Some(i) = model.study.variable_index(k) else {
-                    let known: Vec<&str> = vars.iter().map(|v| v.name).collect();
-                    return Err(format!(
-                        "unknown variable `{k}`; the study's: {}",
-                        known.join(", ")
-                    ));
-                };
-                x[i] = number(v, k)?;
-                given[i] = true;
+                if model.study.variable_index(k).is_none() {
+                    return Err(unknown_variable(model, k));
+                }
+                named.push((k.as_str(), number(v, k)?));
             }
-            let missing: Vec<&str> = free
-                .iter()
-                .filter(|&&i| !given[i])
-                .map(|&i| vars[i].name)
-                .collect();
-            if !missing.is_empty() {
-                return Err(format!("missing variables: {}", missing.join(", ")));
-            }
-            check_fixed(model, &x)?;
+            let x = design_of_names(model, &named)?;
             Ok(LineDesign { x, id })
         }
         other => Err(format!(
             "a design is a JSON array of numbers or an object of named variables, not `{other}`"
         )),
     }
+}
+
+/// The design of `values`: every variable's value in the study's variable order, or the free
+/// variables' values only (fixed ones keep their value); each finite, fixed ones unchanged.
+pub fn design_of_values(model: &StudyModel, values: &[f64]) -> Result<Vec<f64>, String> {
+    let vars = &model.study.variables;
+    let slots = model.study.value_slots(values.len())?;
+    let mut x: Vec<f64> = vars.iter().map(|v| v.lower).collect();
+    for (&i, &v) in slots.iter().zip(values) {
+        if !v.is_finite() {
+            return Err(format!("{}: `{v}` is not a finite number", vars[i].name));
+        }
+        x[i] = v;
+    }
+    check_fixed(model, &x)?;
+    Ok(x)
+}
+
+/// The design of named values: every free variable named (fixed ones may be left out; given,
+/// they must equal their value), no unknown name, each value finite.
+pub fn design_of_names(model: &StudyModel, named: &[(&str, f64)]) -> Result<Vec<f64>, String> {
+    let vars = &model.study.variables;
+    let mut x: Vec<f64> = vars.iter().map(|v| v.lower).collect();
+    let mut given = vec![false; vars.len()];
+    for &(k, v) in named {
+        let Some(i) = model.study.variable_index(k) else {
+            return Err(unknown_variable(model, k));
+        };
+        if !v.is_finite() {
+            return Err(format!("{k}: `{v}` is not a finite number"));
+        }
+        x[i] = v;
+        given[i] = true;
+    }
+    let missing: Vec<&str> = (0..vars.len())
+        .filter(|&i| !vars[i].is_fixed() && !given[i])
+        .map(|i| vars[i].name)
+        .collect();
+    if !missing.is_empty() {
+        return Err(format!("missing variables: {}", missing.join(", ")));
+    }
+    check_fixed(model, &x)?;
+    Ok(x)
+}
+
+/// A name that is not one of the study's variables.
+fn unknown_variable(model: &StudyModel, name: &str) -> String {
+    let known: Vec<&str> = model.study.variables.iter().map(|v| v.name).collect();
+    format!(
+        "unknown variable `{name}`; the study's: {}",
+        known.join(", ")
+    )
 }
 
 /// A fixed variable given a value other than its own.
@@ -114,40 +153,55 @@ pub fn evaluate_line(model: &StudyModel, line: usize, text: &str, jacobian: bool
     }
 }
 
+/// The names of [`outputs`]' values: every response ([`RESPONSES`] order), then the study's
+/// expressions.
+pub fn output_names(model: &StudyModel) -> Vec<&str> {
+    RESPONSES
+        .iter()
+        .map(|r| r.name)
+        .chain(model.study.expressions().iter().map(|(n, _)| *n))
+        .collect()
+}
+
+/// Every response and expression at `x` ([`output_names`] order) and, with `jacobian`, their
+/// exact Jacobian (rows in that order, a column per variable): the values of the adaptive
+/// evaluation, as without the Jacobian, and the derivatives on its recorded steps.
+pub fn outputs(
+    model: &StudyModel,
+    x: &[f64],
+    jacobian: bool,
+) -> Result<(Vec<f64>, Option<nalgebra::DMatrix<f64>>), crate::EvalError> {
+    let expressions = model.study.expressions();
+    let with_expressions = |r: Vec<f64>| {
+        let ex: Vec<f64> = expressions.iter().map(|(_, ex)| ex.eval(x, &r)).collect();
+        r.into_iter().chain(ex).collect::<Vec<f64>>()
+    };
+    if jacobian {
+        let (steps, r) = FrozenSteps::record_evaluated(model, x)?;
+        let (_, j) = crate::ad::jacobian(&steps.with_expressions(), x)?;
+        Ok((with_expressions(r), Some(j)))
+    } else {
+        Ok((with_expressions(model.evaluate::<f64>(x)?.responses), None))
+    }
+}
+
 /// Every response and expression by name at `x` and, with `jacobian`, the exact Jacobian.
 fn responses(
     model: &StudyModel,
     x: &[f64],
     jacobian: bool,
 ) -> Result<(Map<String, Value>, Option<Value>), crate::EvalError> {
-    let expressions = model.study.expressions();
-    let names: Vec<&str> = RESPONSES
-        .iter()
-        .map(|r| r.name)
-        .chain(expressions.iter().map(|(n, _)| *n))
-        .collect();
-    let with_expressions = |r: Vec<f64>| {
-        let ex: Vec<f64> = expressions.iter().map(|(_, ex)| ex.eval(x, &r)).collect();
-        r.into_iter().chain(ex).collect::<Vec<f64>>()
-    };
-    let (values, jac) = if jacobian {
-        // (the values of the adaptive evaluation, as without --jacobian; the derivatives on
-        // its recorded steps)
-        let (steps, r) = FrozenSteps::record_evaluated(model, x)?;
-        let (_, j) = crate::ad::jacobian(&steps.with_expressions(), x)?;
+    let names = output_names(model);
+    let (values, jac) = outputs(model, x, jacobian)?;
+    let jac = jac.map(|j| {
         let rows: Map<String, Value> = names
             .iter()
             .enumerate()
             .map(|(i, n)| (n.to_string(), json!(j.row(i).iter().collect::<Vec<_>>())))
             .collect();
         let wrt: Vec<&str> = model.study.variables.iter().map(|v| v.name).collect();
-        (
-            with_expressions(r),
-            Some(json!({ "wrt": wrt, "rows": rows })),
-        )
-    } else {
-        (with_expressions(model.evaluate::<f64>(x)?.responses), None)
-    };
+        json!({ "wrt": wrt, "rows": rows })
+    });
     let map = names
         .iter()
         .zip(values)

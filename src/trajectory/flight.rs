@@ -289,6 +289,8 @@ pub struct Sample {
     pub thrust: f64,
     /// Mass, kg.
     pub mass: f64,
+    /// Dynamic pressure of the airspeed, Pa (0 in descent).
+    pub dynamic_pressure: f64,
 }
 
 /// Smallest and largest static margin over one ascent phase.
@@ -711,8 +713,9 @@ fn golden_max(a0: f64, b0: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
     x
 }
 
-/// Path quantities of a sample: Mach, static margin, flutter ratio, thrust, mass.
-type SampleExtras = [f64; 5];
+/// Path quantities of a sample: Mach, static margin, flutter ratio, thrust, mass, dynamic
+/// pressure.
+type SampleExtras = [f64; 6];
 
 fn record_sample<D: Scalar>(
     samples: &mut Vec<Sample>,
@@ -731,6 +734,7 @@ fn record_sample<D: Scalar>(
         flutter_ratio: x[2],
         thrust: x[3],
         mass: x[4],
+        dynamic_pressure: x[5],
     });
 }
 
@@ -753,9 +757,10 @@ fn sample_extras<D: Scalar, A: AtmosphereModel<D>>(
                 fr,
                 fs.thrust.val(),
                 fs.mass.mass.val(),
+                fs.dynamic_pressure.val(),
             ]
         }
-        Err(_) => [f64::NAN; 5],
+        Err(_) => [f64::NAN; 6],
     }
 }
 
@@ -1169,7 +1174,7 @@ fn descend<D: Scalar, A: AtmosphereModel<D>>(
                     .mass
                     .mass_state(ts)
                     .map_or(f64::NAN, |m| m.mass.val());
-                record_sample(samples, ts, &ys, phase, [0.0, 0.0, 0.0, 0.0, m]);
+                record_sample(samples, ts, &ys, phase, [0.0, 0.0, 0.0, 0.0, m, 0.0]);
             }
         })?;
         *steps += r.accepted_steps;

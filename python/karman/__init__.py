@@ -1,0 +1,317 @@
+"""karman from Python: design studies, flights, thermochemistry and engines (docs/python.md).
+
+The numbers are those of the ``karman`` command line, bit for bit: each function calls the
+library code the corresponding command calls.
+
+Errors are raised as subclasses of :class:`KarmanError`: :class:`InputError` for a bad file,
+key or value (the message names the file, line, key and valid range, as the CLI prints it) and
+:class:`EvaluationError` for a design, case or flight karman cannot evaluate.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import _karman
+from ._karman import EvaluationError, InputError, KarmanError
+
+__version__: str = _karman.__version__
+
+__all__ = [
+    "__version__",
+    "KarmanError",
+    "InputError",
+    "EvaluationError",
+    "Variable",
+    "Output",
+    "Problem",
+    "Jacobian",
+    "BatchResult",
+    "Trajectory",
+    "Engine",
+    "fly",
+    "thermo",
+    "engine",
+]
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A design variable: name, bounds and unit (SI; degrees for names ending in ``_deg``)."""
+
+    name: str
+    lower: float
+    upper: float
+    unit: str
+
+    @property
+    def fixed(self) -> bool:
+        """Held at one value (lower = upper)."""
+        return self.lower == self.upper
+
+
+@dataclass(frozen=True)
+class Output:
+    """A response of the study (or one of its expressions): name, unit and description."""
+
+    name: str
+    unit: str
+    description: str
+
+
+@dataclass(frozen=True)
+class Jacobian:
+    """Exact derivatives of every output (``rows``) with respect to every variable (``columns``)."""
+
+    values: np.ndarray
+    """The outputs at the design, in ``rows`` order."""
+    matrix: np.ndarray
+    """``matrix[i, j]`` = d output ``rows[i]`` / d variable ``columns[j]``."""
+    rows: list[str]
+    columns: list[str]
+
+    def row(self, name: str) -> np.ndarray:
+        """The derivatives of one output."""
+        return self.matrix[self.rows.index(name)]
+
+
+@dataclass
+class BatchResult:
+    """Outputs of many designs: ``values[k]`` is row ``k`` of the input (NaN where it failed)."""
+
+    values: np.ndarray
+    columns: list[str]
+    errors: list[tuple[int, str, str]]
+    """The failed rows: (row, kind ``input`` or ``evaluation``, message)."""
+
+
+class Problem:
+    """A study problem file (docs/study.md) with its model.
+
+    ``Problem.load(path)`` builds the model once (the thermochemistry table from its cache);
+    every evaluation afterwards takes milliseconds.
+    """
+
+    def __init__(self, inner: Any) -> None:
+        self._p = inner
+        self.variables: list[Variable] = [Variable(*v) for v in inner.variables()]
+        self.responses: list[Output] = [Output(*r) for r in inner.outputs()]
+        self.output_names: list[str] = [r.name for r in self.responses]
+        self.objectives: list[tuple[str, str, float]] = inner.objectives()
+        self.constraints: list[tuple[str, str, float, float]] = inner.constraints()
+        self.design_names: list[str] = inner.design_names()
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> "Problem":
+        """Load a study problem file; raises :class:`InputError` naming the file, line and key."""
+        return cls(_karman.Problem.load(os.fspath(path)))
+
+    @classmethod
+    def from_text(cls, path: str | os.PathLike[str], text: str) -> "Problem":
+        """A study problem from its text, read as the file ``path`` (data files relative to it)."""
+        return cls(_karman.Problem.from_text(os.fspath(path), text))
+
+    @property
+    def name(self) -> str:
+        """The study's name."""
+        return self._p.name
+
+    @property
+    def path(self) -> str:
+        """The problem file's path as given."""
+        return os.fspath(self._p.path)
+
+    @property
+    def free_variables(self) -> list[Variable]:
+        """The variables the optimisers move."""
+        return [v for v in self.variables if not v.fixed]
+
+    def design(self, x: Any) -> np.ndarray:
+        """Every variable's value from ``x``: a sequence of every variable's value (study order) or
+        of the free ones', a mapping of names (every free variable), or a ``[designs]`` name."""
+        if isinstance(x, str):
+            return np.asarray(self._p.named_design(x), dtype=float)
+        if isinstance(x, Mapping):
+            return np.asarray(
+                self._p.design_of_names([(str(k), float(v)) for k, v in x.items()]), dtype=float
+            )
+        values = np.asarray(x, dtype=float).ravel()
+        return np.asarray(self._p.design_of_values(values.tolist()), dtype=float)
+
+    def named_design(self, name: str) -> np.ndarray:
+        """The named design ``name`` of the file's ``[designs]`` (every variable's value)."""
+        return np.asarray(self._p.named_design(name), dtype=float)
+
+    def evaluate(self, x: Any, as_array: bool = False) -> dict[str, float] | np.ndarray:
+        """Every response and expression at design ``x`` (see :meth:`design`), as
+        ``karman evaluate`` gives them: a dict name -> value (SI units), or with ``as_array`` an
+        array in :attr:`output_names` order. Raises :class:`EvaluationError` for a design karman
+        cannot evaluate, :class:`InputError` for one that is not a design of the study."""
+        v = self._p.evaluate(self.design(x).tolist())
+        if as_array:
+            return np.asarray(v, dtype=float)
+        return dict(zip(self.output_names, v))
+
+    def evaluate_many(self, X: Any, raise_on_error: bool = False) -> BatchResult:
+        """Evaluate the rows of the 2-D array ``X`` (every variable's values, or the free ones',
+        per row) in parallel in Rust with the GIL released. Rows come back in input order; a row
+        that fails is a row of NaN and is listed in ``errors`` (or, with ``raise_on_error``, the
+        first failure is raised)."""
+        A = np.ascontiguousarray(np.asarray(X, dtype=np.float64))
+        if A.ndim == 1:
+            A = A.reshape(1, -1)
+        if A.ndim != 2:
+            raise InputError(f"evaluate_many: a 2-D array of designs, not {A.ndim}-D")
+        if A.shape[0] == 0:
+            return BatchResult(np.empty((0, len(self.output_names))), list(self.output_names), [])
+        raw, errors = self._p.evaluate_many(A.tobytes(), A.shape[1])
+        values = np.frombuffer(raw, dtype=np.float64).reshape(A.shape[0], -1).copy()
+        if raise_on_error and errors:
+            row, kind, message = errors[0]
+            cls = InputError if kind == "input" else EvaluationError
+            raise cls(f"row {row}: {message}")
+        return BatchResult(values, list(self.output_names), list(errors))
+
+    def jacobian(self, x: Any) -> Jacobian:
+        """The outputs at ``x`` and their exact forward-mode Jacobian with respect to every
+        variable (fixed ones included), as ``karman evaluate --batch --jacobian``."""
+        v, flat = self._p.jacobian(self.design(x).tolist())
+        n = len(self.variables)
+        m = np.asarray(flat, dtype=float).reshape(len(v), n)
+        return Jacobian(
+            np.asarray(v, dtype=float), m, list(self.output_names), [v.name for v in self.variables]
+        )
+
+    def __repr__(self) -> str:
+        return f"Problem({self.name!r}, {len(self.variables)} variables, {len(self.output_names)} outputs)"
+
+
+@dataclass
+class Trajectory:
+    """A flight: the summary of ``karman fly --format json`` and the trajectory as numpy columns.
+
+    Columns (SI): time, east, north, up (rail foot frame), v_east, v_north, v_up, speed, mach,
+    dynamic_pressure, static_margin (calibres), flutter_ratio, thrust, mass; ``phase`` per row.
+    """
+
+    summary: dict[str, Any]
+    columns: dict[str, np.ndarray]
+    phase: list[str]
+    events: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def outcome(self) -> str:
+        """How the flight ended (``completed``, ``stuck-on-rail``, ...)."""
+        return self.summary["outcome"]
+
+    @property
+    def apogee(self) -> float | None:
+        """Apogee above ground, m."""
+        a = self.summary.get("apogee")
+        return None if a is None else a["altitude"]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        columns = self.__dict__.get("columns", {})
+        if name in columns:
+            return columns[name]
+        raise AttributeError(name)
+
+    def __len__(self) -> int:
+        return len(self.phase)
+
+    def to_pandas(self) -> Any:
+        """The trajectory as a pandas DataFrame (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("Trajectory.to_pandas needs pandas: pip install pandas") from e
+        df = pd.DataFrame(self.columns)
+        df["phase"] = self.phase
+        return df
+
+
+_EVENTS = ("rail_exit", "burnout", "apogee", "stability_window_end")
+
+
+def fly(
+    vehicle_path: str | os.PathLike[str],
+    to_landing: bool = False,
+    overrides: Mapping[str, float] | None = None,
+    **kw: float,
+) -> Trajectory:
+    """Fly a vehicle file (docs/vehicle-file.md) as ``karman fly`` does.
+
+    Overrides set numbers of the file by key path, as the Monte Carlo's ``[dispersion]`` key
+    paths: ``overrides={"mass.dry_mass": 30.0, "fins[0].span": 0.2}``, or as keywords with
+    ``__`` for ``.`` (``mass__dry_mass=30.0``). An unknown key path raises :class:`InputError`.
+    """
+    o: dict[str, float] = dict(overrides or {})
+    for k, v in kw.items():
+        o[k.replace("__", ".")] = v
+    summary, flat, names, phases = _karman.fly(
+        os.fspath(vehicle_path), [(k, float(v)) for k, v in o.items()], to_landing
+    )
+    s = json.loads(summary)
+    s.pop("trajectory", None)
+    data = np.asarray(flat, dtype=float).reshape(len(phases), len(names))
+    columns = {n: data[:, i].copy() for i, n in enumerate(names)}
+    events = {k: s[k] for k in _EVENTS if s.get(k) is not None}
+    if s.get("landing") is not None:
+        t, e, n = s["landing"]
+        events["landing"] = {"time": t, "east": e, "north": n}
+    return Trajectory(s, columns, list(phases), events)
+
+
+def _pressure(p: float | str) -> float:
+    return _karman.parse_pressure(p) if isinstance(p, str) else float(p)
+
+
+def thermo(
+    ox: str,
+    fuel: str,
+    pc: float | str,
+    of: float,
+    eps: float | None = None,
+    *,
+    pressure_ratio: float | None = None,
+    ambient: float | str = 101325.0,
+    threshold: float = 5e-6,
+) -> dict[str, Any]:
+    """Rocket performance of one case, the document of ``karman thermo --format json``.
+
+    ``pc`` and ``ambient`` in Pa (a number) or with a unit (``"3MPa"``); ``eps`` the
+    exit-to-throat area ratio (default 6) or ``pressure_ratio`` pc/pe instead.
+    """
+    text = _karman.thermo(
+        ox, fuel, _pressure(pc), float(of), eps, pressure_ratio, _pressure(ambient), threshold
+    )
+    return json.loads(text)
+
+
+@dataclass
+class Engine:
+    """An engine problem sized and simulated: the summary of ``karman engine --format json`` and
+    the history (401 samples of the burn, ``history.csv``'s columns)."""
+
+    summary: dict[str, Any]
+    history: dict[str, np.ndarray]
+
+    def to_pandas(self) -> Any:
+        """The history as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.history)
+
+
+def engine(path: str | os.PathLike[str]) -> Engine:
+    """Size (when the file gives targets) and simulate an engine problem file, as ``karman engine``."""
+    summary, flat, names = _karman.engine(os.fspath(path))
+    data = np.asarray(flat, dtype=float).reshape(-1, len(names))
+    return Engine(json.loads(summary), {n: data[:, i].copy() for i, n in enumerate(names)})
+
+
