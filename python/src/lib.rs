@@ -9,8 +9,8 @@
 //! makes the numpy arrays and dictionaries.
 
 use karman::dispersion::apply::Rebuilder;
-use karman::optimize::{Bound as Limit, Sense};
 use karman::dispersion::spec::{PathPart, key_path};
+use karman::optimize::{Bound as Limit, Sense};
 use karman::study::batch;
 use karman::study::{RESPONSES, Study, StudyModel};
 use karman::trajectory::StopAt;
@@ -59,6 +59,12 @@ fn anyhow_error(e: anyhow::Error) -> PyErr {
 fn eval_error(e: karman::EvalError) -> PyErr {
     EvaluationError::new_err(e.to_string())
 }
+
+/// Failed rows of a batch: (row, kind, message).
+type Failures = Vec<(usize, String, String)>;
+
+/// A flight: (summary JSON, trajectory row-major, column names, phase per row).
+type Flown = (String, Vec<f64>, Vec<String>, Vec<String>);
 
 fn f64_bytes(values: &[f64]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_ne_bytes()).collect()
@@ -171,7 +177,13 @@ impl Problem {
                     Limit::Equal(_) => "equal",
                 };
                 let k = output_index(&self.model, &c.expr, &c.quantity);
-                (c.name.clone(), k, kind.to_string(), c.bound.value(), c.scale)
+                (
+                    c.name.clone(),
+                    k,
+                    kind.to_string(),
+                    c.bound.value(),
+                    c.scale,
+                )
             })
             .collect()
     }
@@ -223,7 +235,7 @@ impl Problem {
         py: Python<'py>,
         data: &[u8],
         columns: usize,
-    ) -> PyResult<(Bound<'py, PyBytes>, Vec<(usize, String, String)>)> {
+    ) -> PyResult<(Bound<'py, PyBytes>, Failures)> {
         use rayon::prelude::*;
         if columns == 0 || !data.len().is_multiple_of(8 * columns) {
             return Err(InputError::new_err(format!(
@@ -326,7 +338,7 @@ fn fly(
     path: PathBuf,
     overrides: Vec<(String, f64)>,
     to_landing: bool,
-) -> PyResult<(String, Vec<f64>, Vec<String>, Vec<String>)> {
+) -> PyResult<Flown> {
     let file = path.display().to_string();
     let mut parts: Vec<(Vec<PathPart>, f64)> = Vec::new();
     for (k, v) in &overrides {
@@ -370,8 +382,8 @@ fn fly(
         let mut flat = Vec::with_capacity(samples.len() * TRAJECTORY_COLUMNS.len());
         let mut phases = Vec::with_capacity(samples.len());
         for s in &samples {
-            let speed = (s.velocity[0].powi(2) + s.velocity[1].powi(2) + s.velocity[2].powi(2))
-                .sqrt();
+            let speed =
+                (s.velocity[0].powi(2) + s.velocity[1].powi(2) + s.velocity[2].powi(2)).sqrt();
             flat.push(s.time);
             flat.extend(s.position);
             flat.extend(s.velocity);
@@ -413,9 +425,7 @@ fn thermo(
     use karman::thermo::Exit;
     let exit = match (eps, pressure_ratio) {
         (Some(_), Some(_)) => {
-            return Err(InputError::new_err(
-                "give eps or pressure_ratio, not both",
-            ));
+            return Err(InputError::new_err("give eps or pressure_ratio, not both"));
         }
         (_, Some(r)) => Exit::PressureRatio(r),
         (Some(e), None) => Exit::AreaRatio(e),

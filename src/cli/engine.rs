@@ -103,10 +103,7 @@ fn simulated(file: &Path) -> anyhow::Result<Run> {
                 .map_err(crate::Error::from)?,
             false,
         ),
-        (None, None) => anyhow::bail!(
-            "{}: give [sizing] targets or a [design]",
-            file.display()
-        ),
+        (None, None) => anyhow::bail!("{}: give [sizing] targets or a [design]", file.display()),
     };
     let samples = sample(&h, pa, 400);
     let impulse = h.total_impulse(pa);

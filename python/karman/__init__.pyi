@@ -1,0 +1,115 @@
+import os
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+__version__: str
+
+class KarmanError(Exception): ...
+class InputError(KarmanError): ...
+class EvaluationError(KarmanError): ...
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    lower: float
+    upper: float
+    unit: str
+    @property
+    def fixed(self) -> bool: ...
+
+@dataclass(frozen=True)
+class Output:
+    name: str
+    unit: str
+    description: str
+
+@dataclass(frozen=True)
+class Jacobian:
+    values: np.ndarray
+    matrix: np.ndarray
+    rows: list[str]
+    columns: list[str]
+    def row(self, name: str) -> np.ndarray: ...
+
+@dataclass
+class BatchResult:
+    values: np.ndarray
+    columns: list[str]
+    errors: list[tuple[int, str, str]]
+
+class Problem:
+    variables: list[Variable]
+    responses: list[Output]
+    output_names: list[str]
+    objectives: list[tuple[str, int, str, float]]
+    constraints: list[tuple[str, int, str, float, float]]
+    design_names: list[str]
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Problem: ...
+    @classmethod
+    def from_text(cls, path: str | os.PathLike[str], text: str) -> Problem: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def path(self) -> str: ...
+    @property
+    def free_variables(self) -> list[Variable]: ...
+    def design(self, x: Any) -> np.ndarray: ...
+    def named_design(self, name: str) -> np.ndarray: ...
+    def evaluate(self, x: Any, as_array: bool = False) -> dict[str, float] | np.ndarray: ...
+    def evaluate_many(self, X: Any, raise_on_error: bool = False) -> BatchResult: ...
+    def jacobian(self, x: Any) -> Jacobian: ...
+
+@dataclass
+class Trajectory:
+    summary: dict[str, Any]
+    columns: dict[str, np.ndarray]
+    phase: list[str]
+    events: dict[str, Any]
+    @property
+    def outcome(self) -> str: ...
+    @property
+    def apogee(self) -> float | None: ...
+    time: np.ndarray
+    east: np.ndarray
+    north: np.ndarray
+    up: np.ndarray
+    v_east: np.ndarray
+    v_north: np.ndarray
+    v_up: np.ndarray
+    speed: np.ndarray
+    mach: np.ndarray
+    dynamic_pressure: np.ndarray
+    static_margin: np.ndarray
+    flutter_ratio: np.ndarray
+    thrust: np.ndarray
+    mass: np.ndarray
+    def __len__(self) -> int: ...
+    def to_pandas(self) -> Any: ...
+
+@dataclass
+class Engine:
+    summary: dict[str, Any]
+    history: dict[str, np.ndarray]
+    def to_pandas(self) -> Any: ...
+
+def fly(
+    vehicle_path: str | os.PathLike[str],
+    to_landing: bool = False,
+    overrides: Mapping[str, float] | None = None,
+    **kw: float,
+) -> Trajectory: ...
+def thermo(
+    ox: str,
+    fuel: str,
+    pc: float | str,
+    of: float,
+    eps: float | None = None,
+    *,
+    pressure_ratio: float | None = None,
+    ambient: float | str = 101325.0,
+    threshold: float = 5e-6,
+) -> dict[str, Any]: ...
+def engine(path: str | os.PathLike[str]) -> Engine: ...
