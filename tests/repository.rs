@@ -6,7 +6,7 @@ use crate::common;
 use std::path::{Path, PathBuf};
 
 /// Every text file of the repository's own folders and top-level files (not `target/`,
-/// `.git/` or run folders).
+/// `.git/`, run folders, or the test command's Python environment and caches).
 fn text_files() -> Vec<(PathBuf, String)> {
     fn walk(dir: &Path, out: &mut Vec<(PathBuf, String)>) {
         for entry in std::fs::read_dir(dir).unwrap() {
@@ -17,7 +17,10 @@ fn text_files() -> Vec<(PathBuf, String)> {
                 continue;
             }
             if p.is_dir() {
-                if !matches!(name.as_str(), "target" | "runs") {
+                if !matches!(
+                    name.as_str(),
+                    "target" | "runs" | ".venv" | "__pycache__" | ".pytest_cache"
+                ) {
                     walk(&p, out);
                 }
             } else if let Ok(text) = std::fs::read_to_string(&p) {
