@@ -524,3 +524,36 @@ from_deg = { distribution = "uniform", lower = 0.0, upper = 360.0 }
     let csv2 = std::fs::read_to_string(out.join("samples.csv")).unwrap();
     assert_eq!(csv1, csv2);
 }
+
+/// karman's Monte Carlo against RocketPy 1.13's `MonteCarlo` on the same vehicle under the
+/// same dispersion (docs/montecarlo.md section 6): the RocketPy-defined Phoenix-1B-like
+/// vehicle of data/validation/rocketpy/ (thrust 3 %, dry mass 2 %, each drag curve 10 %,
+/// elevation 1 deg); RocketPy's statistics are those `scripts/montecarlo_rocketpy.py` wrote
+/// (`rocketpy-montecarlo.json`). The acceptance of issue 24: mean apogee within 1 %, apogee
+/// sigma within 10 %; the apogee time is held to the same.
+#[test]
+fn montecarlo_agrees_with_rocketpy_montecarlo() {
+    let dir = repo("data/validation/rocketpy");
+    let text = std::fs::read_to_string(dir.join("rocketpy-montecarlo.json")).unwrap();
+    let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let (v, d, r) = loaded(&dir.join("montecarlo.toml"));
+    let recs = run(&v, r.as_ref(), &d, (2000, 1, StopAt::Apogee), &|| {});
+    assert!(recs.iter().all(|r| r.result.is_ok()));
+    for (k, name) in [(0, "apogee"), (1, "apogee_time")] {
+        let s = stats(recs.iter().map(|r| r.result.as_ref().unwrap()[k])).unwrap();
+        let (mean, sigma) = (
+            reference[name]["mean"].as_f64().unwrap(),
+            reference[name]["sigma"].as_f64().unwrap(),
+        );
+        println!(
+            "{name}: karman {:.2} +- {:.2}, RocketPy {mean:.2} +- {sigma:.2} ({} samples): mean {:+.2} %, sigma {:+.1} %",
+            s.mean,
+            s.sigma,
+            reference["n"],
+            (s.mean / mean - 1.0) * 100.0,
+            (s.sigma / sigma - 1.0) * 100.0
+        );
+        assert!((s.mean / mean - 1.0).abs() < 0.01, "{name} mean");
+        assert!((s.sigma / sigma - 1.0).abs() < 0.10, "{name} sigma");
+    }
+}
