@@ -37,6 +37,8 @@ __all__ = [
     "fly",
     "thermo",
     "engine",
+    "MonteCarlo",
+    "montecarlo",
 ]
 
 
@@ -314,4 +316,41 @@ def engine(path: str | os.PathLike[str]) -> Engine:
     data = np.asarray(flat, dtype=float).reshape(-1, len(names))
     return Engine(json.loads(summary), {n: data[:, i].copy() for i, n in enumerate(names)})
 
+
+@dataclass
+class MonteCarlo:
+    """A Monte Carlo of a vehicle file's ``[dispersion]``, as ``karman montecarlo``: the summary
+    (what ``summary.json`` holds), the drawn inputs and the responses of every sample (columns of
+    ``samples.csv``; NaN where a sample failed, its reason in ``status``)."""
+
+    summary: dict[str, Any]
+    inputs: dict[str, np.ndarray]
+    responses: dict[str, np.ndarray]
+    status: list[str]
+
+    def to_pandas(self) -> Any:
+        """The samples as a pandas DataFrame (needs pandas): inputs, status, responses."""
+        import pandas as pd
+
+        return pd.DataFrame({**self.inputs, "status": self.status, **self.responses})
+
+
+def montecarlo(
+    path: str | os.PathLike[str], samples: int = 1000, seed: int = 1, to: str = "apogee"
+) -> MonteCarlo:
+    """Fly ``samples`` samples of the vehicle file's ``[dispersion]`` seeded by ``seed`` to
+    ``to`` (``"apogee"`` or ``"landing"``), in parallel in Rust with the GIL released: the same
+    samples and summary as ``karman montecarlo FILE --samples N --seed S --to T``
+    (docs/montecarlo.md), without writing files."""
+    summary, inputs, drawn, names, values, status = _karman.montecarlo(
+        os.fspath(path), samples, seed, to
+    )
+    x = np.asarray(drawn, dtype=float).reshape(len(status), len(inputs))
+    r = np.asarray(values, dtype=float).reshape(len(status), len(names))
+    return MonteCarlo(
+        json.loads(summary),
+        {n: x[:, i].copy() for i, n in enumerate(inputs)},
+        {n: r[:, i].copy() for i, n in enumerate(names)},
+        list(status),
+    )
 

@@ -113,3 +113,14 @@ def thermo(
     threshold: float = 5e-6,
 ) -> dict[str, Any]: ...
 def engine(path: str | os.PathLike[str]) -> Engine: ...
+
+class MonteCarlo:
+    summary: dict[str, Any]
+    inputs: dict[str, np.ndarray]
+    responses: dict[str, np.ndarray]
+    status: list[str]
+    def to_pandas(self) -> Any: ...
+
+def montecarlo(
+    path: str | os.PathLike[str], samples: int = 1000, seed: int = 1, to: str = "apogee"
+) -> MonteCarlo: ...

@@ -4,7 +4,8 @@
 //! bit: a study's outputs through `study::batch::outputs` (as `karman evaluate --batch`), a
 //! flight through `vehicle::file::load` and `LoadedVehicle::fly` (as `karman fly`), one
 //! thermochemistry case through `cli::thermo::case_json` (as `karman thermo --format json`) and
-//! an engine through `cli::engine::simulate_file` (as `karman engine --format json`). Numbers
+//! an engine through `cli::engine::simulate_file` (as `karman engine --format json`) and a Monte
+//! Carlo through `cli::montecarlo::Prepared` (as `karman montecarlo`). Numbers
 //! cross as `f64` vectors or bytes, documents as JSON text; the Python side (karman/__init__.py)
 //! makes the numpy arrays and dictionaries.
 
@@ -459,6 +460,74 @@ fn engine(py: Python<'_>, path: PathBuf) -> PyResult<(String, Vec<f64>, Vec<Stri
     })
 }
 
+/// A Monte Carlo: (the summary as `summary.json` holds it, input names, inputs row-major,
+/// response names, responses row-major with NaN where a sample failed, each sample's status).
+type Sampled = (
+    String,
+    Vec<String>,
+    Vec<f64>,
+    Vec<String>,
+    Vec<f64>,
+    Vec<String>,
+);
+
+/// `karman montecarlo` of the vehicle file `path` (its `[dispersion]`), without writing files:
+/// the same samples and summary as the CLI for the same seed.
+#[pyfunction]
+#[pyo3(signature = (path, samples=1000, seed=1, to="apogee"))]
+fn montecarlo(
+    py: Python<'_>,
+    path: PathBuf,
+    samples: u64,
+    seed: u64,
+    to: &str,
+) -> PyResult<Sampled> {
+    use karman::cli::montecarlo::{Prepared, To};
+    let to = match to {
+        "apogee" => To::Apogee,
+        "landing" => To::Landing,
+        other => {
+            return Err(InputError::new_err(format!(
+                "invalid to = `{other}`: `apogee` or `landing`"
+            )));
+        }
+    };
+    if samples == 0 {
+        return Err(InputError::new_err("invalid samples = 0: at least 1"));
+    }
+    py.detach(|| {
+        let prepared = Prepared::load(&path, to).map_err(anyhow_error)?;
+        let r = prepared.run(samples, seed, &|| {});
+        let summary =
+            serde_json::to_string(&r.summary).map_err(|e| KarmanError::new_err(e.to_string()))?;
+        let inputs: Vec<String> = r.dispersion.inputs.iter().map(|i| i.name.clone()).collect();
+        let names: Vec<String> = karman::dispersion::montecarlo::RESPONSES
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let drawn = r
+            .records
+            .iter()
+            .flat_map(|s| s.inputs.iter().copied())
+            .collect();
+        let mut values = Vec::with_capacity(r.records.len() * names.len());
+        let mut status = Vec::with_capacity(r.records.len());
+        for s in &r.records {
+            match &s.result {
+                Ok(v) => {
+                    values.extend(v.iter().copied());
+                    status.push("ok".to_string());
+                }
+                Err(f) => {
+                    values.extend(std::iter::repeat_n(f64::NAN, names.len()));
+                    status.push(f.reason());
+                }
+            }
+        }
+        Ok((summary, inputs, drawn, names, values, status))
+    })
+}
+
 /// The extension module.
 #[pymodule]
 fn _karman(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -472,5 +541,6 @@ fn _karman(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(thermo, m)?)?;
     m.add_function(wrap_pyfunction!(parse_pressure, m)?)?;
     m.add_function(wrap_pyfunction!(engine, m)?)?;
+    m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
     Ok(())
 }

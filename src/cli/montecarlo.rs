@@ -119,31 +119,90 @@ fn claim(dir: &Path, force: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A vehicle file ready for its Monte Carlo: loaded, its `[dispersion]` checked, the stop
+/// event checked against its sections.
+pub struct Prepared {
+    vehicle: crate::vehicle::file::LoadedVehicle,
+    dispersion: Dispersion,
+    stop: StopAt,
+    rebuild: Option<Rebuilder>,
+}
+
+/// The Monte Carlo of a vehicle file as `karman montecarlo` computes it.
+pub struct MonteCarloRun {
+    /// The dispersion sampled.
+    pub dispersion: Dispersion,
+    /// Every sample, in order.
+    pub records: Vec<SampleRecord>,
+    /// What `summary.json` holds.
+    pub summary: Summary,
+}
+
+impl Prepared {
+    /// Load `file` and check that it can be sampled to `to`.
+    pub fn load(file: &Path, to: To) -> anyhow::Result<Self> {
+        let text = crate::config::read_text(file)?;
+        let v = crate::vehicle::file::load_text(file, &text, None)?;
+        let Some(d) = v.dispersion.clone() else {
+            anyhow::bail!(
+                "{}: no [dispersion] table to sample (docs/montecarlo.md)",
+                file.display()
+            );
+        };
+        if d.inputs.is_empty() {
+            anyhow::bail!("{}: [dispersion] disperses nothing", file.display());
+        }
+        let stop = match to {
+            To::Apogee => StopAt::Apogee,
+            To::Landing => {
+                if v.spec.recovery.is_none() {
+                    anyhow::bail!(
+                        "{}: --to landing needs a [recovery] section",
+                        file.display()
+                    );
+                }
+                StopAt::Landing
+            }
+        };
+        let rebuild = if d
+            .inputs
+            .iter()
+            .any(|i| matches!(i.target, Target::KeyPath(_)))
+        {
+            Some(Rebuilder::new(file, &text)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            vehicle: v,
+            dispersion: d,
+            stop,
+            rebuild,
+        })
+    }
+
+    /// Fly samples `0..samples` seeded by `seed` (`progress` once per sample, from any thread)
+    /// and summarise them, with the nominal flight.
+    pub fn run(&self, samples: u64, seed: u64, progress: &(dyn Fn() + Sync)) -> MonteCarloRun {
+        let (v, d, stop) = (&self.vehicle, &self.dispersion, self.stop);
+        let zero: Vec<f64> = d.inputs.iter().map(|i| i.nominal).collect();
+        let nominal = fly_dispersed(v, self.rebuild.as_ref(), d, &zero, stop)
+            .ok()
+            .and_then(|r| responses(&r, stop).ok());
+        let records = run(v, self.rebuild.as_ref(), d, (samples, seed, stop), progress);
+        let summary = summarise(d, &records, (samples, seed, stop), nominal.as_ref());
+        MonteCarloRun {
+            dispersion: d.clone(),
+            records,
+            summary,
+        }
+    }
+}
+
 /// Run `karman montecarlo`.
 pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
-    let text = crate::config::read_text(&a.file)?;
-    let v = crate::vehicle::file::load_text(&a.file, &text, None)?;
-    let Some(d) = v.dispersion.clone() else {
-        anyhow::bail!(
-            "{}: no [dispersion] table to sample (docs/montecarlo.md)",
-            a.file.display()
-        );
-    };
-    if d.inputs.is_empty() {
-        anyhow::bail!("{}: [dispersion] disperses nothing", a.file.display());
-    }
-    let stop = match a.to {
-        To::Apogee => StopAt::Apogee,
-        To::Landing => {
-            if v.spec.recovery.is_none() {
-                anyhow::bail!(
-                    "{}: --to landing needs a [recovery] section",
-                    a.file.display()
-                );
-            }
-            StopAt::Landing
-        }
-    };
+    let prepared = Prepared::load(&a.file, a.to)?;
+    let (d, stop) = (&prepared.dispersion, prepared.stop);
     if a.samples == 0 {
         anyhow::bail!("invalid --samples = 0: at least 1");
     }
@@ -170,19 +229,6 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
         &out.join("montecarlo.json"),
         serde_json::to_string_pretty(&manifest)?.as_bytes(),
     )?;
-    let rebuild = if d
-        .inputs
-        .iter()
-        .any(|i| matches!(i.target, Target::KeyPath(_)))
-    {
-        Some(Rebuilder::new(&a.file, &text)?)
-    } else {
-        None
-    };
-    let zero: Vec<f64> = d.inputs.iter().map(|i| i.nominal).collect();
-    let nominal = fly_dispersed(&v, rebuild.as_ref(), &d, &zero, stop)
-        .ok()
-        .and_then(|r| responses(&r, stop).ok());
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -195,12 +241,10 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let t0 = std::time::Instant::now();
-    let go = || {
-        run(&v, rebuild.as_ref(), &d, (a.samples, a.seed, stop), &|| {
-            bar.inc(1)
-        })
-    };
-    let records = match a.threads {
+    let go = || prepared.run(a.samples, a.seed, &|| bar.inc(1));
+    let MonteCarloRun {
+        records, summary, ..
+    } = match a.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
@@ -210,10 +254,9 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     };
     bar.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
-    let summary = summarise(&d, &records, (a.samples, a.seed, stop), nominal.as_ref());
     write_atomic(
         &out.join("samples.csv"),
-        samples_csv(&d, &records).as_bytes(),
+        samples_csv(d, &records).as_bytes(),
     )?;
     write_atomic(
         &out.join("summary.json"),
@@ -222,7 +265,7 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     figures(&out, &records, &summary)?;
     match a.format {
         Format::Json => crate::say!("{}", serde_json::to_string_pretty(&summary)?),
-        Format::Table => print_table(&v.spec.name, &summary, &out, seconds),
+        Format::Table => print_table(&prepared.vehicle.spec.name, &summary, &out, seconds),
     }
     Ok(ExitCode::SUCCESS)
 }
