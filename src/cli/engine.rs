@@ -294,18 +294,9 @@ pub fn rasp_eng(
     total_kg: f64,
     curve: &[(f64, f64)],
 ) -> String {
-    let code: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
     let mut s = format!(
-        "; {name}: simulated by karman\n{code} {diameter_mm:.0} {length_mm:.0} 0 {propellant_kg:.4} {total_kg:.4} karman\n"
+        "; {name}: simulated by karman\n{}",
+        crate::report::rasp_header(name, (diameter_mm, length_mm), (propellant_kg, total_kg))
     );
     let mut last_t = -1.0;
     for &(t, f) in curve {

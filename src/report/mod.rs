@@ -91,6 +91,27 @@ pub fn csv_text(header: &[&str], rows: impl IntoIterator<Item = Vec<f64>>) -> St
     s
 }
 
+/// The header line of a RASP `.eng` thrust curve (`karman engine`, `karman export`): the
+/// designation (characters other than letters, digits and `-` written as `_`), case diameter
+/// and length in mm, no delays, propellant and total mass in kg, and the maker `karman`.
+pub fn rasp_header(
+    designation: &str,
+    (diameter_mm, length_mm): (f64, f64),
+    (propellant_kg, total_kg): (f64, f64),
+) -> String {
+    let code: String = designation
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{code} {diameter_mm:.0} {length_mm:.0} 0 {propellant_kg:.4} {total_kg:.4} karman\n")
+}
+
 /// The trajectory CSV of a recorded flight (`karman fly`, `karman export`; docs/cli.md): time,
 /// position (east, north, up above the site), velocity and speed, Mach, static margin,
 /// flutter ratio, thrust and mass at each recorded sample.

@@ -569,22 +569,14 @@ fn rasp_text(
     (propellant_kg, total_kg): (f64, f64),
     curve: &[(f64, f64)],
 ) -> String {
-    let code: String = designation
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
     let mut s = String::new();
     for line in comment.lines() {
         s.push_str(&format!("; {line}\n"));
     }
-    s.push_str(&format!(
-        "{code} {diameter_mm:.0} {length_mm:.0} 0 {propellant_kg:.4} {total_kg:.4} karman\n"
+    s.push_str(&crate::report::rasp_header(
+        designation,
+        (diameter_mm, length_mm),
+        (propellant_kg, total_kg),
     ));
     // (times as written must increase strictly: a point within the rounding of the one
     // before it is left out)
