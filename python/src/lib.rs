@@ -500,7 +500,12 @@ fn montecarlo(
         let r = prepared.run(samples, seed, &|| {});
         let summary =
             serde_json::to_string(&r.summary).map_err(|e| KarmanError::new_err(e.to_string()))?;
-        let inputs: Vec<String> = r.dispersion.inputs.iter().map(|i| i.name.clone()).collect();
+        let inputs: Vec<String> = prepared
+            .dispersion()
+            .inputs
+            .iter()
+            .map(|i| i.name.clone())
+            .collect();
         let names: Vec<String> = karman::dispersion::montecarlo::RESPONSES
             .iter()
             .map(|s| s.to_string())

@@ -104,13 +104,7 @@ fn simulated(file: &Path, calibrate: &[String]) -> anyhow::Result<Run> {
         None
     } else {
         let c = calibrated(file, &p, &table, calibrate)?;
-        for (name, v) in c.names.iter().zip(&c.fitted) {
-            let which = crate::propulsion::calibration::CALIBRATABLE
-                .iter()
-                .find(|k| k.name == name)
-                .expect("a fitted parameter is calibratable");
-            which.set(&mut p.params, *v);
-        }
+        c.apply(&mut p.params);
         Some(c)
     };
     let (design, h, sized) = match (&p.sizing, &p.design) {

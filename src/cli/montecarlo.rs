@@ -130,8 +130,6 @@ pub struct Prepared {
 
 /// The Monte Carlo of a vehicle file as `karman montecarlo` computes it.
 pub struct MonteCarloRun {
-    /// The dispersion sampled.
-    pub dispersion: Dispersion,
     /// Every sample, in order.
     pub records: Vec<SampleRecord>,
     /// What `summary.json` holds.
@@ -181,6 +179,11 @@ impl Prepared {
         })
     }
 
+    /// The dispersion sampled.
+    pub fn dispersion(&self) -> &Dispersion {
+        &self.dispersion
+    }
+
     /// Fly samples `0..samples` seeded by `seed` (`progress` once per sample, from any thread)
     /// and summarise them, with the nominal flight.
     pub fn run(&self, samples: u64, seed: u64, progress: &(dyn Fn() + Sync)) -> MonteCarloRun {
@@ -191,11 +194,7 @@ impl Prepared {
             .and_then(|r| responses(&r, stop).ok());
         let records = run(v, self.rebuild.as_ref(), d, (samples, seed, stop), progress);
         let summary = summarise(d, &records, (samples, seed, stop), nominal.as_ref());
-        MonteCarloRun {
-            dispersion: d.clone(),
-            records,
-            summary,
-        }
+        MonteCarloRun { records, summary }
     }
 }
 
@@ -242,9 +241,7 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     );
     let t0 = std::time::Instant::now();
     let go = || prepared.run(a.samples, a.seed, &|| bar.inc(1));
-    let MonteCarloRun {
-        records, summary, ..
-    } = match a.threads {
+    let MonteCarloRun { records, summary } = match a.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()

@@ -23,13 +23,6 @@ pub struct Calibratable {
     set: fn(&mut EngineParams, f64),
 }
 
-impl Calibratable {
-    /// Set this parameter of `params` to `value`.
-    pub fn set(&self, params: &mut EngineParams, value: f64) {
-        (self.set)(params, value)
-    }
-}
-
 /// The parameters `karman engine --calibrate` can fit: those an engine problem file states
 /// because they are rarely published (docs/models/engine.md section "Calibration").
 pub const CALIBRATABLE: &[Calibratable] = &[
@@ -95,6 +88,17 @@ pub struct Calibration {
     pub failures: u64,
     /// Why the simplex stopped.
     pub termination: String,
+}
+
+impl Calibration {
+    /// `params` with the fitted values.
+    pub fn apply(&self, params: &mut EngineParams) {
+        for (name, v) in self.names.iter().zip(&self.fitted) {
+            if let Some(c) = CALIBRATABLE.iter().find(|c| c.name == name) {
+                (c.set)(params, *v);
+            }
+        }
+    }
 }
 
 /// Cost of a design that cannot be simulated or leaves a range (Eq. C2): above any
@@ -216,7 +220,7 @@ pub fn calibrate(
     }
     let initial: Vec<f64> = which.iter().map(|c| (c.get)(params)).collect();
     for (c, v) in which.iter().zip(&initial) {
-        if !c.range.contains(*v) || *v == 0.0 {
+        if !c.range.contains(*v) {
             return Err(Error::invalid(c.name, v, c.range.to_string()));
         }
     }
