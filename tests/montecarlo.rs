@@ -3,7 +3,7 @@
 use crate::common::{karman_bin, repo};
 use karman::dispersion::Dispersion;
 use karman::dispersion::apply::{Rebuilder, fly_dispersed};
-use karman::dispersion::montecarlo::{LandingEllipse, draw, run, stats};
+use karman::dispersion::montecarlo::{LandingEllipse, draw, run, run_range, stats};
 use karman::trajectory::StopAt;
 use karman::vehicle::file::{LoadedVehicle, load};
 use std::path::{Path, PathBuf};
@@ -272,6 +272,14 @@ from_deg = { distribution = "uniform", lower = 0.0, upper = 360.0 }
     assert_eq!(key(&one), key(&two));
     assert_eq!(key(&two), key(&go(2, 3)));
     assert_ne!(key(&one), key(&go(1, 4)));
+    // parts of the run flown apart (the tasks of karman.dask.montecarlo) and joined in index
+    // order are the whole run, to the last bit
+    let parts: Vec<_> = [0..5, 5..6, 6..6, 6..24]
+        .into_iter()
+        .flat_map(|range| run_range(&v, r.as_ref(), &d, (range, 3, StopAt::Landing), &|| {}))
+        .collect();
+    assert!(parts.iter().enumerate().all(|(i, s)| s.index == i as u64));
+    assert_eq!(key(&parts), key(&one));
 }
 
 /// Closed form: for a small thrust dispersion the apogee responds linearly, so its sample

@@ -1,4 +1,5 @@
-"""karman from Python: design studies, flights, thermochemistry and engines (docs/python.md).
+"""karman from Python: design studies, flights, thermochemistry, engines, Monte Carlo runs, GA
+optimisation and refinement (docs/python.md).
 
 The numbers are those of the ``karman`` command line, bit for bit: each function calls the
 library code the corresponding command calls.
@@ -39,6 +40,12 @@ __all__ = [
     "engine",
     "MonteCarlo",
     "montecarlo",
+    "Designs",
+    "OptimiseResult",
+    "optimise",
+    "Refined",
+    "RefineResult",
+    "refine",
 ]
 
 
@@ -334,6 +341,17 @@ class MonteCarlo:
 
         return pd.DataFrame({**self.inputs, "status": self.status, **self.responses})
 
+    @classmethod
+    def _of(cls, summary: str, inputs, drawn, names, values, status) -> "MonteCarlo":
+        x = np.asarray(drawn, dtype=float).reshape(len(status), len(inputs))
+        r = np.asarray(values, dtype=float).reshape(len(status), len(names))
+        return cls(
+            json.loads(summary),
+            {n: x[:, i].copy() for i, n in enumerate(inputs)},
+            {n: r[:, i].copy() for i, n in enumerate(names)},
+            list(status),
+        )
+
 
 def montecarlo(
     path: str | os.PathLike[str], samples: int = 1000, seed: int = 1, to: str = "apogee"
@@ -342,15 +360,280 @@ def montecarlo(
     ``to`` (``"apogee"`` or ``"landing"``), in parallel in Rust with the GIL released: the same
     samples and summary as ``karman montecarlo FILE --samples N --seed S --to T``
     (docs/montecarlo.md), without writing files."""
-    summary, inputs, drawn, names, values, status = _karman.montecarlo(
-        os.fspath(path), samples, seed, to
-    )
-    x = np.asarray(drawn, dtype=float).reshape(len(status), len(inputs))
-    r = np.asarray(values, dtype=float).reshape(len(status), len(names))
-    return MonteCarlo(
-        json.loads(summary),
-        {n: x[:, i].copy() for i, n in enumerate(inputs)},
-        {n: r[:, i].copy() for i, n in enumerate(names)},
-        list(status),
+    return MonteCarlo._of(*_karman.montecarlo(os.fspath(path), samples, seed, to))
+
+
+
+def _read_json(path: str | os.PathLike[str]) -> Any:
+    with open(path) as f:
+        return json.load(f)
+
+
+def _floats(rows: list[list[Any]], width: int) -> np.ndarray:
+    """Rows of numbers (None, a JSON null for a non-finite value, or an empty row: NaN)."""
+    out = np.full((len(rows), width), np.nan)
+    for i, r in enumerate(rows):
+        if r:
+            out[i] = [np.nan if v is None else v for v in r]
+    return out
+
+
+@dataclass
+class Designs:
+    """A population or front of a run folder (``population.json``, ``front.json``): a row per
+    design. ``responses`` are the optimiser's (objectives, then constraints; NaN where the
+    evaluation failed, its reason in ``failure``)."""
+
+    variables: list[str]
+    response_names: list[str]
+    objective_names: list[str]
+    x: np.ndarray
+    responses: np.ndarray
+    violation: np.ndarray
+    rank: np.ndarray
+    failure: list[str | None]
+
+    @classmethod
+    def _of(cls, doc: dict[str, Any], manifest: dict[str, Any], n_objectives: int) -> "Designs":
+        d = doc["designs"]
+        variables, responses = manifest["variables"], manifest["responses"]
+        return cls(
+            list(variables),
+            list(responses),
+            list(responses[:n_objectives]),
+            _floats([r["x"] for r in d], len(variables)),
+            _floats([r["responses"] for r in d], len(responses)),
+            np.asarray([np.nan if r["violation"] is None else r["violation"] for r in d], float),
+            np.asarray([r["rank"] for r in d], dtype=int),
+            [r["failure"] for r in d],
+        )
+
+    def __len__(self) -> int:
+        return len(self.failure)
+
+    @property
+    def objectives(self) -> np.ndarray:
+        """The objective columns of ``responses`` (``objective_names`` order)."""
+        return self.responses[:, : len(self.objective_names)]
+
+    def column(self, name: str) -> np.ndarray:
+        """A variable's or response's column by name."""
+        if name in self.variables:
+            return self.x[:, self.variables.index(name)]
+        return self.responses[:, self.response_names.index(name)]
+
+    def to_pandas(self) -> Any:
+        """The designs as a pandas DataFrame (needs pandas), the columns of ``front.csv``."""
+        import pandas as pd
+
+        cols: dict[str, Any] = {f"x_{n}": self.x[:, i] for i, n in enumerate(self.variables)}
+        cols.update({n: self.responses[:, i] for i, n in enumerate(self.response_names)})
+        cols.update(violation=self.violation, rank=self.rank, failure=self.failure)
+        return pd.DataFrame(cols)
+
+
+@dataclass
+class OptimiseResult:
+    """A run of :func:`optimise`: the run folder and what it holds (``manifest.json``,
+    ``front.json``, ``population.json``, ``history.json``)."""
+
+    run: str
+    """The run folder."""
+    status: str
+    """``completed``, or ``stopped`` (the run can be resumed from its checkpoint)."""
+    generations: int
+    evaluations: int
+    failed: int
+    manifest: dict[str, Any]
+    front: Designs
+    """The feasible non-dominated designs (what ``front.csv`` holds)."""
+    population: Designs
+    history: dict[str, Any]
+    """Per generation: evaluations, feasible designs, the front's hypervolume (``history.json``)."""
+    failures: dict[str, int] = field(default_factory=dict)
+    """Failed evaluations by reason."""
+
+
+def _optimise_result(run: str, status: str, generations: int, evals: int, failed: int):
+    manifest = _read_json(os.path.join(run, "manifest.json"))
+    history = _read_json(os.path.join(run, "history.json"))
+    n_obj = len(history.get("objectives", []))
+    front = _read_json(os.path.join(run, "front.json"))
+    population = _read_json(os.path.join(run, "population.json"))
+    return OptimiseResult(
+        os.fspath(run),
+        status,
+        generations,
+        evals,
+        failed,
+        manifest,
+        Designs._of(front, manifest, n_obj),
+        Designs._of(population, manifest, n_obj),
+        history,
+        dict(front.get("failures", {})),
     )
 
+
+def optimise(
+    problem_path: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    seed: int | None = None,
+    population: int | None = None,
+    generations: int | None = None,
+    resume: bool = False,
+    force: bool = False,
+    progress: Any = None,
+) -> OptimiseResult:
+    """NSGA-II on a study problem file, as ``karman optimise FILE --out OUT --seed S
+    --population P --generations G [--resume] [--force]``: the same library call writes the
+    same run folder (default ``runs/<study name>``), bit for bit, with the GIL released.
+
+    Unset ``seed``, ``population`` and ``generations`` are the file's ``[optimiser]`` ones (on
+    a resume, the run's). ``progress(generation, total, evaluations, feasible)`` is called
+    after every generation. Ctrl-C (or an exception of ``progress``) stops the run at the end of
+    the generation and is raised; the folder's files are whole (every file is written
+    atomically) and ``optimise(..., resume=True)`` continues it. Raises :class:`InputError` for
+    a bad file, folder or setting and :class:`EvaluationError` when every evaluation failed.
+    """
+    run, status, g, e, f = _karman.optimise(
+        os.fspath(problem_path),
+        None if out is None else os.fspath(out),
+        seed,
+        population,
+        generations,
+        resume,
+        force,
+        progress,
+    )
+    return _optimise_result(os.fspath(run), status, g, e, f)
+
+
+_KKT = ("stationarity", "feasibility", "complementarity")
+
+
+@dataclass
+class Refined:
+    """One refined design (a row of ``refined.csv``; the record of ``refined.json``)."""
+
+    status: str
+    """``Refined`` (KKT-certified), ``Improved`` (feasible, not certified) or ``KeptSeed``."""
+    reason: str
+    x: np.ndarray
+    objectives: np.ndarray
+    kkt: np.ndarray
+    """Scaled KKT residuals: stationarity, feasibility, complementarity (NaN: none)."""
+    seed: np.ndarray
+    seed_objectives: np.ndarray
+    iterations: int
+    responses: dict[str, float]
+    """Every response at the refined design (empty when it cannot be evaluated)."""
+    constraints: list[dict[str, Any]]
+    """The constraint activity (values, bounds, margins, multipliers, shadow prices)."""
+
+    @property
+    def certified(self) -> bool:
+        """Whether the SQP certified the design (its KKT residuals within the tolerance)."""
+        return self.status == "Refined"
+
+
+@dataclass
+class RefineResult:
+    """A refinement of a run's front (:func:`refine`): the refined designs, in arrays and one
+    :class:`Refined` per design."""
+
+    run: str
+    problem_file: str
+    objective: str
+    """The objective minimised (the others bounded)."""
+    variables: list[str]
+    objective_names: list[str]
+    designs: list[Refined]
+
+    @property
+    def certified(self) -> np.ndarray:
+        return np.asarray([d.certified for d in self.designs], dtype=bool)
+
+    @property
+    def status(self) -> list[str]:
+        return [d.status for d in self.designs]
+
+    @property
+    def x(self) -> np.ndarray:
+        return np.asarray([d.x for d in self.designs], dtype=float).reshape(-1, len(self.variables))
+
+    @property
+    def objectives(self) -> np.ndarray:
+        n = len(self.objective_names)
+        return np.asarray(
+            [d.objectives if len(d.objectives) == n else np.full(n, np.nan) for d in self.designs],
+            dtype=float,
+        ).reshape(-1, n)
+
+    @property
+    def kkt(self) -> np.ndarray:
+        """A row per design: stationarity, feasibility, complementarity."""
+        return np.asarray([d.kkt for d in self.designs], dtype=float).reshape(-1, 3)
+
+    def __len__(self) -> int:
+        return len(self.designs)
+
+
+def refine(
+    run: str | os.PathLike[str],
+    file: str | os.PathLike[str] | None = None,
+    designs: list[int] | None = None,
+    count: int | None = None,
+    all: bool = False,
+    force: bool = False,
+    payloads: list[float] | None = None,
+    tolerance: float = 1e-6,
+    max_iterations: int = 300,
+) -> RefineResult:
+    """Refine a finished run's front by SQP, as ``karman refine FILE --from RUN [--designs I,J]
+    [--count N] [--all] [--payloads A,B] [--tolerance T] [--max-iterations M] [--force]``: the
+    same library calls write the same ``refined.json``, ``refined.csv``, ``activity.json`` and
+    report, bit for bit, with the GIL released. ``file`` defaults to the problem file of the
+    run's manifest (as given there, relative to the working directory of the run). The seeds:
+    ``designs`` (indices into ``front.json``), else ``all``, else ``count`` spread designs, else
+    ``payloads`` targets (kg), else the file's ``refine_payloads`` or ``refine``."""
+    path, text = _karman.refine(
+        os.fspath(run),
+        None if file is None else os.fspath(file),
+        None if designs is None else [int(i) for i in designs],
+        count,
+        all,
+        force,
+        None if payloads is None else [float(p) for p in payloads],
+        float(tolerance),
+        int(max_iterations),
+    )
+    doc = json.loads(text)
+    manifest = _read_json(os.path.join(run, "manifest.json"))
+    history = _read_json(os.path.join(run, "history.json"))
+    # (all_responses: every response, in the order schema.json lists them)
+    names = [r["name"] for r in _read_json(os.path.join(run, "schema.json"))["responses"]]
+    out = []
+    for d in doc["designs"]:
+        kkt = d["kkt"] or [None] * 3
+        out.append(
+            Refined(
+                d["status"],
+                d["reason"],
+                np.asarray(d["x"], dtype=float),
+                np.asarray(d["objectives"], dtype=float),
+                np.asarray([np.nan if v is None else v for v in kkt], dtype=float),
+                np.asarray(d["seed"], dtype=float),
+                np.asarray(d["seed_objectives"], dtype=float),
+                d["iterations"],
+                dict(zip(names, d["all_responses"])),
+                d["constraints"],
+            )
+        )
+    return RefineResult(
+        os.fspath(run),
+        os.fspath(path),
+        doc["objective"],
+        list(manifest["variables"]),
+        list(history.get("objectives", [])),
+        out,
+    )

@@ -1,6 +1,6 @@
 import os
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -114,6 +114,7 @@ def thermo(
 ) -> dict[str, Any]: ...
 def engine(path: str | os.PathLike[str]) -> Engine: ...
 
+@dataclass
 class MonteCarlo:
     summary: dict[str, Any]
     inputs: dict[str, np.ndarray]
@@ -124,3 +125,90 @@ class MonteCarlo:
 def montecarlo(
     path: str | os.PathLike[str], samples: int = 1000, seed: int = 1, to: str = "apogee"
 ) -> MonteCarlo: ...
+
+@dataclass
+class Designs:
+    variables: list[str]
+    response_names: list[str]
+    objective_names: list[str]
+    x: np.ndarray
+    responses: np.ndarray
+    violation: np.ndarray
+    rank: np.ndarray
+    failure: list[str | None]
+    def __len__(self) -> int: ...
+    @property
+    def objectives(self) -> np.ndarray: ...
+    def column(self, name: str) -> np.ndarray: ...
+    def to_pandas(self) -> Any: ...
+
+@dataclass
+class OptimiseResult:
+    run: str
+    status: str
+    generations: int
+    evaluations: int
+    failed: int
+    manifest: dict[str, Any]
+    front: Designs
+    population: Designs
+    history: dict[str, Any]
+    failures: dict[str, int]
+
+def optimise(
+    problem_path: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    seed: int | None = None,
+    population: int | None = None,
+    generations: int | None = None,
+    resume: bool = False,
+    force: bool = False,
+    progress: Callable[[int, int, int, int], object] | None = None,
+) -> OptimiseResult: ...
+
+@dataclass
+class Refined:
+    status: str
+    reason: str
+    x: np.ndarray
+    objectives: np.ndarray
+    kkt: np.ndarray
+    seed: np.ndarray
+    seed_objectives: np.ndarray
+    iterations: int
+    responses: dict[str, float]
+    constraints: list[dict[str, Any]]
+    @property
+    def certified(self) -> bool: ...
+
+@dataclass
+class RefineResult:
+    run: str
+    problem_file: str
+    objective: str
+    variables: list[str]
+    objective_names: list[str]
+    designs: list[Refined]
+    @property
+    def certified(self) -> np.ndarray: ...
+    @property
+    def status(self) -> list[str]: ...
+    @property
+    def x(self) -> np.ndarray: ...
+    @property
+    def objectives(self) -> np.ndarray: ...
+    @property
+    def kkt(self) -> np.ndarray: ...
+    def __len__(self) -> int: ...
+
+def refine(
+    run: str | os.PathLike[str],
+    file: str | os.PathLike[str] | None = None,
+    designs: list[int] | None = None,
+    count: int | None = None,
+    all: bool = False,
+    force: bool = False,
+    payloads: list[float] | None = None,
+    tolerance: float = 1e-6,
+    max_iterations: int = 300,
+) -> RefineResult: ...

@@ -4,8 +4,10 @@
 //! bit: a study's outputs through `study::batch::outputs` (as `karman evaluate --batch`), a
 //! flight through `vehicle::file::load` and `LoadedVehicle::fly` (as `karman fly`), one
 //! thermochemistry case through `cli::thermo::case_json` (as `karman thermo --format json`) and
-//! an engine through `cli::engine::simulate_file` (as `karman engine --format json`) and a Monte
-//! Carlo through `cli::montecarlo::Prepared` (as `karman montecarlo`). Numbers
+//! an engine through `cli::engine::simulate_file` (as `karman engine --format json`), a Monte
+//! Carlo through `cli::montecarlo::Prepared` (as `karman montecarlo`; in index ranges for
+//! `karman.dask.montecarlo`), a GA run through `study::run::optimise` (as `karman optimise`)
+//! and a refinement through `study::run::refine_run` (as `karman refine`). Numbers
 //! cross as `f64` vectors or bytes, documents as JSON text; the Python side (karman/__init__.py)
 //! makes the numpy arrays and dictionaries.
 
@@ -482,16 +484,8 @@ fn montecarlo(
     seed: u64,
     to: &str,
 ) -> PyResult<Sampled> {
-    use karman::cli::montecarlo::{Prepared, To};
-    let to = match to {
-        "apogee" => To::Apogee,
-        "landing" => To::Landing,
-        other => {
-            return Err(InputError::new_err(format!(
-                "invalid to = `{other}`: `apogee` or `landing`"
-            )));
-        }
-    };
+    use karman::cli::montecarlo::Prepared;
+    let to = stop_of(to)?;
     if samples == 0 {
         return Err(InputError::new_err("invalid samples = 0: at least 1"));
     }
@@ -506,30 +500,310 @@ fn montecarlo(
             .iter()
             .map(|i| i.name.clone())
             .collect();
-        let names: Vec<String> = karman::dispersion::montecarlo::RESPONSES
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        let drawn = r
-            .records
-            .iter()
-            .flat_map(|s| s.inputs.iter().copied())
-            .collect();
-        let mut values = Vec::with_capacity(r.records.len() * names.len());
-        let mut status = Vec::with_capacity(r.records.len());
-        for s in &r.records {
-            match &s.result {
-                Ok(v) => {
-                    values.extend(v.iter().copied());
-                    status.push("ok".to_string());
-                }
-                Err(f) => {
-                    values.extend(std::iter::repeat_n(f64::NAN, names.len()));
-                    status.push(f.reason());
-                }
+        let names = MonteCarloPlan::response_names();
+        let (drawn, values, status) = records_out(&r.records);
+        Ok((summary, inputs, drawn, names, values, status))
+    })
+}
+
+/// A Monte Carlo's samples as they cross to Python: (inputs row-major, responses row-major
+/// with NaN where a sample failed, each sample's status: `ok` or its failure's reason).
+type Records = (Vec<f64>, Vec<f64>, Vec<String>);
+
+fn records_out(records: &[karman::dispersion::montecarlo::SampleRecord]) -> Records {
+    let width = karman::dispersion::montecarlo::RESPONSES.len();
+    let drawn = records
+        .iter()
+        .flat_map(|s| s.inputs.iter().copied())
+        .collect();
+    let mut values = Vec::with_capacity(records.len() * width);
+    let mut status = Vec::with_capacity(records.len());
+    for s in records {
+        match &s.result {
+            Ok(v) => {
+                values.extend(v.iter().copied());
+                status.push("ok".to_string());
+            }
+            Err(f) => {
+                values.extend(std::iter::repeat_n(f64::NAN, width));
+                status.push(f.reason());
             }
         }
-        Ok((summary, inputs, drawn, names, values, status))
+    }
+    (drawn, values, status)
+}
+
+/// A vehicle file prepared for its Monte Carlo (`cli::montecarlo::Prepared`, as `karman
+/// montecarlo` prepares it): the whole run, a range of its samples (a Dask task), or the
+/// summary of samples flown elsewhere.
+#[pyclass(frozen, module = "karman._karman")]
+struct MonteCarloPlan {
+    prepared: karman::cli::montecarlo::Prepared,
+}
+
+fn stop_of(to: &str) -> PyResult<karman::cli::montecarlo::To> {
+    use karman::cli::montecarlo::To;
+    match to {
+        "apogee" => Ok(To::Apogee),
+        "landing" => Ok(To::Landing),
+        other => Err(InputError::new_err(format!(
+            "invalid to = `{other}`: `apogee` or `landing`"
+        ))),
+    }
+}
+
+#[pymethods]
+impl MonteCarloPlan {
+    /// Load the vehicle file `path` (its `[dispersion]`) for flights to `to`.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf, to: &str) -> PyResult<Self> {
+        let to = stop_of(to)?;
+        py.detach(|| {
+            karman::cli::montecarlo::Prepared::load(&path, to)
+                .map(|prepared| MonteCarloPlan { prepared })
+                .map_err(anyhow_error)
+        })
+    }
+
+    /// The names of the dispersed inputs, in the order of the samples' inputs.
+    fn input_names(&self) -> Vec<String> {
+        self.prepared
+            .dispersion()
+            .inputs
+            .iter()
+            .map(|i| i.name.clone())
+            .collect()
+    }
+
+    /// The names of the responses, in the order of the samples' responses.
+    #[staticmethod]
+    fn response_names() -> Vec<String> {
+        karman::dispersion::montecarlo::RESPONSES
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    /// Fly samples `start..end` of the run seeded by `seed` (in parallel, the GIL released).
+    fn run_range(&self, py: Python<'_>, seed: u64, start: u64, end: u64) -> PyResult<Records> {
+        if end < start {
+            return Err(InputError::new_err(format!(
+                "invalid sample range {start}..{end}: start <= end"
+            )));
+        }
+        Ok(py.detach(|| records_out(&self.prepared.run_range(start..end, seed, &|| {}))))
+    }
+
+    /// The summary (as `summary.json` holds it, JSON text) of the run of `samples` samples
+    /// seeded by `seed` whose samples, in index order, are `inputs` (row-major), `values` and
+    /// `status` as [`MonteCarloPlan::run_range`] gives them; flies the nominal flight.
+    fn summary(
+        &self,
+        py: Python<'_>,
+        samples: u64,
+        seed: u64,
+        inputs: Vec<f64>,
+        values: Vec<f64>,
+        status: Vec<String>,
+    ) -> PyResult<String> {
+        use karman::dispersion::apply::Failure;
+        use karman::dispersion::montecarlo::{RESPONSES, Responses, SampleRecord};
+        let (n_in, n_out) = (self.prepared.dispersion().inputs.len(), RESPONSES.len());
+        let n = status.len();
+        if n as u64 != samples || inputs.len() != n * n_in || values.len() != n * n_out {
+            return Err(InputError::new_err(format!(
+                "{n} statuses, {} inputs and {} responses are not {samples} samples of {n_in} \
+                 inputs and {n_out} responses",
+                inputs.len(),
+                values.len()
+            )));
+        }
+        let records: Vec<SampleRecord> = (0..n)
+            .map(|k| SampleRecord {
+                index: k as u64,
+                inputs: inputs[k * n_in..(k + 1) * n_in].to_vec(),
+                result: if status[k] == "ok" {
+                    let mut r: Responses = [0.0; 9];
+                    r.copy_from_slice(&values[k * n_out..(k + 1) * n_out]);
+                    Ok(r)
+                } else {
+                    // (the summary counts failures by their reason only)
+                    Err(Failure::Outcome(status[k].clone()))
+                },
+            })
+            .collect();
+        let s = py.detach(|| self.prepared.summary(&records, samples, seed));
+        serde_json::to_string(&s).map_err(|e| KarmanError::new_err(e.to_string()))
+    }
+}
+
+/// The files a TOML input file reads, found by its strings: every string value that names an
+/// existing file relative to the file (or absolute), and, for a `.toml` file so named, the
+/// files it reads in turn; each once, `path` first, as given or joined to their file's folder.
+#[pyfunction]
+fn referenced_files(path: PathBuf) -> PyResult<Vec<PathBuf>> {
+    fn strings<'a>(v: &'a toml::Value, out: &mut Vec<&'a str>) {
+        match v {
+            toml::Value::String(s) => out.push(s),
+            toml::Value::Array(a) => a.iter().for_each(|x| strings(x, out)),
+            toml::Value::Table(t) => t.values().for_each(|x| strings(x, out)),
+            _ => {}
+        }
+    }
+    let mut files = vec![path];
+    let mut k = 0;
+    while k < files.len() {
+        let file = files[k].clone();
+        k += 1;
+        if file.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| error_of(karman::Error::io(&file, e)))?;
+        let doc: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| InputError::new_err(format!("{}: {e}", file.display())))?;
+        let mut found = Vec::new();
+        doc.values().for_each(|v| strings(v, &mut found));
+        for s in found {
+            if s.is_empty() {
+                continue;
+            }
+            let p = karman::config::resolve(&file, s);
+            if p.is_file() && !files.contains(&p) {
+                files.push(p);
+            }
+        }
+    }
+    Ok(files)
+}
+
+/// A finished (or stopped) GA run: (the run folder, `completed` or `stopped`, generations,
+/// evaluations, failed evaluations).
+type Optimised = (PathBuf, String, usize, u64, u64);
+
+/// Load a study problem file as the optimisers see it.
+fn study_problem(path: &Path) -> PyResult<karman::study::run::StudyProblem> {
+    let study = Study::load(path).map_err(error_of)?;
+    let model = StudyModel::new(study).map_err(error_of)?;
+    karman::optimize::ModelProblem::new(model).map_err(error_of)
+}
+
+/// `karman optimise FILE`: NSGA-II on the study problem file `path` through
+/// `study::run::optimise`, writing the same run folder (default `runs/<study name>`), with
+/// the GIL released. `progress(generation, total, evaluations, feasible)` is called after
+/// every generation; a signal (Ctrl-C) or an exception of `progress` stops the run at the end
+/// of the generation, with the folder's files whole (the checkpoint resumes it), and is raised.
+#[pyfunction]
+#[pyo3(signature = (path, out=None, seed=None, population=None, generations=None, resume=false, force=false, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn optimise(
+    py: Python<'_>,
+    path: PathBuf,
+    out: Option<PathBuf>,
+    seed: Option<u64>,
+    population: Option<usize>,
+    generations: Option<usize>,
+    resume: bool,
+    force: bool,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Optimised> {
+    use karman::optimize::{Nsga2Status, Progress};
+    use karman::study::run::{OptimiseOptions, default_run_folder};
+    use std::ops::ControlFlow;
+    let problem = py.detach(|| study_problem(&path))?;
+    let out = out.unwrap_or_else(|| default_run_folder(&problem));
+    let o = OptimiseOptions {
+        population,
+        generations,
+        seed,
+        out: out.clone(),
+        resume,
+        force,
+    };
+    let mut raised: Option<PyErr> = None;
+    let r = py.detach(|| {
+        karman::study::run::optimise(&problem, &o, &mut |p: &Progress| {
+            let feasible = p.population.iter().filter(|i| i.is_feasible()).count();
+            let step = Python::attach(|py| -> PyResult<()> {
+                py.check_signals()?;
+                if let Some(f) = &progress {
+                    f.call1(py, (p.generation, p.total, p.counters.values, feasible))?;
+                }
+                Ok(())
+            });
+            match step {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    raised = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        })
+    });
+    let r = r.map_err(error_of)?;
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    if r.counters.values > 0 && r.counters.failures >= r.counters.values {
+        let reasons: Vec<String> = r.failures.iter().map(|(k, v)| format!("{v} x {k}")).collect();
+        return Err(EvaluationError::new_err(format!(
+            "all {} evaluations failed: no design of {} could be evaluated ({})",
+            r.counters.values,
+            path.display(),
+            reasons.join("; ")
+        )));
+    }
+    let status = match r.status {
+        Nsga2Status::Completed => "completed",
+        Nsga2Status::Stopped => "stopped",
+    };
+    Ok((
+        out,
+        status.to_string(),
+        r.generations,
+        r.counters.values,
+        r.counters.failures,
+    ))
+}
+
+/// `karman refine FILE --from RUN`: refine the run's front through `study::run::refine_run`
+/// and write its report (`study::report::write_report`), as the CLI does, with the GIL
+/// released: the refined set as `refined.json` holds it (JSON text). `file` defaults to the
+/// run manifest's problem file.
+#[pyfunction]
+#[pyo3(signature = (run, file=None, designs=None, count=None, all=false, force=false, payloads=None, tolerance=1e-6, max_iterations=300))]
+#[allow(clippy::too_many_arguments)]
+fn refine(
+    py: Python<'_>,
+    run: PathBuf,
+    file: Option<PathBuf>,
+    designs: Option<Vec<usize>>,
+    count: Option<usize>,
+    all: bool,
+    force: bool,
+    payloads: Option<Vec<f64>>,
+    tolerance: f64,
+    max_iterations: usize,
+) -> PyResult<(PathBuf, String)> {
+    use karman::study::run::{Manifest, Seeds, read_json, refine_run, refine_sqp_options};
+    let sqp = refine_sqp_options(tolerance, max_iterations).map_err(InputError::new_err)?;
+    py.detach(|| {
+        let file = match file {
+            Some(f) => f,
+            None => {
+                let m: Manifest = read_json(&run.join("manifest.json")).map_err(error_of)?;
+                PathBuf::from(m.problem_file)
+            }
+        };
+        let problem = study_problem(&file)?;
+        let which = Seeds::choose(&problem, designs, all, count, payloads, "payloads")
+            .map_err(error_of)?;
+        let set = refine_run(&problem, &run, &which, sqp, force).map_err(error_of)?;
+        karman::study::report::write_report(&problem, &run).map_err(error_of)?;
+        let text =
+            serde_json::to_string(&set).map_err(|e| KarmanError::new_err(e.to_string()))?;
+        Ok((file, text))
     })
 }
 
@@ -547,5 +821,9 @@ fn _karman(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(parse_pressure, m)?)?;
     m.add_function(wrap_pyfunction!(engine, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
+    m.add_class::<MonteCarloPlan>()?;
+    m.add_function(wrap_pyfunction!(referenced_files, m)?)?;
+    m.add_function(wrap_pyfunction!(optimise, m)?)?;
+    m.add_function(wrap_pyfunction!(refine, m)?)?;
     Ok(())
 }

@@ -188,13 +188,37 @@ impl Prepared {
     /// and summarise them, with the nominal flight.
     pub fn run(&self, samples: u64, seed: u64, progress: &(dyn Fn() + Sync)) -> MonteCarloRun {
         let (v, d, stop) = (&self.vehicle, &self.dispersion, self.stop);
+        let records = run(v, self.rebuild.as_ref(), d, (samples, seed, stop), progress);
+        let summary = self.summary(&records, samples, seed);
+        MonteCarloRun { records, summary }
+    }
+
+    /// Fly samples `indices` of the run seeded by `seed`, in order: a part of [`Prepared::run`]'s
+    /// records, the same bit for bit (each sample draws from its own stream).
+    pub fn run_range(
+        &self,
+        indices: std::ops::Range<u64>,
+        seed: u64,
+        progress: &(dyn Fn() + Sync),
+    ) -> Vec<SampleRecord> {
+        crate::dispersion::montecarlo::run_range(
+            &self.vehicle,
+            self.rebuild.as_ref(),
+            &self.dispersion,
+            (indices, seed, self.stop),
+            progress,
+        )
+    }
+
+    /// The summary (`summary.json`) of the run of `samples` samples seeded by `seed` whose
+    /// records, in index order, are `records`, with the nominal flight.
+    pub fn summary(&self, records: &[SampleRecord], samples: u64, seed: u64) -> Summary {
+        let (v, d, stop) = (&self.vehicle, &self.dispersion, self.stop);
         let zero: Vec<f64> = d.inputs.iter().map(|i| i.nominal).collect();
         let nominal = fly_dispersed(v, self.rebuild.as_ref(), d, &zero, stop)
             .ok()
             .and_then(|r| responses(&r, stop).ok());
-        let records = run(v, self.rebuild.as_ref(), d, (samples, seed, stop), progress);
-        let summary = summarise(d, &records, (samples, seed, stop), nominal.as_ref());
-        MonteCarloRun { records, summary }
+        summarise(d, records, (samples, seed, stop), nominal.as_ref())
     }
 }
 

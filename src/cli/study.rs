@@ -255,22 +255,8 @@ pub struct SqpArgs {
 impl SqpArgs {
     /// The SQP settings; `--tolerance` in (0, inf), `--max-iterations` >= 1.
     fn options(&self) -> anyhow::Result<SqpOptions> {
-        let t = self.tolerance;
-        if !(t > 0.0 && t.is_finite()) {
-            anyhow::bail!("--tolerance = {t}: outside the valid range (0, inf)");
-        }
-        if self.max_iterations < 1 {
-            anyhow::bail!(
-                "--max-iterations = {}: outside the valid range >= 1",
-                self.max_iterations
-            );
-        }
-        Ok(SqpOptions {
-            tolerance: t,
-            acceptable_tolerance: t.max(1e-6),
-            max_iterations: self.max_iterations,
-            ..SqpOptions::default()
-        })
+        crate::study::run::refine_sqp_options(self.tolerance, self.max_iterations)
+            .map_err(|m| anyhow::anyhow!("--{m}"))
     }
 }
 
@@ -328,7 +314,7 @@ fn problem_of(file: &Path) -> anyhow::Result<StudyProblem> {
 
 fn run_folder(problem: &StudyProblem, out: &Option<PathBuf>) -> PathBuf {
     out.clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&problem.model().study.name))
+        .unwrap_or_else(|| crate::study::run::default_run_folder(problem))
 }
 
 /// Lock the run folder for this command (`create`: making it if missing), printing the
@@ -443,16 +429,6 @@ fn print_refined(set: &crate::study::run::RefinedSet) {
     }
 }
 
-/// The refinement seeds of a study file: `count` spread designs if given, else its payload
-/// targets, else its `refine` spread designs.
-fn file_seeds(o: &crate::study::OptimiserSettings, count: Option<usize>) -> Seeds {
-    match count {
-        Some(n) => Seeds::Spread(n),
-        None if !o.refine_payloads.is_empty() => Seeds::Payloads(o.refine_payloads.clone()),
-        None => Seeds::Spread(o.refine),
-    }
-}
-
 /// Run `karman refine`.
 pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
     let problem = problem_of(&a.file)?;
@@ -465,22 +441,17 @@ pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
         ),
         None => None,
     };
-    let o = &problem.model().study.optimiser;
-    let which = match (indices, a.all, a.count, &a.payloads) {
-        (Some(ix), ..) => Seeds::Indices(ix),
-        (None, true, ..) => Seeds::Spread(usize::MAX),
-        (None, false, Some(n), _) => Seeds::Spread(n),
-        (None, false, None, Some(p)) => {
-            let targets: Vec<f64> = p
-                .split(',')
+    // (the targets are parsed only when they choose the seeds, as before)
+    let payloads = match (&indices, a.all, a.count, &a.payloads) {
+        (None, false, None, Some(p)) => Some(
+            p.split(',')
                 .map(|v| v.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|e| anyhow::anyhow!("--payloads: {e}"))?;
-            crate::study::run::check_payload_targets(&problem, &targets, "--payloads")?;
-            Seeds::Payloads(targets)
-        }
-        (None, false, None, None) => file_seeds(o, None),
+                .collect::<Result<Vec<f64>, _>>()
+                .map_err(|e| anyhow::anyhow!("--payloads: {e}"))?,
+        ),
+        _ => None,
     };
+    let which = Seeds::choose(&problem, indices, a.all, a.count, payloads, "--payloads")?;
     let sqp = a.sqp.options()?;
     let _lock = lock(&a.from, false)?;
     let t0 = std::time::Instant::now();
@@ -508,7 +479,7 @@ pub fn study(a: &StudyArgs) -> anyhow::Result<ExitCode> {
     let sqp = a.sqp.options()?;
     let _lock = lock(&run_folder(&problem, &a.ga.out), true)?;
     let out = ga(&problem, &a.ga)?;
-    let which = file_seeds(&problem.model().study.optimiser, a.refine);
+    let which = Seeds::of_file(&problem.model().study.optimiser, a.refine);
     let t1 = std::time::Instant::now();
     // (the GA step made the folder this run's: its refined designs are this study's to renew)
     let set = crate::study::run::refine_run(&problem, &out, &which, sqp, true)?;

@@ -87,7 +87,20 @@ pub fn run(
     (samples, seed, stop): (u64, u64, StopAt),
     progress: &(dyn Fn() + Sync),
 ) -> Vec<SampleRecord> {
-    (0..samples)
+    run_range(base, rebuild, d, (0..samples, seed, stop), progress)
+}
+
+/// Fly samples `indices` (a part of a run seeded by `seed`) to `stop` in parallel, in order:
+/// each sample draws from its own stream ([`draw`]), so the parts of a run, flown anywhere and
+/// joined in index order, are the whole run's samples bit for bit (`karman.dask.montecarlo`).
+pub fn run_range(
+    base: &LoadedVehicle,
+    rebuild: Option<&Rebuilder>,
+    d: &Dispersion,
+    (indices, seed, stop): (std::ops::Range<u64>, u64, StopAt),
+    progress: &(dyn Fn() + Sync),
+) -> Vec<SampleRecord> {
+    indices
         .into_par_iter()
         .map(|index| {
             let inputs = draw(d, seed, index);

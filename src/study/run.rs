@@ -831,6 +831,70 @@ pub enum Seeds {
     Payloads(Vec<f64>),
 }
 
+impl Seeds {
+    /// The seeds `karman refine` (and `karman.refine`) take from its choices, the first given
+    /// winning: front indices, every front design (`all`), `count` spread designs, payload
+    /// targets (checked against the payload variable's bounds, named `payloads_name` in the
+    /// error), else the problem file's ([`Seeds::of_file`]).
+    pub fn choose(
+        problem: &StudyProblem,
+        indices: Option<Vec<usize>>,
+        all: bool,
+        count: Option<usize>,
+        payloads: Option<Vec<f64>>,
+        payloads_name: &str,
+    ) -> Result<Seeds, Error> {
+        Ok(match (indices, all, count, payloads) {
+            (Some(ix), ..) => Seeds::Indices(ix),
+            (None, true, ..) => Seeds::Spread(usize::MAX),
+            (None, false, Some(n), _) => Seeds::Spread(n),
+            (None, false, None, Some(targets)) => {
+                check_payload_targets(problem, &targets, payloads_name)?;
+                Seeds::Payloads(targets)
+            }
+            (None, false, None, None) => Seeds::of_file(&problem.model().study.optimiser, None),
+        })
+    }
+
+    /// The refinement seeds of a study file: `count` spread designs if given, else its payload
+    /// targets, else its `refine` spread designs.
+    pub fn of_file(o: &super::OptimiserSettings, count: Option<usize>) -> Seeds {
+        match count {
+            Some(n) => Seeds::Spread(n),
+            None if !o.refine_payloads.is_empty() => Seeds::Payloads(o.refine_payloads.clone()),
+            None => Seeds::Spread(o.refine),
+        }
+    }
+}
+
+/// The SQP settings of a refinement from its KKT `tolerance` (scaled residuals, in (0, inf))
+/// and iteration limit per design (>= 1); the error names the setting as `karman refine`'s
+/// flag without its dashes.
+pub fn refine_sqp_options(tolerance: f64, max_iterations: usize) -> Result<SqpOptions, String> {
+    let t = tolerance;
+    if !(t > 0.0 && t.is_finite()) {
+        return Err(format!(
+            "tolerance = {t}: outside the valid range (0, inf)"
+        ));
+    }
+    if max_iterations < 1 {
+        return Err(format!(
+            "max-iterations = {max_iterations}: outside the valid range >= 1"
+        ));
+    }
+    Ok(SqpOptions {
+        tolerance: t,
+        acceptable_tolerance: t.max(1e-6),
+        max_iterations,
+        ..SqpOptions::default()
+    })
+}
+
+/// The default run folder of a study: `runs/<study name>` (relative to the working directory).
+pub fn default_run_folder(problem: &StudyProblem) -> PathBuf {
+    PathBuf::from("runs").join(&problem.model().study.name)
+}
+
 /// Seeds for payload targets (epsilon-constraint points of the front): for each target, the
 /// feasible front design with the smallest payload at or above it (else the largest), with its
 /// `payload_mass` set to the target. A lighter payload leaves the apogee feasible; the SQP then
