@@ -658,11 +658,11 @@ fn referenced_files(path: PathBuf) -> PyResult<Vec<PathBuf>> {
         if file.extension().is_none_or(|e| e != "toml") {
             continue;
         }
-        let text = std::fs::read_to_string(&file)
-            .map_err(|e| error_of(karman::Error::io(&file, e)))?;
-        let doc: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| InputError::new_err(format!("{}: {e}", file.display())))?;
+        let text =
+            std::fs::read_to_string(&file).map_err(|e| error_of(karman::Error::io(&file, e)))?;
+        let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            InputError::new_err(format!("{}: {e}", file.display()))
+        })?;
         let mut found = Vec::new();
         doc.values().for_each(|v| strings(v, &mut found));
         for s in found {
@@ -746,7 +746,11 @@ fn optimise(
         return Err(e);
     }
     if r.counters.values > 0 && r.counters.failures >= r.counters.values {
-        let reasons: Vec<String> = r.failures.iter().map(|(k, v)| format!("{v} x {k}")).collect();
+        let reasons: Vec<String> = r
+            .failures
+            .iter()
+            .map(|(k, v)| format!("{v} x {k}"))
+            .collect();
         return Err(EvaluationError::new_err(format!(
             "all {} evaluations failed: no design of {} could be evaluated ({})",
             r.counters.values,
@@ -797,12 +801,11 @@ fn refine(
             }
         };
         let problem = study_problem(&file)?;
-        let which = Seeds::choose(&problem, designs, all, count, payloads, "payloads")
-            .map_err(error_of)?;
+        let which =
+            Seeds::choose(&problem, designs, all, count, payloads, "payloads").map_err(error_of)?;
         let set = refine_run(&problem, &run, &which, sqp, force).map_err(error_of)?;
         karman::study::report::write_report(&problem, &run).map_err(error_of)?;
-        let text =
-            serde_json::to_string(&set).map_err(|e| KarmanError::new_err(e.to_string()))?;
+        let text = serde_json::to_string(&set).map_err(|e| KarmanError::new_err(e.to_string()))?;
         Ok((file, text))
     })
 }

@@ -873,9 +873,7 @@ impl Seeds {
 pub fn refine_sqp_options(tolerance: f64, max_iterations: usize) -> Result<SqpOptions, String> {
     let t = tolerance;
     if !(t > 0.0 && t.is_finite()) {
-        return Err(format!(
-            "tolerance = {t}: outside the valid range (0, inf)"
-        ));
+        return Err(format!("tolerance = {t}: outside the valid range (0, inf)"));
     }
     if max_iterations < 1 {
         return Err(format!(
