@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import signal
+import threading
 
 import numpy as np
 import pytest
@@ -90,6 +92,23 @@ def test_optimise_interrupted_leaves_a_whole_folder_that_resumes_to_the_cli_run(
     r = karman.optimise(PARAFFIN, out=py, resume=True)
     assert r.generations == 3
     _same_files(tmp_path / "cli", py, RUN_FILES)
+
+
+def test_optimise_stops_at_a_signal_that_arrives_while_rust_runs(tmp_path):
+    # SIGINT while the GIL is released: seen at the end of the generation (check_signals)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            karman.optimise(PARAFFIN, out=tmp_path, seed=2, population=12, generations=500)
+    finally:
+        timer.cancel()
+    g = json.loads((tmp_path / "checkpoint.json").read_text())["generation"]
+    assert 0 <= g < 500 and json.loads((tmp_path / "front.json").read_text())["generations"] == g
+    assert json.loads((tmp_path / "history.json").read_text())["generations"][-1]["generation"] == g
+    assert not list(tmp_path.glob("*.tmp")) and not (tmp_path / "karman.lock").exists()
+    r = karman.optimise(PARAFFIN, out=tmp_path, resume=True, generations=g + 1)
+    assert r.status == "completed" and r.generations == g + 1
 
 
 def test_optimise_errors_are_named(tmp_path):
