@@ -608,10 +608,10 @@ def refine(
         int(max_iterations),
     )
     doc = json.loads(text)
-    manifest = _read_json(os.path.join(run, "manifest.json"))
-    history = _read_json(os.path.join(run, "history.json"))
-    # (all_responses: every response, in the order schema.json lists them)
-    names = [r["name"] for r in _read_json(os.path.join(run, "schema.json"))["responses"]]
+    # (schema.json, which the refinement rewrites: the names of x, objectives, all_responses)
+    schema = _read_json(os.path.join(run, "schema.json"))
+    names = [r["name"] for r in schema["responses"]]
+    objectives = [r["name"] for r in schema["optimiser_responses"] if r["kind"] == "objective"]
     out = []
     for d in doc["designs"]:
         kkt = d["kkt"] or [None] * 3
@@ -633,7 +633,7 @@ def refine(
         os.fspath(run),
         os.fspath(path),
         doc["objective"],
-        list(manifest["variables"]),
-        list(history.get("objectives", [])),
+        [v["name"] for v in schema["variables"]],
+        objectives,
         out,
     )
