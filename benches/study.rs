@@ -1,7 +1,7 @@
 //! Study speed: one design evaluation of the 100-km paraffin study (engine sizing + transient,
 //! airframe, 6-DOF flight to apogee) in f64, and the full Jacobian of the optimiser's responses
 //! (objectives and constraints against the 19 design variables, chunked forward mode).
-//! Targets: evaluation <= 2 ms, Jacobian <= 10 evaluations. The batch pair compares 64
+//! Targets: evaluation <= 2 ms, Jacobian <= 6 evaluations (issue 23). The batch pair compares 64
 //! designs through `karman evaluate --batch`'s path (JSON line in, evaluation, JSON line out,
 //! in parallel) with the same designs evaluated in process in parallel: target >= 90 %
 //! throughput (docs/cli.md).
