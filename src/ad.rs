@@ -12,9 +12,9 @@ use nalgebra::{Const, DMatrix, U1};
 use num_dual::{Dual64, DualSVec64};
 
 /// Number of directional derivatives carried per forward pass: 20 covers the paraffin study's
-/// 19 variables and the flight's 18 inputs in one pass (the study Jacobian 6.5x an evaluation
-/// against 11x with three passes of 8: `cargo bench --bench study`), in lanes of the host's
-/// vector units.
+/// 19 variables and the flight's 18 inputs in one pass (the study Jacobian 6.7-8.8x an
+/// evaluation against 9.8-11.7x with three passes of 8: `cargo bench --bench study`), in lanes
+/// of the host's vector units; each lane's arithmetic is what it was in a pass of 8.
 pub const CHUNK: usize = 20;
 
 /// The dual type used for chunked Jacobians.

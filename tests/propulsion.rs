@@ -1835,16 +1835,7 @@ fn quasi_steady_chamber_is_the_ode_fixed_point() {
     let noz = Nozzle::default();
     let p1 = 5.0e6;
     let q = ch
-        .quasi_steady(
-            &GAS,
-            &noz,
-            8e-4,
-            1e5,
-            0.999 * p1,
-            None,
-            qs_feed(p1, 5e-5),
-            qs_feed(p1, 5e-5),
-        )
+        .quasi_steady(&GAS, &noz, 8e-4, 1e5, 0.999 * p1, None, qs_feed(p1, 5e-5))
         .unwrap();
     assert!(q.pressure > 1e6 && q.pressure < p1);
     // a guess (close: bracket around it; far: the full bracket) changes the search, not the root
@@ -1857,7 +1848,6 @@ fn quasi_steady_chamber_is_the_ode_fixed_point() {
                 1e5,
                 0.999 * p1,
                 Some(g),
-                qs_feed(p1, 5e-5),
                 qs_feed(p1, 5e-5),
             )
             .unwrap();
@@ -1885,18 +1875,9 @@ fn quasi_steady_chamber_is_the_ode_fixed_point() {
     );
     // no balance in the bracket: a named error
     assert_eq!(
-        ch.quasi_steady(
-            &GAS,
-            &noz,
-            8e-4,
-            1e5,
-            1.1e5,
-            None,
-            qs_feed(p1, 5e-5),
-            qs_feed(p1, 5e-5)
-        )
-        .unwrap_err()
-        .discipline,
+        ch.quasi_steady(&GAS, &noz, 8e-4, 1e5, 1.1e5, None, qs_feed(p1, 5e-5))
+            .unwrap_err()
+            .discipline,
         "chamber"
     );
 }
@@ -1914,7 +1895,6 @@ function!(QsFn, 3, |x| {
         0.999 * x[0].val(),
         None,
         qs_feed(x[0], x[2] * 1e-4),
-        qs_feed(x[0].val(), x[2].val() * 1e-4),
     )?;
     Ok(vec![q.pressure, q.mixture_ratio, q.oxidiser_flow])
 });

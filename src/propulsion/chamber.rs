@@ -334,11 +334,10 @@ impl Chamber {
     /// Quasi-steady chamber pressure (Eq. 8): the root of
     /// r(p) = mdot_ox(p) + mdot_f(p) - mdot_noz(p, O/F), O/F = mdot_ox/mdot_f,
     /// where `feed(p)` returns (mdot_ox, mdot_f) at chamber pressure p (injector and grain at
-    /// the current tank and port state) and `feed_values` the same in f64 at the state's
-    /// values. Brent's method in f64 (on `feed_values`, so the search carries no derivatives)
-    /// on (`ambient_pressure`, `upper`) with `upper` at most the feed pressure, then a
-    /// polishing step: in f64 a secant step through the last two iterates, in `D` a Newton
-    /// step with a centred-difference slope (implicit-function derivatives). A
+    /// the current tank and port state). Brent's method in f64 on (`ambient_pressure`,
+    /// `upper`) with `upper` at most the feed pressure, then a polishing step: in f64 a secant
+    /// step through the last two iterates, in `D` a Newton step with a centred-difference slope
+    /// (implicit-function derivatives). `feed` is called with constants during the search. A
     /// `guess` of the pressure (the previous operating point's) first tries the bracket guess
     /// (1 -+ 2 %); the search converges to 1e-13 and the step polishes, so the root and its
     /// derivatives do not depend on the search path beyond round-off.
@@ -354,7 +353,6 @@ impl Chamber {
         upper: f64,
         guess: Option<f64>,
         feed: impl Fn(D) -> Result<(D, D), EvalError>,
-        feed_values: impl Fn(f64) -> Result<(f64, f64), EvalError>,
     ) -> Result<QuasiSteady<D>, EvalError> {
         if throat_area.val().is_nan() || throat_area.val() <= 0.0 {
             return Err(EvalError::unphysical(
@@ -362,37 +360,28 @@ impl Chamber {
                 format!("throat area {} m^2 must be positive", throat_area.val()),
             ));
         }
-        let flows = |p: D| flowing(feed(p)?);
-        // the residual in any scalar: D for the lift, f64 (from `feed_values`) for the search
-        fn residual<S: Scalar, T: ChamberThermo>(
-            thermo: &T,
-            nozzle: &Nozzle,
-            (throat_area, ambient_pressure, cstar_efficiency): (S, S, f64),
-            p: S,
-            (mox, mf, of): (S, S, S),
-        ) -> Result<S, EvalError> {
+        let flows = |p: D| -> Result<(D, D, D), EvalError> {
+            let (mox, mf) = feed(p)?;
+            if !(mox.val() > 0.0 && mf.val() > 0.0) {
+                return Err(EvalError::unphysical(
+                    DISCIPLINE,
+                    "quasi-steady chamber: no oxidiser or fuel flow",
+                ));
+            }
+            Ok((mox, mf, mox / mf))
+        };
+        let residual = |p: D| -> Result<D, EvalError> {
+            let (mox, mf, of) = flows(p)?;
             let (gamma, cstar) = thermo.gamma_cstar(p, of)?;
             let mnoz = nozzle.mass_flow_from_cstar(
                 p,
                 ambient_pressure,
                 throat_area,
                 gamma,
-                cstar * cstar_efficiency,
+                cstar * self.cstar_efficiency,
             );
             Ok(mox + mf - mnoz)
-        }
-        let eta = self.cstar_efficiency;
-        let lift_residual = |p: D| {
-            residual(
-                thermo,
-                nozzle,
-                (throat_area, ambient_pressure, eta),
-                p,
-                flows(p)?,
-            )
         };
-        let values = (throat_area.val(), ambient_pressure.val(), eta);
-        let r = |p: f64| residual(thermo, nozzle, values, p, flowing(feed_values(p)?)?);
         let at = |pressure: D| -> Result<QuasiSteady<D>, EvalError> {
             let (oxidiser_flow, fuel_flow, mixture_ratio) = flows(pressure)?;
             let props = thermo.props(pressure, mixture_ratio)?;
@@ -404,6 +393,7 @@ impl Chamber {
                 props,
             })
         };
+        let r = |p: f64| residual(D::cst(p)).map(|v| v.val());
         // The balance lies above the back pressure and inside the thermochemistry's range: a
         // chamber that cannot hold the range's lower end is reported, not clamped.
         let (lo, hi) = thermo.pressure_range();
@@ -439,21 +429,9 @@ impl Chamber {
         // same step carries the implicit derivatives, so the slope must be accurate there.
         let h = 1e-6 * p;
         let drdp = (r(p + h)? - r(p - h)?) / (2.0 * h);
-        let pd = crate::ad::newton_lift_scalar(p, lift_residual(D::cst(p))?, drdp);
+        let pd = crate::ad::newton_lift_scalar(p, residual(D::cst(p))?, drdp);
         at(pd)
     }
-}
-
-/// The feed's (oxidiser flow, fuel flow) with their mixture ratio; no flow of either is
-/// reported (the quasi-steady balance needs both).
-fn flowing<S: Scalar>((mox, mf): (S, S)) -> Result<(S, S, S), EvalError> {
-    if !(mox.val() > 0.0 && mf.val() > 0.0) {
-        return Err(EvalError::unphysical(
-            DISCIPLINE,
-            "quasi-steady chamber: no oxidiser or fuel flow",
-        ));
-    }
-    Ok((mox, mf, mox / mf))
 }
 
 /// The bracket around a guessed root `g` of the decreasing residual `r` inside (`a`, `b`):

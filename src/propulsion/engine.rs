@@ -8,7 +8,7 @@ use super::chamber::{
     Chamber, ChamberInputs, ChamberProps, ChamberState, ChamberThermo, UNIVERSAL_GAS_CONSTANT,
 };
 use super::grain::{GrainGeometry, PortState, RegressionLaw};
-use super::injector::{Injector, InjectorModel, Upstream, VapourUpstream};
+use super::injector::{Injector, InjectorModel, Upstream};
 use super::nozzle::Nozzle;
 use super::tank::{Tank, TankEvaluation, TankPhase, TankState, Wall};
 use crate::error::EvalError;
@@ -492,83 +492,6 @@ impl<D: Scalar> Propulsion<D> for EngineHistory<D> {
 /// A memoised operating point: the tank phase and state it was evaluated at.
 type Memo<D> = (TankPhase, [D; NY], Point<D>);
 
-/// The injector and grain at one tank and port state (Eqs. 2-6): oxidiser and fuel flow at a
-/// chamber pressure, in any scalar (`D` along the burn; f64 at the state's values for the
-/// quasi-steady chamber's search, which then carries no derivatives).
-struct Feed<'a, S> {
-    params: &'a EngineParams,
-    /// Tank pressure \[Pa\], liquid density [kg/m^3] and temperature \[K\].
-    p1: S,
-    rho_l: S,
-    temperature: S,
-    /// Injector C_d A [m^2].
-    area_cd: S,
-    /// Port and burning areas [m^2], grain length \[m\].
-    port_area: S,
-    burning_area: S,
-    grain_length: S,
-    /// The tank's vapour upstream of the injector, in the vapour phase.
-    vapour: Option<VapourUpstream<S>>,
-}
-
-impl<'a, S: Scalar> Feed<'a, S> {
-    /// Oxidiser flow [kg/s] at chamber pressure `pc`.
-    fn oxidiser(&self, pc: S) -> Result<S, EvalError> {
-        let p = self.params;
-        let (p1, area_cd) = (self.p1, self.area_cd);
-        Ok(if let Some(v) = &self.vapour {
-            v.mass_flow(p1, pc) * area_cd
-        } else if pc.val() >= p1.val() {
-            S::zero()
-        } else if p.injector_model == InjectorModel::Spi {
-            ((p1 - pc) * self.rho_l * 2.0).sqrt() * area_cd
-        } else {
-            // the flux of a unit-area orifice
-            let injector = Injector {
-                model: p.injector_model,
-                discharge_coefficient: 1.0,
-                orifice_count: 1,
-                orifice_diameter: (4.0 / PI).sqrt(),
-            };
-            injector.liquid_mass_flux(
-                Upstream {
-                    temperature: self.temperature,
-                    pressure: p1,
-                },
-                pc,
-            )? * area_cd
-        })
-    }
-
-    /// Fuel flow [kg/s] and regression rate [m/s] at oxidiser flow `mox`.
-    fn fuel(&self, mox: S) -> Result<(S, S), EvalError> {
-        let p = self.params;
-        let rate = p.regression.rate(mox / self.port_area, self.grain_length)?;
-        Ok((rate * self.burning_area * p.fuel_density, rate))
-    }
-
-    /// (oxidiser flow, fuel flow) at chamber pressure `pc`.
-    fn flows(&self, pc: S) -> Result<(S, S), EvalError> {
-        let mox = self.oxidiser(pc)?;
-        Ok((mox, self.fuel(mox)?.0))
-    }
-
-    /// The same feed at the values of its inputs.
-    fn values(&self) -> Feed<'a, f64> {
-        Feed {
-            params: self.params,
-            p1: self.p1.val(),
-            rho_l: self.rho_l.val(),
-            temperature: self.temperature.val(),
-            area_cd: self.area_cd.val(),
-            port_area: self.port_area.val(),
-            burning_area: self.burning_area.val(),
-            grain_length: self.grain_length.val(),
-            vapour: self.vapour.as_ref().map(VapourUpstream::values),
-        }
-    }
-}
-
 struct EngineOde<'a, D> {
     params: &'a EngineParams,
     thermo: &'a PerformanceTable,
@@ -643,31 +566,53 @@ impl<D: Scalar> EngineOde<'_, D> {
         let contents = self.tank.evaluate(self.phase, &ts)?;
         let tp = &contents.properties;
         let port = d.grain.burn(y[4])?;
-        let liquid = self.phase == TankPhase::Liquid;
-        let feed = Feed {
-            params: p,
-            p1: tp.pressure,
-            rho_l: tp.saturation.liquid_density,
-            temperature: ts.temperature,
-            area_cd: d.injector_area * p.injector_discharge_coefficient,
-            port_area: port.port_area,
-            burning_area: port.burning_area,
-            grain_length: d.grain.length,
-            vapour: if liquid {
-                None
-            } else {
-                Some(
-                    self.vapour_orifice
-                        .vapour_upstream(ts.temperature, ts.n2o_mass)?,
-                )
-            },
+        let area_cd = d.injector_area * p.injector_discharge_coefficient;
+        let p1 = tp.pressure;
+        let rho_l = tp.saturation.liquid_density;
+        let fuel_per_flux = |mox: D| -> Result<(D, D), EvalError> {
+            let rate = p.regression.rate(mox / port.port_area, d.grain.length)?;
+            Ok((rate * port.burning_area * p.fuel_density, rate))
         };
-        let (p1, rho_l) = (feed.p1, feed.rho_l);
+        let liquid = self.phase == TankPhase::Liquid;
+        let injector = Injector {
+            model: p.injector_model,
+            discharge_coefficient: 1.0,
+            orifice_count: 1,
+            orifice_diameter: (4.0 / PI).sqrt(),
+        };
+        let vapour = if liquid {
+            None
+        } else {
+            Some(
+                self.vapour_orifice
+                    .vapour_upstream(ts.temperature, ts.n2o_mass)?,
+            )
+        };
+        let oxidiser = |pc: D| -> Result<D, EvalError> {
+            Ok(if let Some(v) = &vapour {
+                v.mass_flow(p1, pc) * area_cd
+            } else if pc.val() >= p1.val() {
+                D::zero()
+            } else if p.injector_model == InjectorModel::Spi {
+                ((p1 - pc) * rho_l * 2.0).sqrt() * area_cd
+            } else {
+                injector.liquid_mass_flux(
+                    Upstream {
+                        temperature: ts.temperature,
+                        pressure: p1,
+                    },
+                    pc,
+                )? * area_cd
+            })
+        };
+        let feed = |pc: D| -> Result<(D, D), EvalError> {
+            let mox = oxidiser(pc)?;
+            Ok((mox, fuel_per_flux(mox)?.0))
+        };
         let (pc, oxidiser_flow, fuel_flow, rate, mixture_ratio, gamma, cstar, chamber_rate) =
             match self.filling {
                 None => {
                     let guess = Some(self.last_pressure.get());
-                    let values = feed.values();
                     let qs = p.chamber.quasi_steady(
                         self.thermo,
                         &p.nozzle,
@@ -675,11 +620,10 @@ impl<D: Scalar> EngineOde<'_, D> {
                         self.ambient,
                         p1.val() * (1.0 - 1e-7),
                         guess,
-                        |pc| feed.flows(pc),
-                        |pc| values.flows(pc),
+                        feed,
                     )?;
                     self.last_pressure.set(qs.pressure.val());
-                    let (_, rate) = feed.fuel(qs.oxidiser_flow)?;
+                    let (_, rate) = fuel_per_flux(qs.oxidiser_flow)?;
                     (
                         qs.pressure,
                         qs.oxidiser_flow,
@@ -694,8 +638,8 @@ impl<D: Scalar> EngineOde<'_, D> {
                 Some(free_volume) => {
                     // Eq. 12: the chamber's own state, fed at its pressure
                     let pc = y[6];
-                    let mox = feed.oxidiser(pc)?;
-                    let (mf, rate) = feed.fuel(mox)?;
+                    let mox = oxidiser(pc)?;
+                    let (mf, rate) = fuel_per_flux(mox)?;
                     let inputs = ChamberInputs {
                         oxidiser_flow: mox,
                         fuel_flow: mf,

@@ -185,16 +185,6 @@ pub struct VapourUpstream<D> {
 }
 
 impl<D: Scalar> VapourUpstream<D> {
-    /// The same state at its values (f64).
-    pub fn values(&self) -> VapourUpstream<f64> {
-        VapourUpstream {
-            density: self.density.val(),
-            gamma: self.gamma.val(),
-            critical_ratio: self.critical_ratio.val(),
-            choked_psi: self.choked_psi.val(),
-        }
-    }
-
     /// Ideal mass flux [kg/(m^2 s)] (before C_d A) from `pressure` to `p2` \[Pa\]; zero
     /// without a forward pressure difference.
     pub fn mass_flow(&self, pressure: D, p2: D) -> D {
