@@ -970,47 +970,52 @@ pub fn refine_payloads(
     let usable =
         |r: &RefinedRecord| matches!(r.status, RefineStatus::Refined | RefineStatus::Improved);
     let mut designs: Vec<RefinedRecord> = Vec::with_capacity(targets.len());
+    // the target (in `order`) whose refined design seeded each result (None: the GA seed)
+    let mut origin: Vec<Option<usize>> = Vec::with_capacity(targets.len());
     for (n, &i) in order.iter().enumerate() {
-        let mut seeds = vec![ga[i].clone()];
+        let mut seeds = vec![(ga[i].clone(), None)];
         if let Some(m) = (0..n).rev().find(|&m| usable(&designs[m])) {
-            let c = moved(&designs[m].x, targets[i]);
-            let v = violation(problem, &seeds[0]);
-            if v > 0.0 && violation(problem, &c) < v {
+            let c = (moved(&designs[m].x, targets[i]), Some(m));
+            let v = violation(problem, &seeds[0].0);
+            if v > 0.0 && violation(problem, &c.0) < v {
                 seeds.insert(0, c);
             } else {
                 seeds.push(c);
             }
         }
-        let mut rec = refine_record(problem, &refiner, &seeds[0]);
+        let mut rec = refine_record(problem, &refiner, &seeds[0].0);
+        let mut from = seeds[0].1;
         for alt in &seeds[1..] {
             if rec.status == RefineStatus::Refined {
                 break;
             }
-            let other = refine_record(problem, &refiner, alt);
+            let other = refine_record(problem, &refiner, &alt.0);
             if better(&other, &rec, k, refiner.sqp.acceptable_tolerance) {
                 rec = other;
+                from = alt.1;
             }
         }
         designs.push(rec);
+        origin.push(from);
     }
     // Continuation both ways: the refined points are local optima, and neighbouring targets
     // can reach different ones (e.g. the boat tail at its angle bound or at its ratio bound);
     // each target is restarted from the refined design of the target above it (descending),
-    // then of the one below (ascending), and keeps the better result (`better`). A neighbour
-    // whose design was itself seeded from this target's is a start too: re-optimised at its
-    // own target, moved back it can reach a better optimum than this target's own.
+    // then of the one below (ascending), unless that design was itself seeded from this
+    // target's, and keeps the better result (`better`).
     let neighbours: Vec<(usize, usize)> = (0..designs.len().saturating_sub(1))
         .rev()
         .map(|n| (n, n + 1))
         .chain((1..designs.len()).map(|n| (n, n - 1)))
         .collect();
     for (n, m) in neighbours {
-        if !usable(&designs[m]) {
+        if !usable(&designs[m]) || origin[m] == Some(n) {
             continue;
         }
         let other = refine_record(problem, &refiner, &moved(&designs[m].x, targets[order[n]]));
         if better(&other, &designs[n], k, refiner.sqp.acceptable_tolerance) {
             designs[n] = other;
+            origin[n] = Some(m);
         }
     }
     // continuation with a halved step for a target still uncertified: its result moved to the
