@@ -30,6 +30,7 @@ mod study_expr;
 mod study_figures;
 mod thermo;
 mod validation;
+mod vehicle_design;
 mod vehicle_shape;
 mod vehicle_tables;
 mod weather;

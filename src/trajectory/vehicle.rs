@@ -404,42 +404,46 @@ impl<D: Scalar> MassModel<D> for MassTable {
 }
 
 /// A dry vehicle plus a motor whose propellant burns in proportion to impulse (RocketPy's
-/// `SolidMotor`/`GenericMotor` assumption), propellant centre of mass fixed.
+/// `SolidMotor`/`GenericMotor` assumption), propellant centre of mass fixed. The numbers are
+/// `D` so that a vehicle file's masses can be design variables (docs/vehicle-file.md, "Design
+/// variables"); the curve only sets the burnt fraction (impulse delivered over total impulse).
 #[derive(Debug, Clone)]
-pub struct DryPlusMotor {
+pub struct DryPlusMotor<D> {
     /// Dry mass (without propellant), kg.
-    pub dry_mass: f64,
+    pub dry_mass: D,
     /// Dry centre of mass from the nose tip, m.
-    pub dry_cg: f64,
+    pub dry_cg: D,
     /// Dry axial inertia about the dry CG, kg m^2.
-    pub dry_inertia_axial: f64,
+    pub dry_inertia_axial: D,
     /// Dry transverse inertia about the dry CG, kg m^2.
-    pub dry_inertia_transverse: f64,
+    pub dry_inertia_transverse: D,
     /// Propellant centre of mass from the nose tip, m.
-    pub propellant_cg: f64,
+    pub propellant_cg: D,
     /// Propellant grain/column as a solid cylinder: outer radius, m.
-    pub propellant_radius: f64,
+    pub propellant_radius: D,
     /// Propellant column length, m.
-    pub propellant_length: f64,
-    /// The motor (its curve sets the burn rate).
+    pub propellant_length: D,
+    /// Propellant mass at ignition, kg (the motor's, times its thrust scale).
+    pub propellant_mass: D,
+    /// The motor (its curve sets the burn rate; its own propellant mass is not used).
     pub motor: ThrustCurve,
 }
 
-impl<D: Scalar> MassModel<D> for DryPlusMotor {
+impl<D: Scalar> MassModel<D> for DryPlusMotor<D> {
     fn mass_state(&self, t: D) -> Result<MassState<D>, EvalError> {
         let m = &self.motor;
         let tb = m.thrust.domain().1;
         let tv = t.val();
+        let pm = self.propellant_mass;
         let (mp, burned_rate) = if tv >= tb {
             (D::zero(), D::zero())
         } else {
             // Remaining propellant: the curve's integral is exact for its cubic pieces; the
             // derivative part of t enters through the burn rate.
-            let rate =
-                m.thrust.eval(t, Extrapolation::Hold) * (m.propellant_mass / m.total_impulse);
+            let rate = pm / m.total_impulse * m.thrust.eval(t, Extrapolation::Hold);
             let tc = tv.max(0.0);
             (
-                D::from(m.propellant_mass - m.propellant_burned(tc)) - rate * (t - tc),
+                pm - pm * m.thrust.integral_to(tc) / m.total_impulse - rate * (t - tc),
                 rate,
             )
         };
@@ -449,7 +453,7 @@ impl<D: Scalar> MassModel<D> for DryPlusMotor {
         let l2 = self.propellant_length * self.propellant_length;
         let dp = cg - self.propellant_cg;
         let dd = cg - self.dry_cg;
-        let ia = mp * (0.5 * r2) + self.dry_inertia_axial;
+        let ia = mp * (r2 * 0.5) + self.dry_inertia_axial;
         let it = mp * (r2 / 4.0 + l2 / 12.0)
             + mp * dp * dp
             + dd * dd * self.dry_mass
@@ -461,9 +465,50 @@ impl<D: Scalar> MassModel<D> for DryPlusMotor {
             cg,
             inertia_axial: ia,
             inertia_transverse: it,
-            inertia_axial_rate: mdot * (0.5 * r2),
+            inertia_axial_rate: mdot * (r2 * 0.5),
             inertia_transverse_rate: mdot * (r2 / 4.0 + l2 / 12.0),
         })
+    }
+}
+
+/// A thrust curve scaled in magnitude (`[motor] scale`: the same motor made larger at the same
+/// burn time, its recorded thrust times `scale`; the pressure correction `(p_ref - p_a) A_e`
+/// is not scaled), with its nozzle exit plane as `D` (the default exit is the shape's aft end,
+/// which moves with the component lengths).
+#[derive(Debug, Clone)]
+pub struct ScaledThrust<D> {
+    /// The curve as recorded.
+    pub curve: ThrustCurve,
+    /// Thrust scale (1: as recorded).
+    pub scale: D,
+    /// Nozzle exit plane from the nose tip, m.
+    pub exit_position: D,
+}
+
+impl<D: Scalar> Propulsion<D> for ScaledThrust<D> {
+    fn thrust(&self, t: D, ambient_pressure: D) -> D {
+        let c = &self.curve;
+        if t.val() < c.thrust.domain().0 {
+            // before the curve's first time: not yet ignited
+            return D::zero();
+        }
+        let f = c.thrust.eval(t, Extrapolation::Hold) * self.scale;
+        if let Some(pe) = &c.exit_pressure {
+            return f + (pe.eval(t, Extrapolation::Hold) - ambient_pressure) * c.exit_area;
+        }
+        match c.reference_pressure {
+            Some(p) => f + (-ambient_pressure + p) * c.exit_area,
+            None => f,
+        }
+    }
+    fn burnout_time(&self) -> D {
+        D::from(self.curve.thrust.domain().1)
+    }
+    fn nozzle_exit_radius(&self) -> D {
+        D::from((self.curve.exit_area / std::f64::consts::PI).sqrt())
+    }
+    fn nozzle_exit_position(&self) -> D {
+        self.exit_position
     }
 }
 

@@ -11,6 +11,7 @@ use super::assembly::{
     engine_input,
 };
 use super::atmosphere::{AtmosphereSpec, Earth};
+use super::seeds::Seeded;
 use crate::aero::shape::{
     BodySegment, BodyTube, FinSection, Finish, LaunchLugs, NoseCone, NoseKind, RailButtons, Shape,
     Surface, TrailingEdge, Transition, TrapezoidalFins,
@@ -27,8 +28,9 @@ use crate::trajectory::integrator::StepSchedule;
 use crate::trajectory::solid_motor::{DryPlusSolidMotor, GrainBurn, Grains};
 use crate::trajectory::vehicle::{
     AeroCoefficients, AeroTable, Aerodynamics, Air, AtmosphereModel, DryPlusMotor, Flow, MassModel,
-    MassTable, Propulsion, ThrustCurve,
+    MassTable, Propulsion, ScaledThrust, ThrustCurve,
 };
+use crate::scalar::Scalar;
 use crate::trajectory::{FlightOptions, Launch, Recovery, Wind};
 use serde::Deserialize;
 use std::path::Path;
@@ -196,6 +198,11 @@ pub struct MotorSpec {
     /// RocketPy).
     #[serde(default)]
     pub interpolation: Interpolation,
+    /// Thrust scale: the recorded thrust times `scale` at the same burn time, the propellant
+    /// mass times `scale` (the same motor made larger); needs `[mass] kind = "dry-plus-motor"`
+    /// when not 1.
+    #[serde(default = "one")]
+    pub scale: f64,
 }
 
 fn default_time() -> String {
@@ -425,24 +432,20 @@ impl TryFrom<toml::Table> for WindSpec {
 
 /// Drag curves in place of another model's axial coefficient (`[drag]`, and the supplied
 /// curve of `[recorded]`), held beyond their ends.
-pub(super) struct WithDragCurves {
-    pub(super) inner: Box<dyn Aerodynamics<f64> + Send + Sync>,
+pub(super) struct WithDragCurves<D: Scalar = f64> {
+    pub(super) inner: Box<dyn Aerodynamics<D> + Send + Sync>,
     pub(super) power_off: Curve,
     pub(super) power_on: Curve,
 }
 
-impl Aerodynamics<f64> for WithDragCurves {
-    fn reference_area(&self) -> f64 {
+impl<D: Scalar> Aerodynamics<D> for WithDragCurves<D> {
+    fn reference_area(&self) -> D {
         self.inner.reference_area()
     }
-    fn reference_length(&self) -> f64 {
+    fn reference_length(&self) -> D {
         self.inner.reference_length()
     }
-    fn coefficients(
-        &self,
-        flow: &Flow<f64>,
-        powered: bool,
-    ) -> Result<AeroCoefficients<f64>, EvalError> {
+    fn coefficients(&self, flow: &Flow<D>, powered: bool) -> Result<AeroCoefficients<D>, EvalError> {
         let mut c = self.inner.coefficients(flow, powered)?;
         c.axial = if powered {
             &self.power_on
@@ -452,27 +455,28 @@ impl Aerodynamics<f64> for WithDragCurves {
         .eval(flow.mach, Extrapolation::Hold);
         Ok(c)
     }
-    fn center_of_pressure(&self, flow: &Flow<f64>, powered: bool) -> Result<f64, EvalError> {
+    fn center_of_pressure(&self, flow: &Flow<D>, powered: bool) -> Result<D, EvalError> {
         self.inner.center_of_pressure(flow, powered)
     }
-    fn flutter_speed(&self, air: &Air<f64>) -> Option<f64> {
+    fn flutter_speed(&self, air: &Air<D>) -> Option<D> {
         self.inner.flutter_speed(air)
     }
 }
 
-/// A loaded vehicle, ready to fly (f64).
-pub struct LoadedVehicle {
-    /// The file as written.
+/// A loaded vehicle, ready to fly: in f64 ([`load_text`]), or in `D` with the numbers at
+/// some key paths seeded ([`load_text_with`]).
+pub struct LoadedVehicle<D: Scalar = f64> {
+    /// The file as written (with the seeded values in place of the written ones).
     pub spec: VehicleFile,
     /// Aerodynamics.
-    pub aero: Box<dyn Aerodynamics<f64> + Send + Sync>,
+    pub aero: Box<dyn Aerodynamics<D> + Send + Sync>,
     /// The component build-up behind `aero` (an `[airframe]` or an outer shape by components),
     /// with its named parts; `None` with `[aero]` tables (`karman aero` prints its breakdown).
-    pub build_up: Option<AeroModel<f64>>,
+    pub build_up: Option<AeroModel<D>>,
     /// Mass properties against time.
-    pub mass: Box<dyn MassModel<f64> + Send + Sync>,
+    pub mass: Box<dyn MassModel<D> + Send + Sync>,
     /// Thrust.
-    pub propulsion: Box<dyn Propulsion<f64> + Send + Sync>,
+    pub propulsion: Box<dyn Propulsion<D> + Send + Sync>,
     /// The simulated engine history, when the motor is karman's engine model.
     pub engine: Option<EngineHistory<f64>>,
     /// Wind.
@@ -500,9 +504,9 @@ type CachedEngine = (
     ),
 );
 
-type BoxedAero = Box<dyn Aerodynamics<f64> + Send + Sync>;
-type BoxedMass = Box<dyn MassModel<f64> + Send + Sync>;
-type BoxedPropulsion = Box<dyn Propulsion<f64> + Send + Sync>;
+type BoxedAero<D = f64> = Box<dyn Aerodynamics<D> + Send + Sync>;
+type BoxedMass<D = f64> = Box<dyn MassModel<D> + Send + Sync>;
+type BoxedPropulsion<D = f64> = Box<dyn Propulsion<D> + Send + Sync>;
 
 /// An error of data file `data` (missing, unreadable, a column it lacks) re-told as one of the
 /// vehicle file's key `key` that names it: the vehicle file, its line and key, then the data
@@ -780,12 +784,47 @@ pub fn load(path: &Path) -> Result<LoadedVehicle, Error> {
 }
 
 /// Load a vehicle file whose text is `text` (read from `path`, or patched), with data files
-/// relative to `path`; `cache` keeps the engine simulations of earlier loads.
+/// relative to `path`; `cache` keeps the engine simulations of earlier loads. The f64 load:
+/// [`load_text_with`] with no seeds.
 pub fn load_text(
     path: &Path,
     text: &str,
     cache: Option<&LoadCache>,
 ) -> Result<LoadedVehicle, Error> {
+    load_text_with::<f64>(path, text, cache, &[])
+}
+
+/// The key paths a vehicle file's design variable may name, for messages.
+const DESIGN_KEYS: &str = "the outer shape by components (`nose.length`, `nose.diameter`, \
+     `nose.shape_parameter`, `nose.power`, `body[i].length`, `body[i].diameter`, \
+     `body[i].fore_diameter`, `body[i].aft_diameter`, `fins[i].root_chord`, `tip_chord`, `span`, \
+     `sweep_length`, `sweep_angle_deg`, `position`, `thickness`, `bevel_length`, \
+     `trailing_bevel_length`, the rail buttons' and launch lugs' sizes and positions, \
+     `shape.reference_diameter`), `motor.scale`, `motor.propellant_mass` and the \
+     `kind = \"dry-plus-motor\"` masses (`mass.dry_mass`, `dry_cg`, `dry_inertia_axial`, \
+     `dry_inertia_transverse`, `propellant_cg`, `propellant_radius`, `propellant_length`)";
+
+/// `a` as `B` when `A` and `B` are one type (the f64-only routes of [`load_text_with`] at
+/// `D = f64`).
+fn same_type<A: 'static, B: 'static>(a: A) -> Option<B> {
+    let any: Box<dyn std::any::Any> = Box::new(a);
+    any.downcast::<B>().ok().map(|b| *b)
+}
+
+/// Load a vehicle file in `D`, the numbers at the key paths of `seeds` (as
+/// `dispersion::spec::key_path` parses them: `fins.root_chord`, `fins[0].span`, `nose.length`,
+/// `mass.dry_mass`, `motor.scale`) taking the seeded values with their derivatives
+/// (docs/vehicle-file.md, "Design variables"); every other number is the file's, constant.
+/// The seeded values' real parts are written into the file's table and checked as the file's
+/// own numbers are (ranges, shape validation). A key path that does not exist or is not a
+/// number, or names a number no builder can yet carry in `D` (an `[airframe]`, `[engine]`,
+/// table data, a count), is an error with file, line and key.
+pub fn load_text_with<D: Scalar>(
+    path: &Path,
+    text: &str,
+    cache: Option<&LoadCache>,
+    seeds: &[(String, D)],
+) -> Result<LoadedVehicle<D>, Error> {
     let file = path.display().to_string();
     let src = Source::new(&file, text);
     // (another kind of karman file is named as such, not by its first unknown key: the
@@ -798,7 +837,33 @@ pub fn load_text(
     if let Some(e) = spec.schema.as_deref().and_then(|s| other_kind(&src, s)) {
         return Err(e);
     }
+    let (seeds, spec) = if seeds.is_empty() {
+        (Seeded::resolve(&src, &toml::Table::new(), seeds)?, spec)
+    } else {
+        // the seeded values written into the file's table, checked as the file's own numbers
+        let mut doc: toml::Table = parse_toml(&file, text)?;
+        let seeded = Seeded::resolve(&src, &doc, seeds)?;
+        seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
+        let spec = toml::Value::Table(doc)
+            .try_into::<VehicleFile>()
+            .map_err(|e| src.error("", e.to_string()))?;
+        (seeded, spec)
+    };
     check_ranges(&src, &spec)?;
+    let f64_only = |what: &str| -> Result<(), Error> {
+        if std::any::TypeId::of::<D>() == std::any::TypeId::of::<f64>() {
+            return Ok(());
+        }
+        let key = seeds.unused().map_or(what.to_string(), |(_, k)| k.to_string());
+        Err(src.error(
+            key,
+            format!(
+                "a vehicle with {what} loads in f64 only yet: its numbers cannot be design \
+                 variables yet (they can be in {DESIGN_KEYS}; a study's problem file varies an \
+                 airframe and engine, docs/study.md)"
+            ),
+        ))
+    };
     let (earth, profile_wind) = super::atmosphere::load(
         &src,
         path,
@@ -832,8 +897,13 @@ pub fn load_text(
         }
     }
     let mut engine_history = None;
-    let mut build_up = None;
-    let (aero_build, mass, propulsion): (Option<BoxedAero>, Option<BoxedMass>, BoxedPropulsion) =
+    let mut build_up: Option<AeroModel<D>> = None;
+    let cast_error = || src.error("airframe", "f64-only route loaded in another scalar type");
+    let (aero_build, mass, propulsion): (
+        Option<BoxedAero<D>>,
+        Option<BoxedMass<D>>,
+        BoxedPropulsion<D>,
+    ) =
         match (&spec.motor, &spec.engine) {
             (Some(_), Some(_)) => {
                 return Err(src.error(
@@ -859,6 +929,7 @@ pub fn load_text(
                         "with [engine] and [airframe] the masses come from the build-up; remove [mass]",
                     ));
                 }
+                f64_only("[engine] and [airframe]")?;
                 let pa = match e.ambient_pressure {
                     Some(p) => p,
                     None => {
@@ -912,21 +983,27 @@ pub fn load_text(
                 let built = build_airframe(path, a, Some(&input))?;
                 let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
                 engine_history = Some(history);
-                build_up = Some(v.aero().model.clone());
+                build_up = same_type(v.aero().model.clone());
+                let aero: BoxedAero = Box::new(v.aero().clone());
+                let mass: BoxedMass = Box::new(v.clone());
+                let propulsion: BoxedPropulsion = Box::new(v);
                 (
-                    Some(Box::new(v.aero().clone())),
-                    Some(Box::new(v.clone())),
-                    Box::new(v),
+                    Some(same_type(aero).ok_or_else(cast_error)?),
+                    Some(same_type(mass).ok_or_else(cast_error)?),
+                    same_type(propulsion).ok_or_else(cast_error)?,
                 )
             }
             (Some(m), None) => {
                 let built = match &spec.airframe {
-                    Some(a) => Some(build_airframe(path, a, None)?),
+                    Some(a) => {
+                        f64_only("[airframe]")?;
+                        Some(build_airframe(path, a, None)?)
+                    }
                     None => None,
                 };
                 let shape = if spec.has_shape() {
                     let exit_d = m.exit_area.map(|a| (a * 4.0 / std::f64::consts::PI).sqrt());
-                    Some(shape_from_spec(&src, &spec, exit_d)?)
+                    Some(shape_from_spec(&src, &spec, exit_d, &seeds)?)
                 } else {
                     None
                 };
@@ -935,8 +1012,8 @@ pub fn load_text(
                     (None, Some(b), _) => {
                         std::f64::consts::PI / 4.0 * b.file.engine.exit_diameter.powi(2)
                     }
-                    (None, None, Some((s, _))) if s.nozzle_exit_diameter > 0.0 => {
-                        std::f64::consts::PI / 4.0 * s.nozzle_exit_diameter.powi(2)
+                    (None, None, Some((s, _))) if s.nozzle_exit_diameter.val() > 0.0 => {
+                        std::f64::consts::PI / 4.0 * s.nozzle_exit_diameter.val().powi(2)
                     }
                     (None, None, _) => {
                         return Err(src.error(
@@ -945,9 +1022,9 @@ pub fn load_text(
                         ));
                     }
                 };
-                let exit_position = match (m.exit_position, &built, &shape) {
-                    (Some(x), _, _) => x,
-                    (None, Some(b), _) => b.airframe.geometry.total_length(),
+                let exit_position: D = match (m.exit_position, &built, &shape) {
+                    (Some(x), _, _) => D::from(x),
+                    (None, Some(b), _) => D::from(b.airframe.geometry.total_length()),
                     (None, None, Some((s, _))) => s.total_length(),
                     (None, None, None) => {
                         return Err(src.error(
@@ -957,9 +1034,19 @@ pub fn load_text(
                     }
                 };
                 src.check("motor.exit_area", exit_area, EXIT_AREA)?;
-                src.check("motor.exit_position", exit_position, POSITION)?;
-                let motor = thrust_curve(&src, path, m, exit_area, exit_position)?;
-                let (aero, mass): (Option<BoxedAero>, Option<BoxedMass>) = match built {
+                src.check("motor.exit_position", exit_position.val(), POSITION)?;
+                let motor = thrust_curve(&src, path, m, exit_area, exit_position.val())?;
+                let scale = seeds.get("motor.scale", m.scale);
+                let scaled = scale.val() != 1.0 || !scale.identical(&D::from(1.0));
+                if scaled && !matches!(spec.mass, Some(MassSpec::DryPlusMotor { .. })) {
+                    return Err(src.error(
+                        "motor.scale",
+                        "a scaled motor needs [mass] kind = \"dry-plus-motor\" (its propellant \
+                         then scales with it; a mass table, a solid motor's grains or an \
+                         airframe's propellant would not)",
+                    ));
+                }
+                let (aero, mass): (Option<BoxedAero<D>>, Option<BoxedMass<D>>) = match built {
                     Some(b) => {
                         if spec.mass.is_some() {
                             return Err(src.error(
@@ -972,9 +1059,10 @@ pub fn load_text(
                             b.airframe.aero,
                             b.airframe.flutter,
                         )?;
-                        build_up = Some(aero.model.clone());
+                        build_up = same_type(aero.model.clone());
+                        let aero: BoxedAero = Box::new(aero);
                         (
-                            Some(Box::new(aero)),
+                            Some(same_type(aero).ok_or_else(cast_error)?),
                             Some(Box::new(AirframeWithCurve {
                                 mass: b.airframe.mass,
                                 motor: motor.clone(),
@@ -992,25 +1080,32 @@ pub fn load_text(
                     },
                 };
                 let diameter = match (&aero, &spec.aero) {
-                    (Some(a), _) => Some(a.reference_length()),
+                    (Some(a), _) => Some(a.reference_length().val()),
                     (None, Some(a)) => Some(a.diameter),
                     (None, None) => None,
                 };
                 let mass = match (mass, &spec.mass) {
                     (Some(m), _) => m,
-                    (None, Some(ms)) => mass_from_spec(&src, path, ms, &motor, diameter)?,
+                    (None, Some(ms)) => {
+                        mass_from_spec(&src, path, ms, &motor, diameter, scale, &seeds)?
+                    }
                     (None, None) => {
                         return Err(
                             src.error("mass", "give [mass] (data) or [airframe] (build-up)")
                         );
                     }
                 };
-                (aero, Some(mass), Box::new(motor))
+                let propulsion = ScaledThrust {
+                    curve: motor,
+                    scale,
+                    exit_position,
+                };
+                (aero, Some(mass), Box::new(propulsion))
             }
         };
     let mass = mass.expect("every branch sets the mass model");
 
-    let mut aero: Box<dyn Aerodynamics<f64> + Send + Sync> = match (&spec.aero, aero_build) {
+    let mut aero: BoxedAero<D> = match (&spec.aero, aero_build) {
         (Some(a), _) => {
             build_up = None;
             Box::new(aero_table(&src, path, a)?)
@@ -1097,6 +1192,15 @@ pub fn load_text(
             Some(d)
         }
     };
+    if let Some((written, key)) = seeds.unused() {
+        return Err(src.error(
+            key,
+            format!(
+                "key path `{written}` cannot be a design variable yet: the numbers that can are \
+                 those of {DESIGN_KEYS}"
+            ),
+        ));
+    }
     Ok(LoadedVehicle {
         spec,
         aero,
@@ -1110,13 +1214,15 @@ pub fn load_text(
     })
 }
 
-fn mass_from_spec(
+fn mass_from_spec<D: Scalar>(
     src: &Source<'_>,
     path: &Path,
     ms: &MassSpec,
     motor: &ThrustCurve,
     diameter: Option<f64>,
-) -> Result<Box<dyn MassModel<f64> + Send + Sync>, Error> {
+    scale: D,
+    seeds: &Seeded<D>,
+) -> Result<BoxedMass<D>, Error> {
     Ok(match ms {
         MassSpec::Table {
             file: f,
@@ -1170,14 +1276,16 @@ fn mass_from_spec(
                     "must be > 0 kg with a dry-plus-motor mass model",
                 ));
             }
+            let get = |k: &str, v: f64| seeds.get(&format!("mass.{k}"), v);
             Box::new(DryPlusMotor {
-                dry_mass: *dry_mass,
-                dry_cg: *dry_cg,
-                dry_inertia_axial: *dry_inertia_axial,
-                dry_inertia_transverse: *dry_inertia_transverse,
-                propellant_cg: *propellant_cg,
-                propellant_radius: *propellant_radius,
-                propellant_length: *propellant_length,
+                dry_mass: get("dry_mass", *dry_mass),
+                dry_cg: get("dry_cg", *dry_cg),
+                dry_inertia_axial: get("dry_inertia_axial", *dry_inertia_axial),
+                dry_inertia_transverse: get("dry_inertia_transverse", *dry_inertia_transverse),
+                propellant_cg: get("propellant_cg", *propellant_cg),
+                propellant_radius: get("propellant_radius", *propellant_radius),
+                propellant_length: get("propellant_length", *propellant_length),
+                propellant_mass: seeds.get("motor.propellant_mass", motor.propellant_mass) * scale,
                 motor: motor.clone(),
             })
         }
@@ -1493,9 +1601,9 @@ fn check_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
     Ok(())
 }
 
-impl LoadedVehicle {
+impl<D: Scalar> LoadedVehicle<D> {
     /// The flight's view of this vehicle.
-    pub fn vehicle(&self) -> crate::trajectory::Vehicle<'_, f64> {
+    pub fn vehicle(&self) -> crate::trajectory::Vehicle<'_, D> {
         crate::trajectory::Vehicle {
             aero: self.aero.as_ref(),
             mass: self.mass.as_ref(),
@@ -1503,8 +1611,8 @@ impl LoadedVehicle {
         }
     }
 
-    /// Fly the vehicle with the file's options (f64).
-    pub fn fly(&self) -> Result<crate::trajectory::FlightResult<f64>, crate::EvalError> {
+    /// Fly the vehicle with the file's options.
+    pub fn fly(&self) -> Result<crate::trajectory::FlightResult<D>, crate::EvalError> {
         let s = &self.spec;
         crate::trajectory::fly(
             &self.vehicle(),
@@ -2063,11 +2171,12 @@ fn shape_error_key(message: &str) -> String {
 
 /// The outer shape described by components, and its build-up options; `exit_diameter` is the
 /// motor's when `[shape]` names none.
-fn shape_from_spec(
+fn shape_from_spec<D: Scalar>(
     src: &Source<'_>,
     v: &VehicleFile,
     exit_diameter: Option<f64>,
-) -> Result<(Shape<f64>, AeroOptions), Error> {
+    seeds: &Seeded<D>,
+) -> Result<(Shape<D>, AeroOptions), Error> {
     let Some(n) = &v.nose else {
         return Err(src.error(
             "nose",
@@ -2091,11 +2200,16 @@ fn shape_from_spec(
     if let Some(d) = surface(src, "shape", s.finish, s.roughness)? {
         options.surface_roughness = d.roughness();
     }
+    let parameter = n.kind.parameter(src, n.shape_parameter, n.power)?;
     let nose = NoseCone {
         kind: n.kind.kind,
-        length: n.length,
-        base_diameter: n.diameter,
-        parameter: n.kind.parameter(src, n.shape_parameter, n.power)?,
+        length: seeds.get("nose.length", n.length),
+        base_diameter: seeds.get("nose.diameter", n.diameter),
+        parameter: match (n.shape_parameter, n.power) {
+            (Some(_), _) => seeds.get("nose.shape_parameter", parameter),
+            (None, Some(_)) => seeds.get("nose.power", parameter),
+            (None, None) => D::from(parameter),
+        },
         surface: surface(src, "nose", n.finish, n.roughness)?,
     };
     let mut body = Vec::new();
@@ -2108,8 +2222,8 @@ fn shape_from_spec(
                 finish,
                 roughness,
             } => BodySegment::Tube(BodyTube {
-                length: *length,
-                diameter: *diameter,
+                length: seeds.get(&format!("{key}.length"), *length),
+                diameter: seeds.get(&format!("{key}.diameter"), *diameter),
                 surface: surface(src, &key, *finish, *roughness)?,
             }),
             BodySpec::Transition {
@@ -2119,9 +2233,9 @@ fn shape_from_spec(
                 finish,
                 roughness,
             } => BodySegment::Transition(Transition {
-                length: *length,
-                fore_diameter: *fore_diameter,
-                aft_diameter: *aft_diameter,
+                length: seeds.get(&format!("{key}.length"), *length),
+                fore_diameter: seeds.get(&format!("{key}.fore_diameter"), *fore_diameter),
+                aft_diameter: seeds.get(&format!("{key}.aft_diameter"), *aft_diameter),
                 surface: surface(src, &key, *finish, *roughness)?,
             }),
         });
@@ -2129,6 +2243,8 @@ fn shape_from_spec(
     let mut fins = Vec::new();
     for (i, f) in v.fins.iter().enumerate() {
         let key = format!("fins[{i}]");
+        let get = |k: &str, v: f64| seeds.get(&format!("{key}.{k}"), v);
+        let span = get("span", f.span);
         let sweep_length = match (f.sweep_length, f.sweep_angle_deg) {
             (Some(_), Some(_)) => {
                 return Err(src.error(
@@ -2136,8 +2252,9 @@ fn shape_from_spec(
                     "give either `sweep_length` or `sweep_angle_deg`, not both",
                 ));
             }
-            (Some(x), None) => x,
-            (None, Some(a)) => f.span * a.to_radians().tan(),
+            (Some(x), None) => get("sweep_length", x),
+            // (as f64::to_radians: a * (pi / 180))
+            (None, Some(a)) => span * (get("sweep_angle_deg", a) * (std::f64::consts::PI / 180.0)).tan(),
             (None, None) => {
                 return Err(src.error(
                     format!("{key}.sweep_length"),
@@ -2160,9 +2277,13 @@ fn shape_from_spec(
                         "a double-wedge cross-section needs its `bevel_length` (m)",
                     ));
                 };
+                let leading_bevel = get("bevel_length", b);
                 FinSection::DoubleWedge {
-                    leading_bevel: b,
-                    trailing_bevel: f.trailing_bevel_length.unwrap_or(b),
+                    leading_bevel,
+                    trailing_bevel: match f.trailing_bevel_length {
+                        Some(t) => get("trailing_bevel_length", t),
+                        None => leading_bevel,
+                    },
                 }
             }
         };
@@ -2176,12 +2297,12 @@ fn shape_from_spec(
         }
         fins.push(TrapezoidalFins {
             count: f.count,
-            root_chord: f.root_chord,
-            tip_chord: f.tip_chord,
-            span: f.span,
+            root_chord: get("root_chord", f.root_chord),
+            tip_chord: get("tip_chord", f.tip_chord),
+            span,
             sweep_length,
-            root_le_position: f.position,
-            thickness: f.thickness,
+            root_le_position: get("position", f.position),
+            thickness: get("thickness", f.thickness),
             section,
             trailing_edge,
             surface: surface(src, &key, f.finish, f.roughness)?,
@@ -2189,34 +2310,41 @@ fn shape_from_spec(
     }
     let mut rail_buttons = Vec::new();
     for (i, b) in v.rail_buttons.iter().enumerate() {
+        let key = format!("rail_buttons[{i}]");
+        let get = |k: &str, v: f64| seeds.get(&format!("{key}.{k}"), v);
         rail_buttons.push(RailButtons {
             count: b.count,
-            outer_diameter: b.outer_diameter,
-            height: b.height,
-            position: b.position,
-            surface: surface(src, &format!("rail_buttons[{i}]"), b.finish, b.roughness)?,
+            outer_diameter: get("outer_diameter", b.outer_diameter),
+            height: get("height", b.height),
+            position: get("position", b.position),
+            surface: surface(src, &key, b.finish, b.roughness)?,
         });
     }
     let mut launch_lugs = Vec::new();
     for (i, l) in v.launch_lugs.iter().enumerate() {
+        let key = format!("launch_lugs[{i}]");
+        let get = |k: &str, v: f64| seeds.get(&format!("{key}.{k}"), v);
         launch_lugs.push(LaunchLugs {
             count: l.count,
-            outer_diameter: l.outer_diameter,
-            inner_diameter: l.inner_diameter,
-            length: l.length,
-            position: l.position,
-            surface: surface(src, &format!("launch_lugs[{i}]"), l.finish, l.roughness)?,
+            outer_diameter: get("outer_diameter", l.outer_diameter),
+            inner_diameter: get("inner_diameter", l.inner_diameter),
+            length: get("length", l.length),
+            position: get("position", l.position),
+            surface: surface(src, &key, l.finish, l.roughness)?,
         });
     }
+    // (as f64::max, on the real parts: the largest diameter carries its derivatives)
+    let larger = |a: D, b: D| if b.val() > a.val() { b } else { a };
     let largest = body
         .iter()
         .map(|b| {
             let (a, b) = b.diameters();
-            a.max(b)
+            larger(a, b)
         })
-        .fold(nose.base_diameter, f64::max);
+        .fold(nose.base_diameter, larger);
+    // (not a design variable: the motor's pressure correction takes the exit area in f64)
     let nozzle_exit_diameter = match (s.nozzle_exit_diameter, exit_diameter) {
-        (Some(d), _) | (None, Some(d)) => d,
+        (Some(d), _) | (None, Some(d)) => D::from(d),
         (None, None) => {
             return Err(src.error(
                 "shape.nozzle_exit_diameter",
@@ -2225,7 +2353,10 @@ fn shape_from_spec(
         }
     };
     let shape = Shape {
-        reference_diameter: s.reference_diameter.unwrap_or(largest),
+        reference_diameter: match s.reference_diameter {
+            Some(d) => seeds.get("shape.reference_diameter", d),
+            None => largest,
+        },
         nose,
         body,
         fins,

@@ -9,3 +9,4 @@ pub mod file;
 pub mod import;
 
 pub mod recorded;
+pub(crate) mod seeds;

@@ -1,0 +1,175 @@
+//! Design variables of a vehicle file (issue 22 section 1, docs/vehicle-file.md "Design
+//! variables"): the numbers at key paths seeded with dual values, the flight's derivatives
+//! against central finite differences of the f64 load of the patched file.
+
+use crate::common::{rel, repo};
+use karman::dispersion::spec::{key_path, patch};
+use karman::trajectory::StepSchedule;
+use karman::trajectory::flight::fly_scheduled;
+use karman::vehicle::file::{load_text, load_text_with};
+use num_dual::DualSVec64;
+use std::path::PathBuf;
+
+fn vehicle() -> (PathBuf, String) {
+    let path = repo("problems/vehicles/min-diameter-shape.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    // `motor.scale` written (1: the curve as recorded), so that it can be seeded; the fins
+    // 12 mm ahead of the base, so that a longer root chord still fits on the body
+    let text = text
+        .replace(
+            "propellant_mass = 18.0\n",
+            "propellant_mass = 18.0\nscale = 1.0\n",
+        )
+        .replace("position = 4.012 ", "position = 4.0 ");
+    (path, text)
+}
+
+/// The file's text with the number at `key` set to `value`.
+fn patched(text: &str, key: &str, value: f64) -> String {
+    let mut doc: toml::Table = toml::from_str(text).unwrap();
+    patch(&mut doc, &key_path(key).unwrap(), value).unwrap();
+    toml::to_string(&doc).unwrap()
+}
+
+/// The apogee of `v` flown with the step sizes `steps` (recorded when `None`), and the log.
+fn apogee<D: karman::scalar::Scalar>(
+    v: &karman::vehicle::file::LoadedVehicle<D>,
+    steps: Option<&[f64]>,
+) -> (D, Vec<f64>) {
+    let mut schedule = match steps {
+        None => StepSchedule::Record(Vec::new()),
+        Some(s) => StepSchedule::Replay {
+            steps: s.to_vec(),
+            next: 0,
+        },
+    };
+    let s = &v.spec;
+    let r = fly_scheduled(
+        &v.vehicle(),
+        &v.earth,
+        &v.wind,
+        &s.launch,
+        s.recovery.as_ref(),
+        &s.options,
+        &mut schedule,
+    )
+    .unwrap();
+    let log = match schedule {
+        StepSchedule::Record(l) => l,
+        _ => Vec::new(),
+    };
+    (r.apogee.unwrap().altitude, log)
+}
+
+/// The f64 apogee of the file `text` flown with the step sizes `steps`.
+fn apogee_f64(path: &std::path::Path, text: &str, steps: &[f64]) -> f64 {
+    apogee(&load_text(path, text, None).unwrap(), Some(steps)).0
+}
+
+const KEYS: [(&str, f64); 4] = [
+    ("fins.root_chord", 0.25),
+    ("nose.length", 0.762),
+    ("mass.dry_mass", 30.0),
+    ("motor.scale", 1.0),
+];
+
+#[test]
+fn apogee_derivatives_through_key_paths_match_central_differences() {
+    let (path, text) = vehicle();
+    let seeds: Vec<(String, DualSVec64<4>)> = KEYS
+        .iter()
+        .enumerate()
+        .map(|(i, &(k, v))| (k.to_string(), DualSVec64::<4>::from(v).derivative(i)))
+        .collect();
+    // the f64 flight records its steps; the dual flight and the differences replay them (the
+    // same discrete map: no step-size jumps in the differences)
+    let (base, steps) = apogee(&load_text(&path, &text, None).unwrap(), None);
+    let v = load_text_with(&path, &text, None, &seeds).unwrap();
+    let (dual, _) = apogee(&v, Some(&steps));
+    let r = rel(dual.re, base);
+    eprintln!("apogee: dual {:.12e}, f64 {base:.12e}, rel {r:.1e}", dual.re);
+    assert!(r < 1e-9, "dual apogee {} vs f64 {base}", dual.re);
+    // adaptive, for the record
+    let adaptive = v.fly().unwrap().apogee.unwrap().altitude;
+    eprintln!("adaptive dual flight: apogee {:.12e}", adaptive.re);
+    let apogee = dual;
+    let grad = apogee.eps.unwrap_generic(nalgebra::Const::<4>, nalgebra::Const::<1>);
+    let mut errors = Vec::new();
+    for (i, &(key, x)) in KEYS.iter().enumerate() {
+        let h = 1e-4 * x;
+        let up = apogee_f64(&path, &patched(&text, key, x + h), &steps);
+        let down = apogee_f64(&path, &patched(&text, key, x - h), &steps);
+        let fd = (up - down) / (2.0 * h);
+        let e = rel(grad[i], fd);
+        eprintln!(
+            "d apogee / d {key}: dual {:.9e}, central difference {fd:.9e}, rel {e:.1e}",
+            grad[i]
+        );
+        errors.push((key, e));
+    }
+    for (key, e) in errors {
+        assert!(e < 1e-5, "{key}: dual and central difference differ by {e:.1e}");
+    }
+}
+
+#[test]
+fn seeding_the_written_values_in_f64_changes_nothing() {
+    let (path, text) = vehicle();
+    let seeds: Vec<(String, f64)> = KEYS.iter().map(|&(k, v)| (k.to_string(), v)).collect();
+    let a = load_text_with(&path, &text, None, &seeds).unwrap().fly().unwrap();
+    let b = load_text(&path, &text, None).unwrap().fly().unwrap();
+    let (a, b) = (a.apogee.unwrap(), b.apogee.unwrap());
+    assert_eq!(a.altitude.to_bits(), b.altitude.to_bits());
+    assert_eq!(a.time.to_bits(), b.time.to_bits());
+}
+
+/// The error message of seeding `key` with `value` (a dual with a derivative).
+fn seed_error(path: &std::path::Path, text: &str, key: &str, value: f64) -> String {
+    let seeds = vec![(key.to_string(), DualSVec64::<1>::from(value).derivative(0))];
+    match load_text_with(path, text, None, &seeds) {
+        Ok(_) => panic!("seeding {key} loaded"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_key_paths_are_located_errors() {
+    let (path, text) = vehicle();
+    let line = |pat: &str| {
+        text.lines()
+            .position(|l| l.starts_with(pat))
+            .map(|i| i + 1)
+            .unwrap()
+    };
+    let e = seed_error(&path, &text, "fins.root_cord", 0.25);
+    assert!(e.contains("no key `root_cord`"), "{e}");
+    let e = seed_error(&path, &text, "nose.kind", 1.0);
+    assert!(e.contains("not a number"), "{e}");
+    // a count is a number but no design variable
+    let e = seed_error(&path, &text, "fins.count", 4.0);
+    assert!(
+        e.contains("fins[0].count") && e.contains("cannot be a design variable yet"),
+        "{e}"
+    );
+    // a roughness neither (not yet carried in D)
+    let e = seed_error(&path, &text, "launch.rail_length", 10.97);
+    assert!(e.contains("cannot be a design variable yet"), "{e}");
+    // a seeded value outside the key's range: the range error at the key's line
+    let e = seed_error(&path, &text, "nose.length", -0.5);
+    assert!(
+        e.contains(&format!(":{}:", line("length = 0.762"))) && e.contains("nose.length"),
+        "{e}"
+    );
+    // a scaled motor needs the dry-plus-motor masses
+    let table = repo("problems/vehicles/p1b-deck.toml");
+    let t = std::fs::read_to_string(&table)
+        .unwrap()
+        .replace("[motor]\n", "[motor]\nscale = 1.0\n");
+    let e = seed_error(&table, &t, "motor.scale", 1.0);
+    assert!(e.contains("dry-plus-motor"), "{e}");
+    // an airframe vehicle loads in f64 only
+    let uxo = repo("problems/vehicles/uxo-sf2.toml");
+    let t = std::fs::read_to_string(&uxo).unwrap();
+    let e = seed_error(&uxo, &t, "launch.rail_length", 10.97);
+    assert!(e.contains("loads in f64 only"), "{e}");
+}
