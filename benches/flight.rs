@@ -93,6 +93,30 @@ fn flight(c: &mut Criterion<CpuTime>) {
         "flight/min-diameter shape by components, own aero, to apogee (f64)",
         |b| b.iter(|| black_box(shape.fly().unwrap())),
     );
+    // the same flight with four design variables seeded (docs/vehicle-file.md, "Design
+    // variables")
+    let seeds: Vec<(String, num_dual::DualSVec64<4>)> = [
+        ("fins.root_chord", 0.25),
+        ("nose.length", 0.762),
+        ("mass.dry_mass", 30.0),
+        ("motor.propellant_mass", 18.0),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, &(k, v))| {
+        (
+            k.to_string(),
+            num_dual::DualSVec64::<4>::from(v).derivative(i),
+        )
+    })
+    .collect();
+    let path = repo("problems/vehicles/min-diameter-shape.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let seeded = karman::vehicle::file::load_text_with(&path, &text, None, &seeds).unwrap();
+    c.bench_function(
+        "flight/min-diameter shape by components, 4 key-path seeds (DualSVec64<4>), to apogee",
+        |b| b.iter(|| black_box(seeded.fly().unwrap())),
+    );
 
     let sd = SizedDesign::load(
         &repo("problems/vehicles/sounding-100km-airframe.toml"),

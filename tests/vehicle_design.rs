@@ -87,13 +87,18 @@ fn apogee_derivatives_through_key_paths_match_central_differences() {
     let v = load_text_with(&path, &text, None, &seeds).unwrap();
     let (dual, _) = apogee(&v, Some(&steps));
     let r = rel(dual.re, base);
-    eprintln!("apogee: dual {:.12e}, f64 {base:.12e}, rel {r:.1e}", dual.re);
+    eprintln!(
+        "apogee: dual {:.12e}, f64 {base:.12e}, rel {r:.1e}",
+        dual.re
+    );
     assert!(r < 1e-9, "dual apogee {} vs f64 {base}", dual.re);
     // adaptive, for the record
     let adaptive = v.fly().unwrap().apogee.unwrap().altitude;
     eprintln!("adaptive dual flight: apogee {:.12e}", adaptive.re);
     let apogee = dual;
-    let grad = apogee.eps.unwrap_generic(nalgebra::Const::<4>, nalgebra::Const::<1>);
+    let grad = apogee
+        .eps
+        .unwrap_generic(nalgebra::Const::<4>, nalgebra::Const::<1>);
     let mut errors = Vec::new();
     for (i, &(key, x)) in KEYS.iter().enumerate() {
         let h = 1e-4 * x;
@@ -108,7 +113,10 @@ fn apogee_derivatives_through_key_paths_match_central_differences() {
         errors.push((key, e));
     }
     for (key, e) in errors {
-        assert!(e < 1e-5, "{key}: dual and central difference differ by {e:.1e}");
+        assert!(
+            e < 1e-5,
+            "{key}: dual and central difference differ by {e:.1e}"
+        );
     }
 }
 
@@ -116,7 +124,10 @@ fn apogee_derivatives_through_key_paths_match_central_differences() {
 fn seeding_the_written_values_in_f64_changes_nothing() {
     let (path, text) = vehicle();
     let seeds: Vec<(String, f64)> = KEYS.iter().map(|&(k, v)| (k.to_string(), v)).collect();
-    let a = load_text_with(&path, &text, None, &seeds).unwrap().fly().unwrap();
+    let a = load_text_with(&path, &text, None, &seeds)
+        .unwrap()
+        .fly()
+        .unwrap();
     let b = load_text(&path, &text, None).unwrap().fly().unwrap();
     let (a, b) = (a.apogee.unwrap(), b.apogee.unwrap());
     assert_eq!(a.altitude.to_bits(), b.altitude.to_bits());
@@ -160,6 +171,13 @@ fn bad_key_paths_are_located_errors() {
         e.contains(&format!(":{}:", line("length = 0.762"))) && e.contains("nose.length"),
         "{e}"
     );
+    // a thrust scale outside (0, 100]
+    let zero = text.replace("scale = 1.0\n", "scale = 0.0\n");
+    let e = load_text(&path, &zero, None).err().unwrap().to_string();
+    assert!(
+        e.contains(&format!(":{}:", line("scale = 1.0"))) && e.contains("motor.scale"),
+        "{e}"
+    );
     // a scaled motor needs the dry-plus-motor masses
     let table = repo("problems/vehicles/p1b-deck.toml");
     let t = std::fs::read_to_string(&table)
@@ -172,4 +190,51 @@ fn bad_key_paths_are_located_errors() {
     let t = std::fs::read_to_string(&uxo).unwrap();
     let e = seed_error(&uxo, &t, "launch.rail_length", 10.97);
     assert!(e.contains("loads in f64 only"), "{e}");
+}
+
+/// The cost of a flight with four seeds against the f64 flight (printed; run with
+/// `cargo test --profile ci vehicle_design::cost -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn cost_of_a_dual_flight_with_four_seeds() {
+    let (path, text) = vehicle();
+    let seeds: Vec<(String, DualSVec64<4>)> = KEYS
+        .iter()
+        .enumerate()
+        .map(|(i, &(k, v))| (k.to_string(), DualSVec64::<4>::from(v).derivative(i)))
+        .collect();
+    let median = |f: &dyn Fn()| {
+        let mut t: Vec<f64> = (0..21)
+            .map(|_| {
+                let s = std::time::Instant::now();
+                f();
+                s.elapsed().as_secs_f64()
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t[10]
+    };
+    let v = load_text(&path, &text, None).unwrap();
+    let d = load_text_with(&path, &text, None, &seeds).unwrap();
+    let load = median(&|| {
+        load_text(&path, &text, None).unwrap();
+    });
+    let load_d = median(&|| {
+        load_text_with(&path, &text, None, &seeds).unwrap();
+    });
+    let fly = median(&|| {
+        v.fly().unwrap();
+    });
+    let fly_d = median(&|| {
+        d.fly().unwrap();
+    });
+    eprintln!(
+        "min-diameter-shape: load f64 {:.2} ms, with 4 seeds {:.2} ms; flight f64 {:.2} ms, \
+         DualSVec64<4> {:.2} ms ({:.1}x)",
+        load * 1e3,
+        load_d * 1e3,
+        fly * 1e3,
+        fly_d * 1e3,
+        fly_d / fly
+    );
 }

@@ -23,6 +23,7 @@ use crate::interp::{Curve, Extrapolation, Interpolation};
 use crate::propulsion::engine::{EngineHistory, simulate};
 use crate::propulsion::problem::EngineProblem;
 use crate::propulsion::sizing::size_and_simulate;
+use crate::scalar::Scalar;
 use crate::structures::{AirframeDesign, AirframeFile, MaterialDb, build_vehicle};
 use crate::trajectory::integrator::StepSchedule;
 use crate::trajectory::solid_motor::{DryPlusSolidMotor, GrainBurn, Grains};
@@ -30,7 +31,6 @@ use crate::trajectory::vehicle::{
     AeroCoefficients, AeroTable, Aerodynamics, Air, AtmosphereModel, DryPlusMotor, Flow, MassModel,
     MassTable, Propulsion, ScaledThrust, ThrustCurve,
 };
-use crate::scalar::Scalar;
 use crate::trajectory::{FlightOptions, Launch, Recovery, Wind};
 use serde::Deserialize;
 use std::path::Path;
@@ -445,7 +445,11 @@ impl<D: Scalar> Aerodynamics<D> for WithDragCurves<D> {
     fn reference_length(&self) -> D {
         self.inner.reference_length()
     }
-    fn coefficients(&self, flow: &Flow<D>, powered: bool) -> Result<AeroCoefficients<D>, EvalError> {
+    fn coefficients(
+        &self,
+        flow: &Flow<D>,
+        powered: bool,
+    ) -> Result<AeroCoefficients<D>, EvalError> {
         let mut c = self.inner.coefficients(flow, powered)?;
         c.axial = if powered {
             &self.power_on
@@ -854,7 +858,9 @@ pub fn load_text_with<D: Scalar>(
         if std::any::TypeId::of::<D>() == std::any::TypeId::of::<f64>() {
             return Ok(());
         }
-        let key = seeds.unused().map_or(what.to_string(), |(_, k)| k.to_string());
+        let key = seeds
+            .unused()
+            .map_or(what.to_string(), |(_, k)| k.to_string());
         Err(src.error(
             key,
             format!(
@@ -903,206 +909,200 @@ pub fn load_text_with<D: Scalar>(
         Option<BoxedAero<D>>,
         Option<BoxedMass<D>>,
         BoxedPropulsion<D>,
-    ) =
-        match (&spec.motor, &spec.engine) {
-            (Some(_), Some(_)) => {
+    ) = match (&spec.motor, &spec.engine) {
+        (Some(_), Some(_)) => {
+            return Err(src.error(
+                "motor/engine",
+                "give either [motor] (thrust curve) or [engine] (engine model), not both",
+            ));
+        }
+        (None, None) => {
+            return Err(src.error(
+                "motor/engine",
+                "the vehicle needs a [motor] (thrust curve) or an [engine] (engine model)",
+            ));
+        }
+        (None, Some(e)) => {
+            let Some(a) = &spec.airframe else {
                 return Err(src.error(
-                    "motor/engine",
-                    "give either [motor] (thrust curve) or [engine] (engine model), not both",
+                    "engine",
+                    "an [engine] model needs an [airframe] to carry it",
+                ));
+            };
+            if spec.mass.is_some() {
+                return Err(src.error(
+                    "mass",
+                    "with [engine] and [airframe] the masses come from the build-up; remove [mass]",
                 ));
             }
-            (None, None) => {
-                return Err(src.error(
-                    "motor/engine",
-                    "the vehicle needs a [motor] (thrust curve) or an [engine] (engine model)",
-                ));
-            }
-            (None, Some(e)) => {
-                let Some(a) = &spec.airframe else {
-                    return Err(src.error(
-                        "engine",
-                        "an [engine] model needs an [airframe] to carry it",
-                    ));
-                };
-                if spec.mass.is_some() {
-                    return Err(src.error("mass",
-                        "with [engine] and [airframe] the masses come from the build-up; remove [mass]",
-                    ));
-                }
-                f64_only("[engine] and [airframe]")?;
-                let pa = match e.ambient_pressure {
-                    Some(p) => p,
-                    None => {
-                        AtmosphereModel::<f64>::air(&earth, spec.launch.site_altitude)?.pressure
-                    }
-                };
-                let problem_path = resolve(path, &e.problem);
-                let key = (problem_path.clone(), pa.to_bits());
-                let cached = cache.and_then(|c| {
-                    let list = c.engines.lock().ok()?;
-                    list.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone())
-                });
-                let (params, design, history) = match cached {
-                    Some(v) => v,
-                    None => {
-                        let problem = EngineProblem::load(problem_path)
-                            .map_err(data_error(&src, "engine.problem"))?;
-                        let table = problem.thermo_table()?;
-                        let mut sched = StepSchedule::Adaptive;
-                        let (design, history) = match (&problem.design, &problem.sizing) {
-                            (Some(d), _) => {
-                                (*d, simulate(&problem.params, &table, d, pa, &mut sched)?)
-                            }
-                            (None, Some((inputs, opts))) => {
-                                let (sized, h) = size_and_simulate(
-                                    &problem.params,
-                                    &table,
-                                    inputs,
-                                    opts,
-                                    &mut sched,
-                                )?;
-                                (sized.design, h)
-                            }
-                            (None, None) => {
-                                return Err(src.error(
-                                    "engine.problem",
-                                    "engine problem has neither [design] nor [sizing]",
-                                ));
-                            }
-                        };
-                        let v = (problem.params.clone(), design, history);
-                        if let Some(c) = cache
-                            && let Ok(mut list) = c.engines.lock()
-                        {
-                            list.push((key, v.clone()));
+            f64_only("[engine] and [airframe]")?;
+            let pa = match e.ambient_pressure {
+                Some(p) => p,
+                None => AtmosphereModel::<f64>::air(&earth, spec.launch.site_altitude)?.pressure,
+            };
+            let problem_path = resolve(path, &e.problem);
+            let key = (problem_path.clone(), pa.to_bits());
+            let cached = cache.and_then(|c| {
+                let list = c.engines.lock().ok()?;
+                list.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone())
+            });
+            let (params, design, history) = match cached {
+                Some(v) => v,
+                None => {
+                    let problem = EngineProblem::load(problem_path)
+                        .map_err(data_error(&src, "engine.problem"))?;
+                    let table = problem.thermo_table()?;
+                    let mut sched = StepSchedule::Adaptive;
+                    let (design, history) = match (&problem.design, &problem.sizing) {
+                        (Some(d), _) => (*d, simulate(&problem.params, &table, d, pa, &mut sched)?),
+                        (None, Some((inputs, opts))) => {
+                            let (sized, h) = size_and_simulate(
+                                &problem.params,
+                                &table,
+                                inputs,
+                                opts,
+                                &mut sched,
+                            )?;
+                            (sized.design, h)
                         }
-                        v
-                    }
-                };
-                let input = engine_input(&params, &design, &history)?;
-                let built = build_airframe(path, a, Some(&input))?;
-                let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
-                engine_history = Some(history);
-                build_up = same_type(v.aero().model.clone());
-                let aero: BoxedAero = Box::new(v.aero().clone());
-                let mass: BoxedMass = Box::new(v.clone());
-                let propulsion: BoxedPropulsion = Box::new(v);
-                (
-                    Some(same_type(aero).ok_or_else(cast_error)?),
-                    Some(same_type(mass).ok_or_else(cast_error)?),
-                    same_type(propulsion).ok_or_else(cast_error)?,
-                )
-            }
-            (Some(m), None) => {
-                let built = match &spec.airframe {
-                    Some(a) => {
-                        f64_only("[airframe]")?;
-                        Some(build_airframe(path, a, None)?)
-                    }
-                    None => None,
-                };
-                let shape = if spec.has_shape() {
-                    let exit_d = m.exit_area.map(|a| (a * 4.0 / std::f64::consts::PI).sqrt());
-                    Some(shape_from_spec(&src, &spec, exit_d, &seeds)?)
-                } else {
-                    None
-                };
-                let exit_area = match (m.exit_area, &built, &shape) {
-                    (Some(a), _, _) => a,
-                    (None, Some(b), _) => {
-                        std::f64::consts::PI / 4.0 * b.file.engine.exit_diameter.powi(2)
-                    }
-                    (None, None, Some((s, _))) if s.nozzle_exit_diameter.val() > 0.0 => {
-                        std::f64::consts::PI / 4.0 * s.nozzle_exit_diameter.val().powi(2)
-                    }
-                    (None, None, _) => {
-                        return Err(src.error(
-                            "motor.exit_area",
-                            "required without an [airframe] or a [shape] nozzle_exit_diameter",
-                        ));
-                    }
-                };
-                let exit_position: D = match (m.exit_position, &built, &shape) {
-                    (Some(x), _, _) => D::from(x),
-                    (None, Some(b), _) => D::from(b.airframe.geometry.total_length()),
-                    (None, None, Some((s, _))) => s.total_length(),
-                    (None, None, None) => {
-                        return Err(src.error(
-                            "motor.exit_position",
-                            "required without an [airframe] or an outer shape",
-                        ));
-                    }
-                };
-                src.check("motor.exit_area", exit_area, EXIT_AREA)?;
-                src.check("motor.exit_position", exit_position.val(), POSITION)?;
-                let motor = thrust_curve(&src, path, m, exit_area, exit_position.val())?;
-                let scale = seeds.get("motor.scale", m.scale);
-                let scaled = scale.val() != 1.0 || !scale.identical(&D::from(1.0));
-                if scaled && !matches!(spec.mass, Some(MassSpec::DryPlusMotor { .. })) {
-                    return Err(src.error(
-                        "motor.scale",
-                        "a scaled motor needs [mass] kind = \"dry-plus-motor\" (its propellant \
-                         then scales with it; a mass table, a solid motor's grains or an \
-                         airframe's propellant would not)",
-                    ));
-                }
-                let (aero, mass): (Option<BoxedAero<D>>, Option<BoxedMass<D>>) = match built {
-                    Some(b) => {
-                        if spec.mass.is_some() {
+                        (None, None) => {
                             return Err(src.error(
-                                "mass",
-                                "give either [mass] or [airframe] for the masses, not both",
+                                "engine.problem",
+                                "engine problem has neither [design] nor [sizing]",
                             ));
                         }
-                        let aero = AirframeAero::new(
-                            b.airframe.geometry,
-                            b.airframe.aero,
-                            b.airframe.flutter,
-                        )?;
-                        build_up = same_type(aero.model.clone());
-                        let aero: BoxedAero = Box::new(aero);
-                        (
-                            Some(same_type(aero).ok_or_else(cast_error)?),
-                            Some(Box::new(AirframeWithCurve {
-                                mass: b.airframe.mass,
-                                motor: motor.clone(),
-                            })),
-                        )
+                    };
+                    let v = (problem.params.clone(), design, history);
+                    if let Some(c) = cache
+                        && let Ok(mut list) = c.engines.lock()
+                    {
+                        list.push((key, v.clone()));
                     }
-                    None => match shape {
-                        Some((s, options)) => {
-                            let a = ShapeAero::new(&s, options)
-                                .map_err(|e| src.error("shape", e.to_string()))?;
-                            build_up = Some(a.model.clone());
-                            (Some(Box::new(a)), None)
-                        }
-                        None => (None, None),
-                    },
-                };
-                let diameter = match (&aero, &spec.aero) {
-                    (Some(a), _) => Some(a.reference_length().val()),
-                    (None, Some(a)) => Some(a.diameter),
-                    (None, None) => None,
-                };
-                let mass = match (mass, &spec.mass) {
-                    (Some(m), _) => m,
-                    (None, Some(ms)) => {
-                        mass_from_spec(&src, path, ms, &motor, diameter, scale, &seeds)?
-                    }
-                    (None, None) => {
-                        return Err(
-                            src.error("mass", "give [mass] (data) or [airframe] (build-up)")
-                        );
-                    }
-                };
-                let propulsion = ScaledThrust {
-                    curve: motor,
-                    scale,
-                    exit_position,
-                };
-                (aero, Some(mass), Box::new(propulsion))
+                    v
+                }
+            };
+            let input = engine_input(&params, &design, &history)?;
+            let built = build_airframe(path, a, Some(&input))?;
+            let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
+            engine_history = Some(history);
+            build_up = same_type(v.aero().model.clone());
+            let aero: BoxedAero = Box::new(v.aero().clone());
+            let mass: BoxedMass = Box::new(v.clone());
+            let propulsion: BoxedPropulsion = Box::new(v);
+            (
+                Some(same_type(aero).ok_or_else(cast_error)?),
+                Some(same_type(mass).ok_or_else(cast_error)?),
+                same_type(propulsion).ok_or_else(cast_error)?,
+            )
+        }
+        (Some(m), None) => {
+            let built = match &spec.airframe {
+                Some(a) => {
+                    f64_only("[airframe]")?;
+                    Some(build_airframe(path, a, None)?)
+                }
+                None => None,
+            };
+            let shape = if spec.has_shape() {
+                let exit_d = m.exit_area.map(|a| (a * 4.0 / std::f64::consts::PI).sqrt());
+                Some(shape_from_spec(&src, &spec, exit_d, &seeds)?)
+            } else {
+                None
+            };
+            let exit_area = match (m.exit_area, &built, &shape) {
+                (Some(a), _, _) => a,
+                (None, Some(b), _) => {
+                    std::f64::consts::PI / 4.0 * b.file.engine.exit_diameter.powi(2)
+                }
+                (None, None, Some((s, _))) if s.nozzle_exit_diameter.val() > 0.0 => {
+                    std::f64::consts::PI / 4.0 * s.nozzle_exit_diameter.val().powi(2)
+                }
+                (None, None, _) => {
+                    return Err(src.error(
+                        "motor.exit_area",
+                        "required without an [airframe] or a [shape] nozzle_exit_diameter",
+                    ));
+                }
+            };
+            let exit_position: D = match (m.exit_position, &built, &shape) {
+                (Some(x), _, _) => D::from(x),
+                (None, Some(b), _) => D::from(b.airframe.geometry.total_length()),
+                (None, None, Some((s, _))) => s.total_length(),
+                (None, None, None) => {
+                    return Err(src.error(
+                        "motor.exit_position",
+                        "required without an [airframe] or an outer shape",
+                    ));
+                }
+            };
+            src.check("motor.exit_area", exit_area, EXIT_AREA)?;
+            src.check("motor.exit_position", exit_position.val(), POSITION)?;
+            let motor = thrust_curve(&src, path, m, exit_area, exit_position.val())?;
+            let scale = seeds.get("motor.scale", m.scale);
+            let scaled = scale.val() != 1.0 || !scale.identical(&D::from(1.0));
+            if scaled && !matches!(spec.mass, Some(MassSpec::DryPlusMotor { .. })) {
+                return Err(src.error(
+                    "motor.scale",
+                    "a scaled motor needs [mass] kind = \"dry-plus-motor\" (its propellant \
+                         then scales with it; a mass table, a solid motor's grains or an \
+                         airframe's propellant would not)",
+                ));
             }
-        };
+            let (aero, mass): (Option<BoxedAero<D>>, Option<BoxedMass<D>>) = match built {
+                Some(b) => {
+                    if spec.mass.is_some() {
+                        return Err(src.error(
+                            "mass",
+                            "give either [mass] or [airframe] for the masses, not both",
+                        ));
+                    }
+                    let aero = AirframeAero::new(
+                        b.airframe.geometry,
+                        b.airframe.aero,
+                        b.airframe.flutter,
+                    )?;
+                    build_up = same_type(aero.model.clone());
+                    let aero: BoxedAero = Box::new(aero);
+                    (
+                        Some(same_type(aero).ok_or_else(cast_error)?),
+                        Some(Box::new(AirframeWithCurve {
+                            mass: b.airframe.mass,
+                            motor: motor.clone(),
+                        })),
+                    )
+                }
+                None => match shape {
+                    Some((s, options)) => {
+                        let a = ShapeAero::new(&s, options)
+                            .map_err(|e| src.error("shape", e.to_string()))?;
+                        build_up = Some(a.model.clone());
+                        (Some(Box::new(a)), None)
+                    }
+                    None => (None, None),
+                },
+            };
+            let diameter = match (&aero, &spec.aero) {
+                (Some(a), _) => Some(a.reference_length().val()),
+                (None, Some(a)) => Some(a.diameter),
+                (None, None) => None,
+            };
+            let mass = match (mass, &spec.mass) {
+                (Some(m), _) => m,
+                (None, Some(ms)) => {
+                    mass_from_spec(&src, path, ms, &motor, diameter, scale, &seeds)?
+                }
+                (None, None) => {
+                    return Err(src.error("mass", "give [mass] (data) or [airframe] (build-up)"));
+                }
+            };
+            let propulsion = ScaledThrust {
+                curve: motor,
+                scale,
+                exit_position,
+            };
+            (aero, Some(mass), Box::new(propulsion))
+        }
+    };
     let mass = mass.expect("every branch sets the mass model");
 
     let mut aero: BoxedAero<D> = match (&spec.aero, aero_build) {
@@ -1453,6 +1453,7 @@ fn check_ranges(src: &Source<'_>, v: &VehicleFile) -> Result<(), Error> {
         if let Some(p) = m.reference_pressure {
             c.push(("reference_pressure", p, Range::closed(0.0, 2e5, "Pa")));
         }
+        c.push(("scale", m.scale, Range::open_closed(0.0, 100.0, "")));
         src.check_all("motor", &c)?;
     }
     if let Some(e) = &v.engine
@@ -2254,7 +2255,9 @@ fn shape_from_spec<D: Scalar>(
             }
             (Some(x), None) => get("sweep_length", x),
             // (as f64::to_radians: a * (pi / 180))
-            (None, Some(a)) => span * (get("sweep_angle_deg", a) * (std::f64::consts::PI / 180.0)).tan(),
+            (None, Some(a)) => {
+                span * (get("sweep_angle_deg", a) * (std::f64::consts::PI / 180.0)).tan()
+            }
             (None, None) => {
                 return Err(src.error(
                     format!("{key}.sweep_length"),
