@@ -14,7 +14,7 @@ use num_dual::{Dual64, DualSVec64};
 /// Number of directional derivatives carried per forward pass: 20 covers the paraffin study's
 /// 19 variables and the flight's 18 inputs in one pass (the study Jacobian 6.7-8.8x an
 /// evaluation against 9.8-11.7x with three passes of 8: `cargo bench --bench study`), in lanes
-/// of the host's vector units; each lane's arithmetic is what it was in a pass of 8.
+/// of the host's vector units (docs/conventions.md, rule 7).
 pub const CHUNK: usize = 20;
 
 /// The dual type used for chunked Jacobians.
