@@ -2,7 +2,7 @@
 //! variables"): the numbers at key paths seeded with dual values, the flight's derivatives
 //! against central finite differences of the f64 load of the patched file.
 
-use crate::common::{rel, repo};
+use crate::common::{reference_data, rel, repo};
 use karman::dispersion::spec::{key_path, patch};
 use karman::trajectory::StepSchedule;
 use karman::trajectory::flight::fly_scheduled;
@@ -178,13 +178,16 @@ fn bad_key_paths_are_located_errors() {
         e.contains(&format!(":{}:", line("scale = 1.0"))) && e.contains("motor.scale"),
         "{e}"
     );
-    // a scaled motor needs the dry-plus-motor masses
-    let table = repo("problems/vehicles/p1b-deck.toml");
-    let t = std::fs::read_to_string(&table)
-        .unwrap()
-        .replace("[motor]\n", "[motor]\nscale = 1.0\n");
-    let e = seed_error(&table, &t, "motor.scale", 1.0);
-    assert!(e.contains("dry-plus-motor"), "{e}");
+    // a scaled motor needs the dry-plus-motor masses (the mass-table vehicle flies the
+    // Phoenix-1B deck's thrust curve from the public reference data)
+    if reference_data("phoenix1b_pyrops/thrust_curve_hybrid_pyrops_default.csv").is_some() {
+        let table = repo("problems/vehicles/p1b-deck.toml");
+        let t = std::fs::read_to_string(&table)
+            .unwrap()
+            .replace("[motor]\n", "[motor]\nscale = 1.0\n");
+        let e = seed_error(&table, &t, "motor.scale", 1.0);
+        assert!(e.contains("dry-plus-motor"), "{e}");
+    }
     // an airframe vehicle loads in f64 only
     let uxo = repo("problems/vehicles/uxo-sf2.toml");
     let t = std::fs::read_to_string(&uxo).unwrap();
