@@ -73,14 +73,18 @@ const KEYS: [(&str, f64); 4] = [
     ("motor.scale", 1.0),
 ];
 
+/// [`KEYS`] as seeds, key i carrying derivative direction i.
+fn dual_seeds() -> Vec<(String, DualSVec64<4>)> {
+    KEYS.iter()
+        .enumerate()
+        .map(|(i, &(k, v))| (k.to_string(), DualSVec64::<4>::from(v).derivative(i)))
+        .collect()
+}
+
 #[test]
 fn apogee_derivatives_through_key_paths_match_central_differences() {
     let (path, text) = vehicle();
-    let seeds: Vec<(String, DualSVec64<4>)> = KEYS
-        .iter()
-        .enumerate()
-        .map(|(i, &(k, v))| (k.to_string(), DualSVec64::<4>::from(v).derivative(i)))
-        .collect();
+    let seeds = dual_seeds();
     // the f64 flight records its steps; the dual flight and the differences replay them (the
     // same discrete map: no step-size jumps in the differences)
     let (base, steps) = apogee(&load_text(&path, &text, None).unwrap(), None);
@@ -201,11 +205,7 @@ fn bad_key_paths_are_located_errors() {
 #[ignore]
 fn cost_of_a_dual_flight_with_four_seeds() {
     let (path, text) = vehicle();
-    let seeds: Vec<(String, DualSVec64<4>)> = KEYS
-        .iter()
-        .enumerate()
-        .map(|(i, &(k, v))| (k.to_string(), DualSVec64::<4>::from(v).derivative(i)))
-        .collect();
+    let seeds = dual_seeds();
     let median = |f: &dyn Fn()| {
         let mut t: Vec<f64> = (0..21)
             .map(|_| {

@@ -349,13 +349,15 @@ impl ThrustCurve {
     }
 }
 
-impl<D: Scalar> Propulsion<D> for ThrustCurve {
-    fn thrust(&self, t: D, ambient_pressure: D) -> D {
+impl ThrustCurve {
+    /// Thrust at `t` and `ambient_pressure`: the recorded curve times `scale`, plus the
+    /// pressure correction (not scaled); zero before the curve's first time.
+    fn thrust_scaled<D: Scalar>(&self, t: D, ambient_pressure: D, scale: D) -> D {
         if t.val() < self.thrust.domain().0 {
             // before the curve's first time: not yet ignited
             return D::zero();
         }
-        let f = self.thrust.eval(t, Extrapolation::Hold);
+        let f = self.thrust.eval(t, Extrapolation::Hold) * scale;
         if let Some(pe) = &self.exit_pressure {
             return f + (pe.eval(t, Extrapolation::Hold) - ambient_pressure) * self.exit_area;
         }
@@ -363,6 +365,12 @@ impl<D: Scalar> Propulsion<D> for ThrustCurve {
             Some(p) => f + (-ambient_pressure + p) * self.exit_area,
             None => f,
         }
+    }
+}
+
+impl<D: Scalar> Propulsion<D> for ThrustCurve {
+    fn thrust(&self, t: D, ambient_pressure: D) -> D {
+        self.thrust_scaled(t, ambient_pressure, D::one())
     }
     fn burnout_time(&self) -> D {
         D::from(self.thrust.domain().1)
@@ -487,25 +495,13 @@ pub struct ScaledThrust<D> {
 
 impl<D: Scalar> Propulsion<D> for ScaledThrust<D> {
     fn thrust(&self, t: D, ambient_pressure: D) -> D {
-        let c = &self.curve;
-        if t.val() < c.thrust.domain().0 {
-            // before the curve's first time: not yet ignited
-            return D::zero();
-        }
-        let f = c.thrust.eval(t, Extrapolation::Hold) * self.scale;
-        if let Some(pe) = &c.exit_pressure {
-            return f + (pe.eval(t, Extrapolation::Hold) - ambient_pressure) * c.exit_area;
-        }
-        match c.reference_pressure {
-            Some(p) => f + (-ambient_pressure + p) * c.exit_area,
-            None => f,
-        }
+        self.curve.thrust_scaled(t, ambient_pressure, self.scale)
     }
     fn burnout_time(&self) -> D {
-        D::from(self.curve.thrust.domain().1)
+        Propulsion::<D>::burnout_time(&self.curve)
     }
     fn nozzle_exit_radius(&self) -> D {
-        D::from((self.curve.exit_area / std::f64::consts::PI).sqrt())
+        Propulsion::<D>::nozzle_exit_radius(&self.curve)
     }
     fn nozzle_exit_position(&self) -> D {
         self.exit_position
