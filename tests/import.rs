@@ -25,7 +25,11 @@ fn examples() -> Option<PathBuf> {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-import-{}-{name}", std::process::id()));
+    // one folder per call: tests running in parallel import the same design (a shared folder
+    // let one import overwrite the file another was reading)
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("karman-import-{}-{n}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }
