@@ -78,8 +78,8 @@ fn rasaero_rows() -> Option<Vec<(f64, f64, f64, f64)>> {
     )
 }
 
-/// Acceptance (issue 5): CD0 within 15 % over M 0.3-3; CN_alpha within 10 % and CP within
-/// 3 % of the body length subsonic (M 0.3) and at M 2, against RASAero II. (Above M 0.4 the
+/// Acceptance (issue 5): CD0 within 15 % over M 0.3-3 (issue 21: 10 % over M 0.3-4, below);
+/// CN_alpha within 10 % and CP within 3 % of the body length subsonic (M 0.3) and at M 2, against RASAero II. (Above M 0.4 the
 /// Prandtl-Glauert growth of the fin lift, absent from RASAero's constant subsonic values,
 /// takes CN_alpha beyond 10 % and CP beyond 3 %: see docs/models/aerodynamics.md, Verification.)
 ///
@@ -88,11 +88,12 @@ fn rasaero_rows() -> Option<Vec<(f64, f64, f64, f64)>> {
 /// The table (M, CD0 at 20 um and at OpenRocket's default 60 um, RASAero, CN_alpha, CP) is
 /// printed with `--nocapture`.
 ///
-/// OPEN (docs/validation.md, P1B): with the OpenRocket drag build-up (Niskanen 2013) the CD0
-/// acceptance of 15 % is met over M 0.3-0.73 only: transonic +15.1 % at M 0.74 rising to
-/// +22.6 % at M 0.91 (base drag 0.12 + 0.13 M^2 on the full base and the nose wave onset
-/// from M 0.8), supersonic -15.0 % at M 2.33. The test asserts what the model meets (25 %
-/// over M 0.74-0.99, 16 % from M 1), not the acceptance.
+/// OPEN (docs/validation.md, P1B): the issue-21 acceptance (CD0 within 10 % at every M
+/// 0.3-4) is met from M 1.3 up (worst -8.0 % at M 2.33, since the supersonic roughness limit
+/// takes the cutoff Reynolds number, Eq. 23), not below it: subsonic +6.7 % at M 0.3 rising to
+/// +14.7 % at M 0.72 and +22.6 % at M 0.91 (base drag `0.12 + 0.13 M^2` on the full base and the
+/// nose wave onset from M 0.8), +15.8 % at M 1.0. The test asserts what the model meets (15 %
+/// below M 0.735, 25 % to M 0.99, 16 % to M 1.29) and the acceptance above.
 #[test]
 fn p1b_matches_rasaero_within_acceptance_tolerances() {
     let g = p1b_geometry();
@@ -124,7 +125,7 @@ fn p1b_matches_rasaero_within_acceptance_tolerances() {
     let mut worst_cd: f64 = 0.0;
     for &(m, cd, _, _) in rows
         .iter()
-        .filter(|r| r.0 >= 0.3 - 1e-9 && r.0 <= 3.0 + 1e-9)
+        .filter(|r| r.0 >= 0.3 - 1e-9 && r.0 <= 4.0 + 1e-9)
     {
         let c = aero
             .evaluate(&FlowCondition::sea_level(m), 0.0, PowerState::Off)
@@ -135,8 +136,10 @@ fn p1b_matches_rasaero_within_acceptance_tolerances() {
             0.15
         } else if m < 0.995 {
             0.25
-        } else {
+        } else if m < 1.295 {
             0.16
+        } else {
+            0.10
         };
         assert!(
             e < met,

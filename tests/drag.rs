@@ -11,7 +11,7 @@ use crate::common;
 use karman::EvalError;
 use karman::Scalar;
 use karman::ad::{Function, check_derivatives};
-use karman::aero::drag::{base_drag, rounded_edge_drag};
+use karman::aero::drag::{base_drag, rounded_edge_drag, skin_friction};
 use karman::aero::shape::{
     BodySegment, BodyTube, FinSection, Finish, LaunchLugs, NoseCone, NoseKind, RailButtons, Shape,
     Surface, TrailingEdge, Transition, TrapezoidalFins,
@@ -165,6 +165,40 @@ fn drag_terms_derivatives_match_central_differences() {
             "M {mach}: {e:.3e} at ({r}, {c}): {} vs {}",
             chk.dual[(r, c)],
             chk.finite_difference[(r, c)]
+        );
+    }
+}
+
+/// The roughness limit of the skin friction (Eqs. 23-24) against its closed forms: subsonic
+/// OpenRocket's `0.032 (k/L)^0.2 (1 - 0.1 M^2)`; supersonic the turbulent friction at Raymer's
+/// cutoff Reynolds number `44.62 (L/k)^1.053 M^1.16` (Aircraft Design, Eq. 12.29) times
+/// `(1 + 0.15 M^2)^-0.58`, so above it the friction no longer falls with Reynolds number; and
+/// below the cutoff the smooth turbulent value.
+#[test]
+fn rough_skin_friction_follows_the_cutoff_reynolds_number() {
+    let (len, k) = (4.9, 20e-6);
+    let turbulent = |re: f64| (1.5 * re.ln() - 5.6).powi(-2);
+    let sub = skin_friction(1e9, len, 0.5, k);
+    let expect = 0.032 * (k / len).powf(0.2) * (1.0 - 0.1 * 0.25);
+    assert!(
+        (sub / expect - 1.0).abs() < 1e-4,
+        "M 0.5: {sub} vs {expect}"
+    );
+    for m in [2.0f64, 3.0, 4.0] {
+        let cutoff = 44.62 * (len / k).powf(1.053) * m.powf(1.16);
+        let expect = turbulent(cutoff) * (1.0 + 0.15 * m * m).powf(-0.58);
+        for re in [3.0 * cutoff, 30.0 * cutoff] {
+            let cf = skin_friction(re, len, m, k);
+            assert!(
+                (cf / expect - 1.0).abs() < 1e-3,
+                "M {m}, Re {re:.3e}: {cf} vs {expect}"
+            );
+        }
+        let smooth = turbulent(0.1 * cutoff) * (1.0 + 0.15 * m * m).powf(-0.58);
+        let cf = skin_friction(0.1 * cutoff, len, m, k);
+        assert!(
+            (cf / smooth - 1.0).abs() < 1e-3,
+            "M {m} below the cutoff: {cf} vs {smooth}"
         );
     }
 }

@@ -609,8 +609,9 @@ fn apogee_shadow_price_matches_re_refined_designs() {
 /// A seed whose linearisations stay inconsistent drives the l1 penalty of the elastic QP to
 /// ~1e10, where clarabel called the QP dual infeasible and the SQP ended in a QP failure (the
 /// 25 kg target of GA seed 2, fabric fins). With the penalty capped at 1e6 the SQP goes on and
-/// reaches a feasible design at the optimum: 239.16 kg with the drag build-up of issue 21
-/// (refining that design again certifies it, KKT 5.6e-7, at 239.157 kg; 237.4 kg before).
+/// reaches a feasible design at the optimum: 250.47 kg with the supersonic roughness limit of
+/// issue 21 (Raymer's cutoff Reynolds number, aerodynamics.md Eq. 23; 239.16 kg with
+/// OpenRocket's `1/(1 + 0.18 M^2)`, 237.4 kg before the drag build-up of issue 21).
 #[test]
 fn an_inconsistent_seed_does_not_end_in_a_qp_failure() {
     let x: Vec<f64> = "25,24182.710028251666,20.580049983567527,3999999.9999995623,5052509.28317166,8.49999999997435,0.2838798433912414,5.999999999562292,0.9999999992398553,0.9499999999924609,79.99999999954856,69.51001253065445,0.8647458250419741,0.9999999999552726,0.24534789684755798,0.009159053969683298,0.49999999849377696,0.4999999984937775,7.724721569253188e-12".split(',').map(|v| v.parse().unwrap()).collect();
@@ -620,7 +621,7 @@ fn an_inconsistent_seed_does_not_end_in_a_qp_failure() {
     eprintln!("{:?} {} {:?}", d.status, d.reason, d.objectives);
     assert_ne!(d.status, RefineStatus::KeptSeed, "{}", d.reason);
     assert!(d.kkt.is_some_and(|k| k[1] <= 1e-6), "{:?}", d.kkt);
-    assert!((d.objectives[1] - 239.16).abs() < 0.5, "{:?}", d.objectives);
+    assert!((d.objectives[1] - 250.47).abs() < 0.5, "{:?}", d.objectives);
 }
 
 /// Issue 7's Table 6 acceptance: the refined 10 kg design within 20 % of the paper's lift-off

@@ -70,26 +70,57 @@ impl<D: Scalar> DragBreakdown<D> {
 }
 
 /// Skin-friction coefficient of a surface of length `len` (m) at Reynolds number `re`
-/// (Eqs. 22-24): fully turbulent `1/(1.5 ln Re - 5.6)^2` and the roughness limit
-/// `0.032 (k/L)^0.2`, each with its compressibility factor (subsonic `1 - 0.1 M^2` /
-/// `1 - 0.1 M^2`; supersonic `(1 + 0.15 M^2)^-0.58` / `1/(1 + 0.18 M^2)`, blended over
-/// M 0.9-1.1), combined by a smooth maximum.
+/// (Eqs. 22-24): fully turbulent `1/(1.5 ln Re - 5.6)^2` with its compressibility factor
+/// (subsonic `1 - 0.1 M^2`, supersonic `(1 + 0.15 M^2)^-0.58`, blended over M 0.9-1.1), and
+/// the roughness limit ([`Roughness`]), combined by a smooth maximum.
 pub fn skin_friction<D: Scalar>(re: D, len: D, mach: D, roughness: f64) -> D {
-    let cf_rough = (roughness > 0.0).then(|| (len.recip() * roughness).powf(0.2) * 0.032);
-    skin_friction_with(re, mach, cf_rough)
+    skin_friction_with(re, mach, Roughness::new(len, roughness))
 }
 
-/// [`skin_friction`] with the roughness limit `0.032 (k/L)^0.2` given (`None`: smooth).
-fn skin_friction_with<D: Scalar>(re: D, mach: D, cf_rough: Option<D>) -> D {
+/// The roughness limit of a surface of sand-grain roughness `k` on a length `L` (Eqs. 23-24):
+/// subsonic the fully rough `0.032 (k/L)^0.2` (Niskanen 2013, Eq. 3.81), transonic and
+/// supersonic the turbulent friction at the cutoff Reynolds number `44.62 (L/k)^1.053 M^1.16`
+/// (Raymer, *Aircraft Design: A Conceptual Approach*, Eq. 12.29, after USAF DATCOM 4.1.5.1).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Roughness<D> {
+    /// `0.032 (k/L)^0.2`.
+    limit: D,
+    /// `44.62 (L/k)^1.053`, the cutoff Reynolds number at M = 1.
+    cutoff: D,
+}
+
+impl<D: Scalar> Roughness<D> {
+    /// The limit of roughness `k` (m) on length `len` (m); `None` for a smooth surface.
+    pub(crate) fn new(len: D, k: f64) -> Option<Self> {
+        (k > 0.0).then(|| Roughness {
+            limit: (len.recip() * k).powf(0.2) * 0.032,
+            cutoff: (len / k).powf(1.053) * 44.62,
+        })
+    }
+}
+
+/// Fully turbulent incompressible friction at Reynolds number `re` (Eq. 22).
+fn turbulent<D: Scalar>(re: D) -> D {
+    ((re.ln() * 1.5) - 5.6).powi(-2)
+}
+
+/// [`skin_friction`] with the roughness limit given (`None`: smooth).
+fn skin_friction_with<D: Scalar>(re: D, mach: D, rough: Option<Roughness<D>>) -> D {
     let re = smooth_max(re, D::cst(1e4), 1e3);
-    let cf_turb = ((re.ln() * 1.5) - 5.6).powi(-2);
     let m2 = mach * mach;
     let sub = -m2 * 0.1 + 1.0;
-    let turb = cf_turb * blend(mach, 0.9, 1.1, || sub, || (m2 * 0.15 + 1.0).powf(-0.58));
-    match cf_rough {
-        Some(cf_rough) => {
-            let rough = cf_rough * blend(mach, 0.9, 1.1, || sub, || (m2 * 0.18 + 1.0).recip());
-            smooth_max(turb, rough, 1e-5)
+    let sup = || (m2 * 0.15 + 1.0).powf(-0.58);
+    let turb = turbulent(re) * blend(mach, 0.9, 1.1, || sub, sup);
+    match rough {
+        Some(r) => {
+            let limit = blend(
+                mach,
+                0.9,
+                1.1,
+                || r.limit * sub,
+                || turbulent(r.cutoff * mach.powf(1.16)) * sup(),
+            );
+            smooth_max(turb, limit, 1e-5)
         }
         None => turb,
     }
@@ -254,7 +285,7 @@ impl<D: Scalar> AeroModel<D> {
             });
         let (mut friction_fins, mut le, mut te) = (D::zero(), D::zero(), D::zero());
         for f in &self.fins {
-            friction_fins += skin_friction_with(re_body, mach, f.cf_rough) * f.wet_factor;
+            friction_fins += skin_friction_with(re_body, mach, f.rough) * f.wet_factor;
             le += edge_drag(mach, f.le_cos, f.thickness, f.le_edge) * f.edge_frontal;
             te += edge_drag(mach, f.te_cos, f.thickness, f.te_edge) * f.edge_frontal;
         }

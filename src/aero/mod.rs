@@ -17,6 +17,7 @@ pub mod stability;
 use crate::config::{Range, number};
 use crate::error::EvalError;
 use crate::scalar::{Scalar, smooth_max, smooth_min, smoothstep};
+use drag::Roughness;
 use geometry::Geometry;
 use serde::{Deserialize, Serialize};
 use shape::{BodySegment, FinSection, Shape, TrailingEdge, TrapezoidalFins, roughness_of};
@@ -175,9 +176,9 @@ pub struct AeroModel<D> {
     /// The fin sets.
     pub(crate) fins: Vec<FinModel<D>>,
     // drag
-    /// Roughness-limited skin friction (Eq. 23; `None`: smooth) and wetted-area factor
+    /// Roughness limit of the skin friction (Eqs. 23-24; `None`: smooth) and wetted-area factor
     /// `S_wet (1 + 1/(2 f_B)) / A_ref` of the body components, one entry per roughness height.
-    pub(crate) body_friction: Vec<(Option<D>, D)>,
+    pub(crate) body_friction: Vec<(Option<Roughness<D>>, D)>,
     /// `sum sin^2(phi) A_frontal / A_ref` of the forward-facing components (nose, shoulders).
     pub(crate) forward_joint_sin2: D,
     /// Tangent-cone wave-drag integral of the forward-facing components over A_ref (Eq. 27).
@@ -254,9 +255,9 @@ pub(crate) struct FinModel<D> {
     pub(crate) te_cos: D,
     pub(crate) le_edge: Edge<D>,
     pub(crate) te_edge: Edge<D>,
-    /// Roughness-limited skin friction on the rocket length (Eqs. 23, 25), `None` for a
+    /// Roughness limit of the skin friction on the rocket length (Eqs. 23-25), `None` for a
     /// smooth surface.
-    pub(crate) cf_rough: Option<D>,
+    pub(crate) rough: Option<Roughness<D>>,
     pub(crate) roll_integral: D,
     /// Tip Mach-cone parameter `c_t^2 / (4 A_f)` and planform scale `4 A_f / A_ref` of the
     /// supersonic fin slope (Eqs. 13-14).
@@ -273,7 +274,7 @@ impl<D: Scalar> FinModel<D> {
         shape: &Shape<D>,
         f: &TrapezoidalFins<D>,
         a_ref: D,
-        rough: impl Fn(D, f64) -> Option<D>,
+        rough: impl Fn(D, f64) -> Option<Roughness<D>>,
         k_default: f64,
         length: D,
     ) -> Self {
@@ -330,7 +331,7 @@ impl<D: Scalar> FinModel<D> {
             te_cos: te.cos(),
             le_edge,
             te_edge,
-            cf_rough: rough(length, roughness_of(f.surface, k_default)),
+            rough: rough(length, roughness_of(f.surface, k_default)),
             roll_integral,
             tip_k: ct * ct / (area * 4.0),
             sup_scale: area / a_ref * 4.0,
@@ -407,7 +408,7 @@ impl<D: Scalar> AeroModel<D> {
         let a_ref = shape.reference_area();
         let length = shape.total_length();
         let k_default = options.surface_roughness;
-        let rough = |len: D, k: f64| (k > 0.0).then(|| (len.recip() * k).powf(0.2) * 0.032);
+        let rough = |len: D, k: f64| Roughness::new(len, k);
         // friction groups: (roughness, wetted area)
         let mut wet: Vec<(f64, D)> = Vec::new();
         let mut add_wet = |k: f64, area: D| match wet.iter_mut().find(|g| g.0 == k) {
