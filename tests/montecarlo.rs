@@ -427,6 +427,106 @@ fn bad_dispersions_are_located_errors() {
     }
 }
 
+/// `[dispersion.wind] files`: each sample flies one profile of the set, drawn with
+/// probability 1/n, exactly as the vehicle flies with that profile as its own `[wind]`; a west
+/// wind carries the descent east of the calm one's; bad sets are located errors.
+#[test]
+fn sampled_wind_profiles_fly_as_the_vehicle_with_that_profile() {
+    let extra = "[dispersion.wind]\nfiles = [\"calm.csv\", \"west.csv\"]\n\
+                 altitude = \"z\"\nspeed = \"v\"\nfrom_deg = \"dir\"\ninterpolation = \"linear\"\n";
+    let p = vehicle("wind-files", extra);
+    let dir = p.parent().unwrap();
+    std::fs::write(dir.join("calm.csv"), "z,v,dir\n0,0,270\n5000,0,270\n").unwrap();
+    std::fs::write(
+        dir.join("west.csv"),
+        "z,v,dir\n0,4,270\n1000,8,270\n5000,8,270\n",
+    )
+    .unwrap();
+    let (v, d, r) = loaded(&p);
+    let k = d.inputs.iter().position(|i| i.name == "wind.file").unwrap();
+    let n = 400;
+    let picks: Vec<f64> = (0..n).map(|i| draw(&d, 5, i)[k]).collect();
+    assert!(picks.iter().all(|&i| i == 0.0 || i == 1.0), "{picks:?}");
+    let share = picks.iter().filter(|&&i| i == 1.0).count() as f64 / n as f64;
+    // binomial standard error 0.025 at n = 400: within 4 of them
+    assert!(
+        (share - 0.5).abs() < 0.1,
+        "share of the second profile {share}"
+    );
+    let mut east = [0.0; 2];
+    for file in ["calm.csv", "west.csv"] {
+        let idx = if file == "calm.csv" { 0 } else { 1 };
+        let i = picks.iter().position(|&x| x == idx as f64).unwrap();
+        let x = draw(&d, 5, i as u64);
+        let s = fly_dispersed(&v, r.as_ref(), &d, &x, StopAt::Landing).unwrap();
+        // the same vehicle with the profile as its own wind, no dispersion
+        let text = std::fs::read_to_string(&p).unwrap().replace(
+            extra,
+            &format!(
+                "[wind]\nprofile = \"{file}\"\naltitude = \"z\"\nspeed = \"v\"\n\
+                 from_deg = \"dir\"\ninterpolation = \"linear\"\n"
+            ),
+        );
+        let own = dir.join(format!("own-{file}.toml"));
+        std::fs::write(&own, text).unwrap();
+        let mut o = load(&own).unwrap();
+        o.spec.options.stop_at = StopAt::Landing;
+        let f = o.fly().unwrap();
+        let (a, b) = (s.landing.unwrap(), f.landing.unwrap());
+        // (time, east, north)
+        assert_eq!(
+            a.1.to_bits(),
+            b.1.to_bits(),
+            "{file}: east {} vs {}",
+            a.1,
+            b.1
+        );
+        assert_eq!(
+            a.2.to_bits(),
+            b.2.to_bits(),
+            "{file}: north {} vs {}",
+            a.2,
+            b.2
+        );
+        east[idx] = a.1;
+    }
+    assert!(
+        east[1] > east[0] + 100.0,
+        "landing east: calm {}, west wind {}",
+        east[0],
+        east[1]
+    );
+    for (name, set, key, words) in [
+        (
+            "wind-files-missing",
+            "[dispersion.wind]\nfiles = [\"calm.csv\", \"nowhere.csv\"]\naltitude = \"z\"\n\
+             speed = \"v\"\nfrom_deg = \"dir\"\n",
+            "dispersion.wind.files[1]",
+            "nowhere.csv",
+        ),
+        (
+            "wind-files-mixed",
+            "[dispersion.wind]\nfiles = [\"calm.csv\"]\nprofile = \"power-law\"\n",
+            "dispersion.wind.profile",
+            "unknown key beside `files`",
+        ),
+        (
+            "wind-files-column",
+            "[dispersion.wind]\nfiles = [\"calm.csv\"]\naltitude = \"z\"\nspeed = \"v\"\n",
+            "dispersion.wind.from_deg",
+            "missing",
+        ),
+    ] {
+        let q = vehicle(name, set);
+        std::fs::copy(dir.join("calm.csv"), q.parent().unwrap().join("calm.csv")).unwrap();
+        let e = match load(&q) {
+            Ok(_) => panic!("{name}: loaded"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains(key) && e.contains(words), "{name}: {e}");
+    }
+}
+
 /// The landing ellipse of points on a known Gaussian: axes and bearing as constructed.
 #[test]
 fn landing_ellipse_recovers_a_known_covariance() {

@@ -316,6 +316,7 @@ pub fn fly_factors<D: Scalar>(
     let mut launch = v.spec.launch;
     let mut recovery: Option<Recovery> = v.spec.recovery;
     let (mut speed, mut from) = (0.0, 0.0);
+    let mut file: Option<f64> = None;
     for (i, &x) in d.inputs.iter().zip(values) {
         match &i.target {
             Target::Factor(fac) => match fac {
@@ -353,6 +354,7 @@ pub fn fly_factors<D: Scalar>(
             },
             Target::WindSpeed => speed = x.val(),
             Target::WindFromDeg => from = x.val(),
+            Target::WindFile => file = Some(x.val()),
             Target::KeyPath(_) => {}
         }
     }
@@ -398,9 +400,18 @@ pub fn fly_factors<D: Scalar>(
         time_scale: f[1],
     };
     let wind_owned;
-    let wind = match &d.wind {
-        None => &v.wind,
-        Some(w) => {
+    let wind = match (&d.wind, file) {
+        (None, Some(i)) => {
+            // (the index is one of the set's values, 0..n, by the distribution)
+            v.sampled_winds.get(i as usize).ok_or_else(|| {
+                Failure::InputOutOfRange(format!(
+                    "wind.file = {i}: the set has {} profiles",
+                    v.sampled_winds.len()
+                ))
+            })?
+        }
+        (None, None) => &v.wind,
+        (Some(w), _) => {
             let b = from.to_radians();
             let (east, north) = (-speed * b.sin(), -speed * b.cos());
             wind_owned = match w.profile {

@@ -5,6 +5,7 @@
 
 use crate::config::Range;
 use crate::error::Error;
+use crate::interp::Interpolation;
 use rand::Rng;
 
 /// A distribution of one dispersed input. `Normal`, `TruncatedNormal` and `Uniform` give an
@@ -291,6 +292,8 @@ pub enum Target {
     WindSpeed,
     /// Direction the wind blows from, deg clockwise from north (nominal 0).
     WindFromDeg,
+    /// Which of the wind profiles of `[dispersion.wind] files` (0-based index, nominal 0).
+    WindFile,
 }
 
 /// One step of a key path: a table key, or a key and an index into its array of tables.
@@ -351,14 +354,32 @@ pub struct WindDispersion {
     pub profile: WindProfile,
 }
 
+/// `[dispersion.wind] files`: a set of wind profiles (soundings, reanalysis extracts), one
+/// drawn per sample with probability 1/n; each a CSV in the form of `[wind] profile`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindFiles {
+    /// The CSV files, relative to the vehicle file.
+    pub files: Vec<String>,
+    /// Altitude column (m above ground).
+    pub altitude: String,
+    /// Speed column (m/s).
+    pub speed: String,
+    /// From-direction column (deg clockwise from north).
+    pub from_deg: String,
+    /// Interpolation against altitude.
+    pub interpolation: Interpolation,
+}
+
 /// A vehicle file's `[dispersion]`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Dispersion {
     /// Dispersed inputs, in the file's order of keys (sorted by the TOML reader), the wind's
     /// last.
     pub inputs: Vec<Input>,
-    /// The wind profile, when the wind is dispersed.
+    /// The wind profile, when the wind is dispersed by speed and direction.
     pub wind: Option<WindDispersion>,
+    /// The sampled wind profiles, when the wind is drawn from files.
+    pub wind_files: Option<WindFiles>,
 }
 
 /// Where a key is written: file name and text, to name the line in errors.
@@ -704,6 +725,12 @@ pub fn parse(
         let Some(t) = w.as_table() else {
             return Err(loc.error(&parts, "must be a table"));
         };
+        if t.contains_key("files") {
+            let (files, input) = wind_files(loc, t)?;
+            d.inputs.push(input);
+            d.wind_files = Some(files);
+            return Ok(d);
+        }
         let known = [
             "reference_height",
             "profile",
@@ -805,6 +832,75 @@ pub fn parse(
         });
     }
     Ok(d)
+}
+
+/// `[dispersion.wind]` with `files`: the profile set and its input `wind.file`.
+fn wind_files(loc: &Located<'_>, t: &toml::Table) -> Result<(WindFiles, Input), Error> {
+    let known = ["files", "altitude", "speed", "from_deg", "interpolation"];
+    for k in t.keys() {
+        if !known.contains(&k.as_str()) {
+            return Err(loc.error(
+                &["dispersion", "wind", k],
+                format!(
+                    "unknown key beside `files` (the keys of a sampled set of wind profiles: \
+                     {}; a wind dispersed by speed and direction takes `profile` instead)",
+                    known.join(", ")
+                ),
+            ));
+        }
+    }
+    let p = ["dispersion", "wind", "files"];
+    let files: Vec<String> = match t.get("files").and_then(|v| v.as_array()) {
+        Some(a) if !a.is_empty() => a
+            .iter()
+            .map(|v| v.as_str().map(str::to_string))
+            .collect::<Option<_>>()
+            .ok_or_else(|| loc.error(&p, "must be an array of CSV file names"))?,
+        _ => {
+            return Err(loc.error(
+                &p,
+                "must be a non-empty array of CSV file names (wind profiles in the form of \
+                 [wind] profile)",
+            ));
+        }
+    };
+    let column = |k: &str| -> Result<String, Error> {
+        t.get(k)
+            .and_then(|v| v.as_str())
+            .map(str::to_string)
+            .ok_or_else(|| {
+                loc.error(
+                    &["dispersion", "wind", k],
+                    "missing or not a string: the name of the profiles' column",
+                )
+            })
+    };
+    let interpolation = match t.get("interpolation").map(|v| v.as_str()) {
+        None | Some(Some("cubic")) => Interpolation::Cubic,
+        Some(Some("linear")) => Interpolation::Linear,
+        Some(_) => {
+            return Err(loc.error(
+                &["dispersion", "wind", "interpolation"],
+                "must be \"cubic\" or \"linear\"",
+            ));
+        }
+    };
+    let n = files.len();
+    let input = Input {
+        name: "wind.file".into(),
+        target: Target::WindFile,
+        distribution: Distribution::Values((0..n).map(|i| i as f64).collect()),
+        nominal: 0.0,
+        range: Range::closed(0.0, (n - 1) as f64, ""),
+    };
+    let files = WindFiles {
+        files,
+        altitude: column("altitude")?,
+        speed: column("speed")?,
+        from_deg: column("from_deg")?,
+        interpolation,
+    };
+    Ok((files, input))
 }
 
 /// One entry `name` (a factor, a key path, or a table of nested key-path entries).

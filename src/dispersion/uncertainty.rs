@@ -112,7 +112,7 @@ fn f64_only(t: &Target) -> Option<&'static str> {
             "a launch or recovery setting: the flight (trajectory::fly) takes [launch] and \
              [recovery] as f64",
         ),
-        Target::WindSpeed | Target::WindFromDeg => {
+        Target::WindSpeed | Target::WindFromDeg | Target::WindFile => {
             Some("the wind: the flight's wind profile (trajectory::Wind) is f64")
         }
         _ => None,

@@ -489,6 +489,8 @@ pub struct LoadedVehicle<D: Scalar = f64> {
     pub earth: Earth,
     /// The `[dispersion]` table, checked (`None` when the file has none).
     pub dispersion: Option<crate::dispersion::Dispersion>,
+    /// The wind profiles of `[dispersion.wind] files`, in their order (empty without).
+    pub sampled_winds: Vec<Wind>,
 }
 
 /// What loading a vehicle file again with other numbers need not redo: the engine
@@ -1207,29 +1209,19 @@ pub fn load_text_with<D: Scalar>(
             speed,
             from_deg,
             interpolation,
-        }) => {
-            let t = table(&src, path, "wind.profile", profile)?;
-            let (z, v, dir) = repeated_rows_dropped(
-                column(&src, &t, "wind.altitude", altitude)?,
-                column(&src, &t, "wind.speed", speed)?,
-                column(&src, &t, "wind.from_deg", from_deg)?,
-            );
-            check_column(&src, &t, ("wind.speed", speed), 1.0, WIND_SPEED)?;
-            let east: Vec<f64> = v
-                .iter()
-                .zip(&dir)
-                .map(|(v, d)| -v * d.to_radians().sin())
-                .collect();
-            let north: Vec<f64> = v
-                .iter()
-                .zip(&dir)
-                .map(|(v, d)| -v * d.to_radians().cos())
-                .collect();
-            Wind::Profile {
-                east: Curve::with_interpolation(t.path(), z.clone(), east, *interpolation)?,
-                north: Curve::with_interpolation(t.path(), z, north, *interpolation)?,
-            }
-        }
+        }) => wind_of_profile(
+            &src,
+            path,
+            [
+                "wind.profile",
+                "wind.altitude",
+                "wind.speed",
+                "wind.from_deg",
+            ],
+            profile,
+            [altitude, speed, from_deg],
+            *interpolation,
+        )?,
     };
     let dispersion = match &spec.dispersion {
         None => None,
@@ -1241,7 +1233,7 @@ pub fn load_text_with<D: Scalar>(
                 recovery: spec.recovery,
             };
             let d = crate::dispersion::spec::parse(&loc, d, &doc, &nominal)?;
-            if d.wind.is_some() && !matches!(wind, Wind::Calm) {
+            if (d.wind.is_some() || d.wind_files.is_some()) && !matches!(wind, Wind::Calm) {
                 return Err(src.error(
                     "dispersion.wind",
                     "the vehicle has its own wind ([wind] or a profile's): give the wind either \
@@ -1249,6 +1241,34 @@ pub fn load_text_with<D: Scalar>(
                 ));
             }
             Some(d)
+        }
+    };
+    // the wind profiles a Monte Carlo samples from (`[dispersion.wind] files`)
+    let sampled_winds = match dispersion.as_ref().and_then(|d| d.wind_files.as_ref()) {
+        None => Vec::new(),
+        Some(w) => {
+            let keys: Vec<String> = (0..w.files.len())
+                .map(|i| format!("dispersion.wind.files[{i}]"))
+                .collect();
+            w.files
+                .iter()
+                .zip(&keys)
+                .map(|(f, key)| {
+                    wind_of_profile(
+                        &src,
+                        path,
+                        [
+                            key,
+                            "dispersion.wind.altitude",
+                            "dispersion.wind.speed",
+                            "dispersion.wind.from_deg",
+                        ],
+                        f,
+                        [&w.altitude, &w.speed, &w.from_deg],
+                        w.interpolation,
+                    )
+                })
+                .collect::<Result<_, _>>()?
         }
     };
     if let Some((written, key)) = seeds.unused() {
@@ -1270,6 +1290,7 @@ pub fn load_text_with<D: Scalar>(
         wind,
         earth,
         dispersion,
+        sampled_winds,
     })
 }
 
@@ -1683,6 +1704,40 @@ impl<D: Scalar> LoadedVehicle<D> {
             &s.options,
         )
     }
+}
+
+/// The wind of a profile CSV `file` (relative to the vehicle file `path`) with the columns
+/// `[altitude, speed, from_deg]`; errors name the vehicle-file keys `keys` (the file's, then
+/// the three columns').
+fn wind_of_profile(
+    src: &Source<'_>,
+    path: &Path,
+    keys: [&str; 4],
+    file: &str,
+    columns: [&str; 3],
+    interpolation: Interpolation,
+) -> Result<Wind, Error> {
+    let t = table(src, path, keys[0], file)?;
+    let (z, v, dir) = repeated_rows_dropped(
+        column(src, &t, keys[1], columns[0])?,
+        column(src, &t, keys[2], columns[1])?,
+        column(src, &t, keys[3], columns[2])?,
+    );
+    check_column(src, &t, (keys[2], columns[1]), 1.0, WIND_SPEED)?;
+    let east: Vec<f64> = v
+        .iter()
+        .zip(&dir)
+        .map(|(v, d)| -v * d.to_radians().sin())
+        .collect();
+    let north: Vec<f64> = v
+        .iter()
+        .zip(&dir)
+        .map(|(v, d)| -v * d.to_radians().cos())
+        .collect();
+    Ok(Wind::Profile {
+        east: Curve::with_interpolation(t.path(), z.clone(), east, interpolation)?,
+        north: Curve::with_interpolation(t.path(), z, north, interpolation)?,
+    })
 }
 
 /// A wind profile's columns without rows that repeat the row before them exactly (altitude,
