@@ -31,6 +31,24 @@ fn study(c: &mut Criterion) {
     c.bench_function("study/paraffin jacobian (19 variables)", |b| {
         b.iter(|| black_box(problem.jacobian(black_box(&x), &p).unwrap()))
     });
+    // a vehicle problem (karman/problem/v1) of 5 variables: one pass of ad::SMALL_CHUNK lanes
+    let vehicle_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems/examples/min-diameter-fins.toml");
+    let vehicle =
+        ModelProblem::new(StudyModel::new(Study::load(&vehicle_path).unwrap()).unwrap()).unwrap();
+    let xv: Vec<f64> = vehicle
+        .spec()
+        .variables
+        .iter()
+        .map(|v| 0.5 * (v.lower + v.upper))
+        .collect();
+    let pv = vehicle.spec().parameter_values();
+    c.bench_function("study/vehicle problem evaluation (f64, 5 variables)", |b| {
+        b.iter(|| black_box(vehicle.evaluate(black_box(&xv), &pv).unwrap()))
+    });
+    c.bench_function("study/vehicle problem jacobian (5 variables)", |b| {
+        b.iter(|| black_box(vehicle.jacobian(black_box(&xv), &pv).unwrap()))
+    });
     let model = problem.model();
     let designs: Vec<Vec<f64>> = (0..64)
         .map(|k| {

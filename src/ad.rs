@@ -17,6 +17,11 @@ use num_dual::{Dual64, DualSVec64};
 /// of the host's vector units (docs/conventions.md, rule 7).
 pub const CHUNK: usize = 20;
 
+/// Lanes of the one pass of a Jacobian of at most this many inputs (a vehicle problem's few
+/// variables, a vehicle's named dispersion factors): a pass of [`CHUNK`] lanes would cost 20
+/// directions for 5 (`cargo bench --bench study`, "vehicle problem jacobian").
+pub const SMALL_CHUNK: usize = 8;
+
 /// The dual type used for chunked Jacobians.
 pub type ChunkDual = DualSVec64<CHUNK>;
 
@@ -31,9 +36,15 @@ pub trait Function {
 }
 
 /// Value and Jacobian (`m x n`, row i = gradient of output i) of `f` at `x`, by chunked forward
-/// mode with `CHUNK` directions per pass.
+/// mode: one pass of [`SMALL_CHUNK`] directions for up to that many inputs, else [`CHUNK`]
+/// directions per pass. (Each lane is computed by the same operations whatever the width, so
+/// the result does not depend on it.)
 pub fn jacobian<F: Function>(f: &F, x: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>), F::Error> {
-    jacobian_chunked::<CHUNK, F>(f, x)
+    if x.len() <= SMALL_CHUNK {
+        jacobian_chunked::<SMALL_CHUNK, F>(f, x)
+    } else {
+        jacobian_chunked::<CHUNK, F>(f, x)
+    }
 }
 
 /// [`jacobian`] with an explicit chunk size `K`.

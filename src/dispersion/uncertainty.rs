@@ -2,8 +2,8 @@
 //! (docs/montecarlo.md section 7): each response's mean as its value at the inputs' means
 //! (Eq. 6a) and its standard deviation from the exact Jacobian with respect to the dispersed
 //! inputs (Eq. 6b), with each input's share of each variance (Eq. 6c). The Jacobian comes from
-//! one forward pass of dual numbers through the whole flight (8 lanes up to 8 inputs, else
-//! `ad::jacobian`'s `ad::CHUNK` lanes per pass), not from finite differences. Inputs that enter the flight only as f64 (launch and
+//! one forward pass of dual numbers through the whole flight (`ad::jacobian`: `ad::SMALL_CHUNK`
+//! lanes up to that many inputs, else `ad::CHUNK` per pass), not from finite differences. Inputs that enter the flight only as f64 (launch and
 //! recovery settings, the wind, key paths no builder carries in `D`) are named "not
 //! propagated", never dropped silently.
 
@@ -17,9 +17,6 @@ use crate::trajectory::{FlightOutcome, FlightResult, StopAt};
 use crate::vehicle::file::{LoadCache, load_text, load_text_with};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-
-/// Dual lanes of the pass when there are few propagated inputs.
-const SMALL_LANES: usize = 8;
 
 /// One dispersed input's moments and whether its derivatives are propagated.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -276,17 +273,7 @@ impl Propagation {
     pub fn run(&self) -> Result<Uncertainty, Error> {
         let f = Flight(self);
         let x = self.means();
-        // 8 lanes up to 8 inputs (the named factors of a vehicle), else ad::CHUNK per pass
-        let lanes = if x.len() <= SMALL_LANES {
-            SMALL_LANES
-        } else {
-            crate::ad::CHUNK
-        };
-        let jacobian = if lanes == SMALL_LANES {
-            crate::ad::jacobian_chunked::<SMALL_LANES, _>(&f, &x)
-        } else {
-            crate::ad::jacobian(&f, &x)
-        };
+        let jacobian = crate::ad::jacobian(&f, &x);
         let (value, jac) = jacobian.map_err(|e| {
             Error::Eval(crate::error::EvalError::unphysical(
                 "uncertainty",
@@ -326,6 +313,11 @@ impl Propagation {
                 }
             })
             .collect();
+        let lanes = if x.len() <= crate::ad::SMALL_CHUNK {
+            crate::ad::SMALL_CHUNK
+        } else {
+            crate::ad::CHUNK
+        };
         Ok(Uncertainty {
             schema: "karman/uncertainty/v1",
             to: self.stop,
