@@ -241,3 +241,175 @@ fn cost_of_a_dual_flight_with_four_seeds() {
         fly_d / fly
     );
 }
+
+// ---- key paths into the files a vehicle names: `engine.KEY` (its engine problem file) and
+// `airframe.KEY` (its airframe file), the engine simulated in D on a replayed step schedule
+
+/// Apogee of `path` with `seeds` on the engine step schedule `engine` and the flight one
+/// `flight` (each recorded or replayed).
+fn engine_vehicle_apogee<D: karman::scalar::Scalar>(
+    path: &std::path::Path,
+    text: &str,
+    seeds: &[(String, D)],
+    engine: &mut StepSchedule,
+    flight: &mut StepSchedule,
+) -> D {
+    let v = karman::vehicle::file::load_text_scheduled(path, text, None, seeds, engine).unwrap();
+    let s = &v.spec;
+    let r = fly_scheduled(
+        &v.vehicle(),
+        &v.earth,
+        &v.wind,
+        &s.launch,
+        s.recovery.as_ref(),
+        &s.options,
+        flight,
+    )
+    .unwrap();
+    r.apogee.unwrap().altitude
+}
+
+/// The dual derivatives of the apogee of vehicle file `file` with respect to the key paths
+/// `keys` (at their written values) against central differences of the f64 loads (relative
+/// step 1e-4), the f64 flight's engine and flight steps replayed in every load; returns the
+/// worst relative error. Also: seeding the written values in f64 gives the unseeded apogee.
+fn check_engine_keys<const N: usize>(file: &str, keys: [(&str, f64); N]) -> f64 {
+    let path = repo(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let seeds_f64: Vec<(String, f64)> = keys.iter().map(|&(k, v)| (k.to_string(), v)).collect();
+    let (mut e, mut f) = (
+        StepSchedule::Record(Vec::new()),
+        StepSchedule::Record(Vec::new()),
+    );
+    let base = engine_vehicle_apogee(&path, &text, &seeds_f64, &mut e, &mut f);
+    let plain = load_text(&path, &text, None).unwrap().fly().unwrap();
+    assert_eq!(
+        base.to_bits(),
+        plain.apogee.unwrap().altitude.to_bits(),
+        "{file}: seeding the written values changed the apogee"
+    );
+    let log = |s: StepSchedule| match s {
+        StepSchedule::Record(l) => l,
+        _ => unreachable!(),
+    };
+    let (e, f) = (log(e), log(f));
+    let replay = |s: &Vec<f64>| StepSchedule::Replay {
+        steps: s.clone(),
+        next: 0,
+    };
+    let seeds: Vec<(String, DualSVec64<N>)> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, &(k, v))| (k.to_string(), DualSVec64::<N>::from(v).derivative(i)))
+        .collect();
+    let dual = engine_vehicle_apogee(&path, &text, &seeds, &mut replay(&e), &mut replay(&f));
+    assert!(rel(dual.re, base) < 1e-12, "{file}: dual apogee {} vs {base}", dual.re);
+    let grad = dual
+        .eps
+        .unwrap_generic(nalgebra::Const::<N>, nalgebra::Const::<1>);
+    let mut worst: f64 = 0.0;
+    for (i, &(key, x)) in keys.iter().enumerate() {
+        let h = 1e-4 * x;
+        let at = |v: f64| {
+            let mut s = seeds_f64.clone();
+            s[i].1 = v;
+            engine_vehicle_apogee(&path, &text, &s, &mut replay(&e), &mut replay(&f))
+        };
+        let fd = (at(x + h) - at(x - h)) / (2.0 * h);
+        let err = rel(grad[i], fd);
+        eprintln!(
+            "{file}: d apogee / d {key}: dual {:.9e}, central difference {fd:.9e}, rel {err:.1e}",
+            grad[i]
+        );
+        worst = worst.max(err);
+    }
+    worst
+}
+
+#[test]
+fn apogee_derivatives_through_engine_design_and_airframe_keys_match_central_differences() {
+    // UXO on the Kismet engine's fixed [design] (problems/validation/uxo-flight.toml)
+    let worst = check_engine_keys(
+        "problems/validation/uxo-flight.toml",
+        [
+            ("engine.design.fill_fraction", 0.87),
+            ("engine.design.throat_diameter", 0.03429),
+            ("airframe.geometry.fin_root_chord", 0.3048),
+            ("airframe.geometry.nose_fineness", 4.0),
+            ("airframe.payload_mass", 4.1),
+        ],
+    );
+    assert!(worst < 1e-4, "worst relative error {worst:.1e}");
+}
+
+#[test]
+fn apogee_derivatives_through_engine_sizing_targets_match_central_differences() {
+    // the UXO airframe on the Kismet-class engine sized from targets
+    let worst = check_engine_keys(
+        "problems/vehicles/uxo-kismet-sized.toml",
+        [
+            ("engine.sizing.burn_time", 10.0),
+            ("engine.sizing.thrust", 3000.0),
+            ("airframe.geometry.fin_sweep_angle_deg", 14.9),
+        ],
+    );
+    assert!(worst < 1e-4, "worst relative error {worst:.1e}");
+}
+
+#[test]
+fn bad_engine_and_airframe_key_paths_are_located_in_their_files() {
+    let uxo = repo("problems/validation/uxo-flight.toml");
+    let text = std::fs::read_to_string(&uxo).unwrap();
+    let line_in = |file: &str, pat: &str| {
+        let t = std::fs::read_to_string(repo(file)).unwrap();
+        let n = t.lines().position(|l| l.starts_with(pat)).unwrap() + 1;
+        let name = std::path::Path::new(file).file_name().unwrap().to_string_lossy();
+        format!("{name}:{n}:")
+    };
+    // a key the engine problem file does not have: named in that file
+    let e = seed_error(&uxo, &text, "engine.design.throat_diamter", 0.03);
+    assert!(
+        e.contains("kismet.toml") && e.contains("no key `throat_diamter`"),
+        "{e}"
+    );
+    // a count and a model parameter: numbers, but no design variables
+    for key in ["engine.design.injector_orifices", "engine.models.cstar_efficiency"] {
+        let e = seed_error(&uxo, &text, key, 1.0);
+        assert!(e.contains("cannot be a design variable yet"), "{key}: {e}");
+    }
+    let e = seed_error(&uxo, &text, "engine.design.injector_orifices", 24.0);
+    assert!(
+        e.contains(&line_in(
+            "problems/engines/kismet.toml",
+            "injector_orifices"
+        )),
+        "{e}"
+    );
+    // a value outside the key's range: the range error at the key's line in its own file
+    let e = seed_error(&uxo, &text, "engine.design.fill_fraction", 1.2);
+    assert!(
+        e.contains(&line_in("problems/engines/kismet.toml", "fill_fraction"))
+            && e.contains("design.fill_fraction"),
+        "{e}"
+    );
+    let e = seed_error(&uxo, &text, "airframe.geometry.fin_root_chord", -0.1);
+    assert!(
+        e.contains(&line_in("problems/validation/uxo.toml", "fin_root_chord"))
+            && e.contains("geometry.fin_root_chord"),
+        "{e}"
+    );
+    let e = seed_error(&uxo, &text, "airframe.construction.avionics_mass", 3.0);
+    assert!(
+        e.contains(&line_in("problems/validation/uxo.toml", "avionics_mass"))
+            && e.contains("cannot be a design variable yet"),
+        "{e}"
+    );
+    // the vehicle file's own [engine] numbers stay its own (and are not seedable)
+    let e = seed_error(&uxo, &text, "engine.problem", 1.0);
+    assert!(e.contains("not a number"), "{e}");
+    // an airframe flown with a thrust curve: its mass build-up is f64 only
+    let sf2 = repo("problems/vehicles/uxo-sf2.toml");
+    let t = std::fs::read_to_string(&sf2).unwrap();
+    let e = seed_error(&sf2, &t, "airframe.geometry.fin_root_chord", 0.3);
+    assert!(e.contains("not yet with a [motor]"), "{e}");
+}

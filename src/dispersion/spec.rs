@@ -593,7 +593,7 @@ pub fn lookup<'v>(doc: &'v toml::Table, path: &[PathPart]) -> Result<&'v toml::V
     let mut table = doc;
     for (n, part) in path.iter().enumerate() {
         let Some(mut v) = table.get(&part.key) else {
-            return Err(format!("the vehicle file has no key `{}`", part.key));
+            return Err(format!("the file has no key `{}`", part.key));
         };
         if let toml::Value::Array(a) = v
             && a.first().is_some_and(|e| e.is_table())

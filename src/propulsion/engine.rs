@@ -387,6 +387,47 @@ impl EngineHistory<f64> {
 }
 
 impl<D: Scalar> EngineHistory<D> {
+    /// The real parts of this history (the f64 simulation's, up to the derivatives).
+    pub fn real_parts(&self) -> EngineHistory<f64> {
+        let r = |x: D| x.val();
+        let curves = self
+            .curves
+            .iter()
+            .map(|k| {
+                let mut h = HermiteCurve::new();
+                let mut last: Option<f64> = None;
+                for (x, y, s) in k.knots() {
+                    if last == Some(x.val()) {
+                        h.push_break(r(y), r(s));
+                    } else {
+                        h.push(r(x), r(y), r(s));
+                    }
+                    last = Some(x.val());
+                }
+                h
+            })
+            .collect();
+        EngineHistory {
+            curves,
+            ignition_time: r(self.ignition_time),
+            liquid_depletion_time: self.liquid_depletion_time.map(r),
+            burn_time: r(self.burn_time),
+            end: self.end,
+            vacuum_impulse: r(self.vacuum_impulse),
+            exit_area: r(self.exit_area),
+            throat_area: r(self.throat_area),
+            nozzle: self.nozzle,
+            fuel_cg: r(self.fuel_cg),
+            exit_position: r(self.exit_position),
+            mount_position: r(self.mount_position),
+            initial_oxidiser_mass: r(self.initial_oxidiser_mass),
+            initial_fuel_mass: r(self.initial_fuel_mass),
+            pressurant_mass: r(self.pressurant_mass),
+            steps: self.steps,
+            warnings: self.warnings.clone(),
+        }
+    }
+
     fn at(&self, k: usize, t: D) -> D {
         self.curves[k].eval(t)
     }

@@ -10,6 +10,7 @@ use super::sizing::{PortSizing, SizingInputs, SizingOptions};
 use super::tank::Wall;
 use crate::config::{Range, Source};
 use crate::error::Error;
+use crate::scalar::Scalar;
 use crate::thermo::{PerformanceTable, Rocket, TableRanges};
 use crate::trajectory::integrator::IntegratorOptions;
 use serde::Deserialize;
@@ -294,6 +295,98 @@ fn check_ranges(src: &Source<'_>, f: &File) -> Result<(), Error> {
     Ok(())
 }
 
+/// The sizing targets of `s`, each number through `get("sizing.KEY", value)`.
+fn sizing_of<D: Scalar>(
+    s: &Sizing,
+    get: &dyn Fn(&str, f64) -> D,
+) -> (SizingInputs<D>, SizingOptions) {
+    let g = |k: &str, v: f64| get(&format!("sizing.{k}"), v);
+    (
+        SizingInputs {
+            thrust: g("thrust", s.thrust),
+            burn_time: g("burn_time", s.burn_time),
+            chamber_pressure: g("chamber_pressure", s.chamber_pressure),
+            tank_pressure: g("tank_pressure", s.tank_pressure),
+            mixture_ratio: g("mixture_ratio", s.mixture_ratio),
+            ambient_pressure: g("ambient_pressure", s.ambient_pressure),
+            tank_temperature: g("tank_temperature", s.tank_temperature),
+            initial_flux: g("initial_flux", s.initial_flux),
+            ullage_fraction: g("ullage_fraction", s.ullage_fraction),
+        },
+        SizingOptions {
+            tank_diameter: s.tank_diameter,
+            port: PortSizing::Circular,
+            fuel_margin: s.fuel_margin,
+            transient_corrections: s.transient_corrections,
+        },
+    )
+}
+
+/// The engine design of `[design]` `d`, each number through `get("design.KEY", value)`.
+fn design_of<D: Scalar>(
+    src: &Source<'_>,
+    d: &Design,
+    get: &dyn Fn(&str, f64) -> D,
+) -> Result<EngineDesign<D>, Error> {
+    let g = |k: &str, v: f64| get(&format!("design.{k}"), v);
+    let port = match d.port.as_str() {
+        "circular" => Port::Circular {
+            radius: g(
+                "port_diameter",
+                d.port_diameter.ok_or_else(|| {
+                    src.error("design.port_diameter", "needed for a circular port")
+                })?,
+            ) * 0.5,
+        },
+        "star" => Port::Star {
+            points: d
+                .star_points
+                .ok_or_else(|| src.error("design.star_points", "needed for a star port"))?,
+            valley_radius: g(
+                "star_valley_radius",
+                d.star_valley_radius.ok_or_else(|| {
+                    src.error("design.star_valley_radius", "needed for a star port")
+                })?,
+            ),
+            tip_radius: g(
+                "star_tip_radius",
+                d.star_tip_radius.ok_or_else(|| {
+                    src.error("design.star_tip_radius", "needed for a star port")
+                })?,
+            ),
+        },
+        other => {
+            return Err(src.error(
+                "design.port",
+                format!("unknown port '{other}' (circular, star)"),
+            ));
+        }
+    };
+    let throat = g("throat_diameter", d.throat_diameter);
+    let orifice = g("injector_orifice_diameter", d.injector_orifice_diameter);
+    let exit = g("exit_diameter", d.exit_diameter);
+    let design = EngineDesign {
+        tank_volume: g("tank_volume", d.tank_volume),
+        tank_diameter: g("tank_diameter", d.tank_diameter),
+        fill_fraction: g("fill_fraction", d.fill_fraction),
+        tank_temperature: g("tank_temperature", d.tank_temperature),
+        tank_pressure: d.tank_pressure.map(|p| g("tank_pressure", p)),
+        injector_area: orifice * (d.injector_orifices as f64 * PI / 4.0) * orifice,
+        throat_area: throat * (PI / 4.0) * throat,
+        expansion_ratio: (exit / throat).powi(2),
+        grain: GrainGeometry {
+            port,
+            casing_radius: g("grain_outer_diameter", d.grain_outer_diameter) * 0.5,
+            length: g("grain_length", d.grain_length),
+            contact_smoothing: 1e-4,
+        },
+    };
+    design
+        .validate()
+        .map_err(|e| src.error("design", e.to_string()))?;
+    Ok(design)
+}
+
 /// Reference data of a validation case.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -332,6 +425,8 @@ pub struct EngineProblem {
     pub design: Option<EngineDesign<f64>>,
     /// Validation data, if any.
     pub validation: Option<Validation>,
+    /// `[design]` and `[sizing]` as written, for [`Self::design_in`] and [`Self::sizing_in`].
+    written: (Option<Design>, Option<Sizing>),
 }
 
 impl EngineProblem {
@@ -341,7 +436,23 @@ impl EngineProblem {
         let text = crate::config::read_text(path)?;
         let fname = path.display().to_string();
         let f: File = crate::config::parse_toml(&fname, &text)?;
-        let src = Source::new(&fname, &text);
+        Self::from_file(path, &text, f)
+    }
+
+    /// A problem file whose table `doc` is the one of `text` (read from `path`) with some
+    /// numbers replaced (a vehicle's design variables, docs/vehicle-file.md): checked as the
+    /// file's own numbers, errors at `text`'s lines.
+    pub fn from_table(path: &Path, text: &str, doc: toml::Table) -> Result<Self, Error> {
+        let fname = path.display().to_string();
+        let f: File = toml::Value::Table(doc)
+            .try_into()
+            .map_err(|e| Error::config(&fname, "", e.to_string()))?;
+        Self::from_file(path, text, f)
+    }
+
+    fn from_file(path: &Path, text: &str, f: File) -> Result<Self, Error> {
+        let fname = path.display().to_string();
+        let src = Source::new(&fname, text);
         check_ranges(&src, &f)?;
         let regs = RegressionDatabase::load(crate::data::data_root().join("regression.toml"))?;
         let m = &f.models;
@@ -414,79 +525,11 @@ impl EngineProblem {
         params
             .validate()
             .map_err(|e| src.error("models", e.to_string()))?;
-        let sizing = f.sizing.as_ref().map(|s| {
-            (
-                SizingInputs {
-                    thrust: s.thrust,
-                    burn_time: s.burn_time,
-                    chamber_pressure: s.chamber_pressure,
-                    tank_pressure: s.tank_pressure,
-                    mixture_ratio: s.mixture_ratio,
-                    ambient_pressure: s.ambient_pressure,
-                    tank_temperature: s.tank_temperature,
-                    initial_flux: s.initial_flux,
-                    ullage_fraction: s.ullage_fraction,
-                },
-                SizingOptions {
-                    tank_diameter: s.tank_diameter,
-                    port: PortSizing::Circular,
-                    fuel_margin: s.fuel_margin,
-                    transient_corrections: s.transient_corrections,
-                },
-            )
-        });
+        let constant = |_: &str, v: f64| v;
+        let sizing = f.sizing.as_ref().map(|s| sizing_of(s, &constant));
         let design = match &f.design {
             None => None,
-            Some(d) => {
-                let port = match d.port.as_str() {
-                    "circular" => Port::Circular {
-                        radius: 0.5
-                            * d.port_diameter.ok_or_else(|| {
-                                src.error("design.port_diameter", "needed for a circular port")
-                            })?,
-                    },
-                    "star" => Port::Star {
-                        points: d.star_points.ok_or_else(|| {
-                            src.error("design.star_points", "needed for a star port")
-                        })?,
-                        valley_radius: d.star_valley_radius.ok_or_else(|| {
-                            src.error("design.star_valley_radius", "needed for a star port")
-                        })?,
-                        tip_radius: d.star_tip_radius.ok_or_else(|| {
-                            src.error("design.star_tip_radius", "needed for a star port")
-                        })?,
-                    },
-                    other => {
-                        return Err(src.error(
-                            "design.port",
-                            format!("unknown port '{other}' (circular, star)"),
-                        ));
-                    }
-                };
-                let throat_area = PI / 4.0 * d.throat_diameter * d.throat_diameter;
-                let design = EngineDesign {
-                    tank_volume: d.tank_volume,
-                    tank_diameter: d.tank_diameter,
-                    fill_fraction: d.fill_fraction,
-                    tank_temperature: d.tank_temperature,
-                    tank_pressure: d.tank_pressure,
-                    injector_area: d.injector_orifices as f64 * PI / 4.0
-                        * d.injector_orifice_diameter
-                        * d.injector_orifice_diameter,
-                    throat_area,
-                    expansion_ratio: (d.exit_diameter / d.throat_diameter).powi(2),
-                    grain: GrainGeometry {
-                        port,
-                        casing_radius: 0.5 * d.grain_outer_diameter,
-                        length: d.grain_length,
-                        contact_smoothing: 1e-4,
-                    },
-                };
-                design
-                    .validate()
-                    .map_err(|e| src.error("design", e.to_string()))?;
-                Some(design)
-            }
+            Some(d) => Some(design_of(&src, d, &constant)?),
         };
         if sizing.is_none() && design.is_none() {
             return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
@@ -506,7 +549,35 @@ impl EngineProblem {
             sizing,
             design,
             validation: f.validation,
+            written: (f.design, f.sizing),
         })
+    }
+
+    /// The `[design]` geometry in `D`, each number through `get(key, written value)` (keys
+    /// as `design.throat_diameter`: a design variable's value with its derivatives, or the
+    /// written number as a constant); the derived quantities (areas, expansion ratio, radii)
+    /// follow in `D`. `None` for a sized engine.
+    pub fn design_in<D: Scalar>(
+        &self,
+        get: &dyn Fn(&str, f64) -> D,
+    ) -> Result<Option<EngineDesign<D>>, Error> {
+        let fname = self.path.display().to_string();
+        let text = crate::config::read_text(&self.path).unwrap_or_default();
+        let src = Source::new(&fname, &text);
+        self.written
+            .0
+            .as_ref()
+            .map(|d| design_of(&src, d, get))
+            .transpose()
+    }
+
+    /// The `[sizing]` targets in `D`, each number through `get(key, written value)` (keys as
+    /// `sizing.burn_time`), with the fixed sizing options. `None` for a fixed design.
+    pub fn sizing_in<D: Scalar>(
+        &self,
+        get: &dyn Fn(&str, f64) -> D,
+    ) -> Option<(SizingInputs<D>, SizingOptions)> {
+        self.written.1.as_ref().map(|s| sizing_of(s, get))
     }
 
     /// The (p_c, O/F) thermochemistry table of the propellant pair: from the table cache

@@ -9,6 +9,7 @@ use crate::aero::flutter::FlutterModel;
 use crate::aero::geometry::{Geometry, NoseShape, TABLE3_DOMAINS, Table3Design};
 use crate::config::{Range, Source};
 use crate::error::Error;
+use crate::scalar::Scalar;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -150,6 +151,22 @@ impl AirframeFile {
         Ok(f)
     }
 
+    /// An airframe file whose table `doc` is the one of `text` (read from `path`) with some
+    /// numbers replaced (a vehicle's design variables, docs/vehicle-file.md): checked as the
+    /// file's own numbers, errors at `text`'s lines.
+    pub fn from_table(path: &Path, text: &str, doc: toml::Table) -> Result<Self, Error> {
+        let file = path.display().to_string();
+        let src = Source::new(&file, text);
+        let f: AirframeFile = toml::Value::Table(doc)
+            .try_into()
+            .map_err(|e| src.error("", e.to_string()))?;
+        if f.schema != "karman/airframe/v1" {
+            return Err(src.error("schema", "expected `karman/airframe/v1`"));
+        }
+        f.check_ranges(&src)?;
+        Ok(f)
+    }
+
     /// Every number of the file against its physical range (the geometry against
     /// [`TABLE3_DOMAINS`]), naming the line and key.
     fn check_ranges(&self, src: &Source<'_>) -> Result<(), Error> {
@@ -238,6 +255,36 @@ impl AirframeFile {
             leading_edge_ratio: g.leading_edge_ratio,
             trailing_edge_ratio: g.trailing_edge_ratio,
             fin_tail_offset: g.fin_tail_offset,
+        }
+    }
+
+    /// [`Self::table3`] in `D`, each number through `get("geometry.KEY", value)` (a design
+    /// variable's value with its derivatives, or the written number as a constant); angles
+    /// converted to radians in `D`.
+    pub fn table3_in<D: Scalar>(&self, get: &dyn Fn(&str, f64) -> D) -> Table3Design<D> {
+        let g = &self.geometry;
+        let v = |k: &str, x: f64| get(&format!("geometry.{k}"), x);
+        let rad = std::f64::consts::PI / 180.0;
+        Table3Design {
+            body_diameter: v("body_diameter", g.body_diameter),
+            nose_fineness: v("nose_fineness", g.nose_fineness),
+            nose_power: v("nose_power", g.nose_power),
+            boat_tail_convergence_ratio: v(
+                "boat_tail_convergence_ratio",
+                g.boat_tail_convergence_ratio,
+            ),
+            boat_tail_convergence_angle: v(
+                "boat_tail_convergence_angle_deg",
+                g.boat_tail_convergence_angle_deg,
+            ) * rad,
+            fin_sweep_angle: v("fin_sweep_angle_deg", g.fin_sweep_angle_deg) * rad,
+            fin_root_chord: v("fin_root_chord", g.fin_root_chord),
+            fin_taper_ratio: v("fin_taper_ratio", g.fin_taper_ratio),
+            fin_aspect_ratio: v("fin_aspect_ratio", g.fin_aspect_ratio),
+            fin_thickness: v("fin_thickness", g.fin_thickness),
+            leading_edge_ratio: v("leading_edge_ratio", g.leading_edge_ratio),
+            trailing_edge_ratio: v("trailing_edge_ratio", g.trailing_edge_ratio),
+            fin_tail_offset: v("fin_tail_offset", g.fin_tail_offset),
         }
     }
 

@@ -374,7 +374,9 @@ impl StudyModel {
         match self.vehicle_base() {
             Some(v) => {
                 check_vector(&self.study, x)?;
-                Ok(v.evaluate(x, &self.cache, &v.flight, flight_steps)?.0)
+                Ok(v
+                    .evaluate(x, &self.cache, &v.flight, engine_steps, flight_steps)?
+                    .0)
             }
             None => Ok(self
                 .evaluate_scheduled(x, engine_steps, flight_steps)?
@@ -392,10 +394,15 @@ impl StudyModel {
                     record: true,
                     ..v.flight
                 };
-                Ok(
-                    v.evaluate(x, &self.cache, &options, &mut StepSchedule::Adaptive)?
-                        .1,
-                )
+                Ok(v
+                    .evaluate(
+                        x,
+                        &self.cache,
+                        &options,
+                        &mut StepSchedule::Adaptive,
+                        &mut StepSchedule::Adaptive,
+                    )?
+                    .1)
             }
             None => Ok(self.evaluate_recorded(x)?.flight),
         }
@@ -449,7 +456,7 @@ impl StudyModel {
         match self.vehicle_base() {
             Some(v) => {
                 check_vector(&self.study, x)?;
-                v.evaluate(x, &self.cache, &flight, &mut f)?;
+                v.evaluate(x, &self.cache, &flight, &mut e, &mut f)?;
             }
             None => {
                 let p = self.paper()?.0;

@@ -15,7 +15,7 @@ use super::{Base, Study};
 use crate::error::{Error, EvalError};
 use crate::scalar::Scalar;
 use crate::trajectory::{FlightOptions, FlightResult, Launch, StepSchedule, StopAt};
-use crate::vehicle::file::{LoadCache, LoadedVehicle, load_text_with};
+use crate::vehicle::file::{LoadCache, LoadedVehicle, load_text_scheduled, load_text_with};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -154,15 +154,11 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         derived.push((key.clone(), expr));
     }
     let used_by_derived = |i: usize| derived.iter().any(|(_, e)| e.uses_variable(i));
-    // a variable is a key path of the vehicle, or a name [derived] uses
-    let doc: Option<toml::Table> = vehicle_text.parse().ok();
+    // a variable is a key path of the vehicle (or of the engine and airframe files it
+    // names: `engine.KEY`, `airframe.KEY`), or a name [derived] uses
     let mut keys = Vec::new();
     for (i, (name, v)) in f.variables.iter().enumerate() {
-        let is_key_path = crate::dispersion::spec::key_path(name).is_some_and(|p| {
-            doc.as_ref()
-                .is_some_and(|d| crate::dispersion::spec::lookup(d, &p).is_ok())
-        });
-        if is_key_path {
+        if crate::vehicle::file::has_key_path(&vehicle, &vehicle_text, name) {
             keys.push(Some(name.clone()));
         } else if used_by_derived(i) {
             keys.push(None);
@@ -171,7 +167,9 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
                 v.span().start,
                 super::problem_file::key_of("variables", name),
                 format!(
-                    "neither a numeric key path of the vehicle file {} nor a name [derived] uses",
+                    "neither a numeric key path of the vehicle file {} (or, as `engine.KEY` and \
+                     `airframe.KEY`, of the engine and airframe files it names) nor a name \
+                     [derived] uses",
                     vehicle.display()
                 ),
             ));
@@ -299,6 +297,17 @@ impl VehicleBase {
         x: &[D],
         cache: &LoadCache,
     ) -> Result<LoadedVehicle<D>, EvalError> {
+        self.load_scheduled(x, cache, &mut StepSchedule::Adaptive)
+    }
+
+    /// [`Self::load`] with a seeded engine (a variable in its engine problem file) simulated
+    /// on `engine_steps`.
+    pub fn load_scheduled<D: Scalar>(
+        &self,
+        x: &[D],
+        cache: &LoadCache,
+        engine_steps: &mut StepSchedule,
+    ) -> Result<LoadedVehicle<D>, EvalError> {
         for (v, k) in x.iter().zip(&self.keys) {
             if !v.is_finite_all() {
                 return Err(EvalError::non_finite(
@@ -307,12 +316,22 @@ impl VehicleBase {
                 ));
             }
         }
-        load_text_with(&self.vehicle, &self.text, Some(cache), &self.seeds(x))
-            .map_err(|e| EvalError::unphysical("vehicle", e.to_string()))
+        load_text_scheduled(
+            &self.vehicle,
+            &self.text,
+            Some(cache),
+            &self.seeds(x),
+            engine_steps,
+        )
+        .map_err(|e| match e {
+            Error::Eval(e) => e,
+            e => EvalError::unphysical("vehicle", e.to_string()),
+        })
     }
 
     /// Every response of [`VEHICLE_RESPONSES`] at design `x`, with the flight, flown with
-    /// `options` (the vehicle file's, or the refinement's anchor) on `steps`. A response the
+    /// `options` (the vehicle file's, or the refinement's anchor) on `steps`, a seeded engine
+    /// simulated on `engine_steps`. A response the
     /// flight does not give (a landing of a flight to apogee, a flutter check of fins without a
     /// material) is NaN: a problem that uses it fails by name.
     pub fn evaluate<D: Scalar>(
@@ -320,9 +339,10 @@ impl VehicleBase {
         x: &[D],
         cache: &LoadCache,
         options: &FlightOptions,
+        engine_steps: &mut StepSchedule,
         steps: &mut StepSchedule,
     ) -> Result<(Vec<D>, FlightResult<D>), EvalError> {
-        let v = self.load(x, cache)?;
+        let v = self.load_scheduled(x, cache, engine_steps)?;
         let s = &v.spec;
         let flight = crate::trajectory::fly_scheduled(
             &v.vehicle(),

@@ -20,7 +20,8 @@ use crate::aero::{AeroModel, AeroOptions};
 use crate::config::{Range, Source, Table, parse_toml, read_text, resolve};
 use crate::error::{Error, EvalError};
 use crate::interp::{Curve, Extrapolation, Interpolation};
-use crate::propulsion::engine::{EngineHistory, simulate};
+use crate::propulsion::engine::{EngineDesign, EngineHistory, EngineParams, simulate};
+use crate::thermo::PerformanceTable;
 use crate::propulsion::problem::EngineProblem;
 use crate::propulsion::sizing::size_and_simulate;
 use crate::scalar::Scalar;
@@ -497,6 +498,9 @@ pub struct LoadedVehicle<D: Scalar = f64> {
 #[derive(Default)]
 pub struct LoadCache {
     engines: std::sync::Mutex<Vec<CachedEngine>>,
+    /// The thermochemistry table of each engine problem file (a seeded engine is simulated
+    /// at every load).
+    tables: std::sync::Mutex<Vec<(std::path::PathBuf, std::sync::Arc<PerformanceTable>)>>,
 }
 
 type CachedEngine = (
@@ -721,28 +725,6 @@ struct BuiltAirframe<D = f64> {
     airframe: Airframe<D>,
 }
 
-/// The Table 3 geometry of an airframe file as constants of `D`.
-fn lifted_table3<D: Scalar>(
-    t: crate::aero::geometry::Table3Design<f64>,
-) -> crate::aero::geometry::Table3Design<D> {
-    let c = D::from;
-    crate::aero::geometry::Table3Design {
-        body_diameter: c(t.body_diameter),
-        nose_fineness: c(t.nose_fineness),
-        nose_power: c(t.nose_power),
-        boat_tail_convergence_ratio: c(t.boat_tail_convergence_ratio),
-        boat_tail_convergence_angle: c(t.boat_tail_convergence_angle),
-        fin_sweep_angle: c(t.fin_sweep_angle),
-        fin_root_chord: c(t.fin_root_chord),
-        fin_taper_ratio: c(t.fin_taper_ratio),
-        fin_aspect_ratio: c(t.fin_aspect_ratio),
-        fin_thickness: c(t.fin_thickness),
-        leading_edge_ratio: c(t.leading_edge_ratio),
-        trailing_edge_ratio: c(t.trailing_edge_ratio),
-        fin_tail_offset: c(t.fin_tail_offset),
-    }
-}
-
 fn build_airframe(
     path: &Path,
     spec: &AirframeSpec,
@@ -755,7 +737,7 @@ fn build_airframe(
         Some(e) => *e,
         None => af.engine_input(&db)?,
     };
-    build_airframe_in(&af_path, af, &input, &db)
+    build_airframe_in(&af_path, af, &input, &db, &|_, v| v)
 }
 
 /// [`build_airframe`] in `D` around the engine values `input` (the airframe file's numbers
@@ -765,18 +747,22 @@ fn build_airframe_in<D: Scalar>(
     af: AirframeFile,
     input: &crate::structures::EngineInput<D>,
     db: &MaterialDb,
+    get: &dyn Fn(&str, f64) -> D,
 ) -> Result<BuiltAirframe<D>, Error> {
     let design = AirframeDesign {
         nose_shape: af.geometry.nose_shape,
         fin_count: af.geometry.fin_count,
-        geometry: lifted_table3(af.table3()),
-        body_tube_length: af.geometry.body_tube_length.map(D::from),
+        geometry: af.table3_in(get),
+        body_tube_length: af
+            .geometry
+            .body_tube_length
+            .map(|l| get("geometry.body_tube_length", l)),
     };
     let (geometry, mass) = build_vehicle(
         &design,
         &af.construction,
         input,
-        D::from(af.payload_mass),
+        get("payload_mass", af.payload_mass),
         db,
     )
     .map_err(|e| match e {
@@ -800,6 +786,233 @@ fn build_airframe_in<D: Scalar>(
         }),
     };
     Ok(BuiltAirframe { file: af, airframe })
+}
+
+/// The seeds of a vehicle file's own numbers, of its engine problem file's (`engine.KEY`,
+/// `KEY` a key path of that file: `engine.design.throat_diameter`) and of its airframe file's
+/// (`airframe.KEY`: `airframe.geometry.fin_root_chord`), the last two with the prefix taken
+/// off. A key path the vehicle file has (`engine.ambient_pressure`) is the vehicle file's.
+type SplitSeeds<D> = (Vec<(String, D)>, Vec<(String, D)>, Vec<(String, D)>);
+
+fn split_seeds<D: Scalar>(
+    doc: &toml::Table,
+    spec: &VehicleFile,
+    seeds: &[(String, D)],
+) -> SplitSeeds<D> {
+    let (mut own, mut engine, mut airframe) = (Vec::new(), Vec::new(), Vec::new());
+    for (written, v) in seeds {
+        // `engine.problem` is the vehicle file's: its [engine] table has the key
+        let referenced = |prefix: &str, named: bool| {
+            let rest = written.strip_prefix(prefix)?;
+            let first = rest.split(['.', '[']).next().unwrap_or(rest);
+            let own = doc
+                .get(prefix.trim_end_matches('.'))
+                .and_then(|t| t.as_table())
+                .is_some_and(|t| t.contains_key(first));
+            (named && !own).then(|| rest.to_string())
+        };
+        if let Some(k) = referenced("engine.", spec.engine.is_some()) {
+            engine.push((k, *v));
+        } else if let Some(k) = referenced("airframe.", spec.airframe.is_some()) {
+            airframe.push((k, *v));
+        } else {
+            own.push((written.clone(), *v));
+        }
+    }
+    (own, engine, airframe)
+}
+
+/// Whether `key` names a number of the vehicle file `text` (read from `path`) or, as
+/// `engine.KEY` / `airframe.KEY`, of the engine problem or airframe file it names (a design
+/// variable's key path, docs/vehicle-file.md "Design variables"). Whether the number can be
+/// seeded is the load's to say.
+pub fn has_key_path(path: &Path, text: &str, key: &str) -> bool {
+    use crate::dispersion::spec::{key_path, lookup};
+    let Ok(doc) = text.parse::<toml::Table>() else {
+        return false;
+    };
+    let found = |doc: &toml::Table, key: &str| key_path(key).is_some_and(|p| lookup(doc, &p).is_ok());
+    if found(&doc, key) {
+        return true;
+    }
+    let referenced = |prefix: &str, file_key: &str| -> bool {
+        let Some(rest) = key.strip_prefix(prefix) else {
+            return false;
+        };
+        let Some(file) = doc
+            .get(prefix.trim_end_matches('.'))
+            .and_then(|t| t.get(file_key))
+            .and_then(|f| f.as_str())
+        else {
+            return false;
+        };
+        read_text(&resolve(path, file))
+            .ok()
+            .and_then(|t| t.parse::<toml::Table>().ok())
+            .is_some_and(|d| found(&d, rest))
+    };
+    referenced("engine.", "problem") || referenced("airframe.", "file")
+}
+
+/// The f64 engine of problem file `problem_path` at back pressure `pa`: from `cache`, or
+/// simulated (and kept there).
+fn cached_engine(
+    src: &Source<'_>,
+    cache: Option<&LoadCache>,
+    problem_path: &Path,
+    pa: f64,
+) -> Result<(EngineParams, EngineDesign<f64>, EngineHistory<f64>), Error> {
+    let key = (problem_path.to_path_buf(), pa.to_bits());
+    let cached = cache.and_then(|c| {
+        let list = c.engines.lock().ok()?;
+        list.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone())
+    });
+    if let Some(v) = cached {
+        return Ok(v);
+    }
+    let problem = EngineProblem::load(problem_path).map_err(data_error(src, "engine.problem"))?;
+    let table = thermo_table(cache, &problem)?;
+    let mut sched = StepSchedule::Adaptive;
+    let (design, history) = match (&problem.design, &problem.sizing) {
+        (Some(d), _) => (*d, simulate(&problem.params, &table, d, pa, &mut sched)?),
+        (None, Some((inputs, opts))) => {
+            let (sized, h) = size_and_simulate(&problem.params, &table, inputs, opts, &mut sched)?;
+            (sized.design, h)
+        }
+        (None, None) => {
+            return Err(src.error(
+                "engine.problem",
+                "engine problem has neither [design] nor [sizing]",
+            ));
+        }
+    };
+    let v = (problem.params.clone(), design, history);
+    if let Some(c) = cache
+        && let Ok(mut list) = c.engines.lock()
+    {
+        list.push((key, v.clone()));
+    }
+    Ok(v)
+}
+
+/// The thermochemistry table of `problem`'s propellants: from `cache` (by problem file), or
+/// from the table cache on disk (`EngineProblem::thermo_table`).
+fn thermo_table(
+    cache: Option<&LoadCache>,
+    problem: &EngineProblem,
+) -> Result<std::sync::Arc<PerformanceTable>, Error> {
+    let key = problem.path.clone();
+    let found = cache.and_then(|c| {
+        let list = c.tables.lock().ok()?;
+        list.iter().find(|(k, _)| *k == key).map(|(_, t)| t.clone())
+    });
+    if let Some(t) = found {
+        return Ok(t);
+    }
+    let t = std::sync::Arc::new(problem.thermo_table()?);
+    if let Some(c) = cache
+        && let Ok(mut list) = c.tables.lock()
+    {
+        list.push((key, t.clone()));
+    }
+    Ok(t)
+}
+
+/// The numbers of an engine problem file that can be design variables, for messages.
+const ENGINE_KEYS: &str = "`[design]`'s `tank_volume`, `tank_diameter`, `fill_fraction`, \
+     `tank_temperature`, `tank_pressure`, `injector_orifice_diameter`, `throat_diameter`, \
+     `exit_diameter`, `grain_length`, `grain_outer_diameter`, `port_diameter`, \
+     `star_valley_radius`, `star_tip_radius`, and `[sizing]`'s targets `thrust`, `burn_time`, \
+     `chamber_pressure`, `tank_pressure`, `mixture_ratio`, `ambient_pressure`, \
+     `tank_temperature`, `initial_flux`, `ullage_fraction` (counts, `tank_diameter`, \
+     `fuel_margin`, `[models]` and `[propellants]` are fixed)";
+
+/// The numbers of an airframe file that can be design variables, for messages.
+const AIRFRAME_KEYS: &str = "`payload_mass`, `[geometry]`'s Table 3 numbers (`body_diameter`, \
+     `nose_fineness`, `nose_power`, `boat_tail_convergence_ratio`, \
+     `boat_tail_convergence_angle_deg`, `fin_sweep_angle_deg`, `fin_root_chord`, \
+     `fin_taper_ratio`, `fin_aspect_ratio`, `fin_thickness`, `leading_edge_ratio`, \
+     `trailing_edge_ratio`, `fin_tail_offset`) and `body_tube_length` (`fin_count`, \
+     `[construction]`, `[engine]` and `[aero]` are fixed)";
+
+/// The text and table of the file at `path`.
+fn text_and_table(path: &Path) -> Result<(String, toml::Table), Error> {
+    let text = read_text(path)?;
+    let doc: toml::Table = parse_toml(&path.display().to_string(), &text)?;
+    Ok((text, doc))
+}
+
+/// The engine of problem file `problem_path` with design variables `seeds` (key paths of that
+/// file: `design.throat_diameter`, `sizing.burn_time`) in `D`: a fixed design simulated at
+/// back pressure `pa`, a sized one sized from its targets and simulated at its design ambient
+/// pressure (`size_and_simulate`, closed-form in `D`: Eqs. S1-S10, the star casing's
+/// bisection lifted by one Newton step), each on `steps`.
+fn seeded_engine<D: Scalar>(
+    vsrc: &Source<'_>,
+    cache: Option<&LoadCache>,
+    problem_path: &Path,
+    pa: f64,
+    seeds: &[(String, D)],
+    steps: &mut StepSchedule,
+) -> Result<(EngineParams, EngineDesign<D>, EngineHistory<D>), Error> {
+    let (text, mut doc) = text_and_table(problem_path).map_err(data_error(vsrc, "engine.problem"))?;
+    let fname = problem_path.display().to_string();
+    let src = Source::new(&fname, &text);
+    let seeded = Seeded::resolve(&src, &doc, seeds)?;
+    seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
+    let problem = EngineProblem::from_table(problem_path, &text, doc)?;
+    let table = thermo_table(cache, &problem)?;
+    let get = |k: &str, v: f64| seeded.get(k, v);
+    let (design, history) = match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get)) {
+        (Some(d), _) => {
+            let h = simulate(&problem.params, &table, &d, D::from(pa), steps)?;
+            (d, h)
+        }
+        (None, Some((inputs, opts))) => {
+            let (sized, h) = size_and_simulate(&problem.params, &table, &inputs, &opts, steps)?;
+            (sized.design, h)
+        }
+        (None, None) => {
+            return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
+        }
+    };
+    if let Some((written, key)) = seeded.unused() {
+        return Err(src.error(
+            key,
+            format!(
+                "key path `engine.{written}` cannot be a design variable yet: the engine \
+                 problem file's numbers that can are {ENGINE_KEYS}"
+            ),
+        ));
+    }
+    Ok((problem.params, design, history))
+}
+
+/// The airframe file at `af_path` built in `D` around the engine values `input`, with design
+/// variables `seeds` (key paths of that file: `geometry.fin_root_chord`, `payload_mass`).
+fn seeded_airframe<D: Scalar>(
+    af_path: &Path,
+    input: &crate::structures::EngineInput<D>,
+    seeds: &[(String, D)],
+) -> Result<BuiltAirframe<D>, Error> {
+    let (text, mut doc) = text_and_table(af_path)?;
+    let fname = af_path.display().to_string();
+    let src = Source::new(&fname, &text);
+    let seeded = Seeded::resolve(&src, &doc, seeds)?;
+    seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
+    let af = AirframeFile::from_table(af_path, &text, doc)?;
+    let db = MaterialDb::builtin()?;
+    let built = build_airframe_in(af_path, af, input, &db, &|k, v| seeded.get(k, v))?;
+    if let Some((written, key)) = seeded.unused() {
+        return Err(src.error(
+            key,
+            format!(
+                "key path `airframe.{written}` cannot be a design variable yet: the airframe \
+                 file's numbers that can are {AIRFRAME_KEYS}"
+            ),
+        ));
+    }
+    Ok(built)
 }
 
 /// The error of a file whose `schema` is not karman/vehicle/v1, naming what it is; `None`
@@ -843,9 +1056,12 @@ const DESIGN_KEYS: &str = "the outer shape by components (`nose.length`, `nose.d
      `body[i].fore_diameter`, `body[i].aft_diameter`, `fins[i].root_chord`, `tip_chord`, `span`, \
      `sweep_length`, `sweep_angle_deg`, `position`, `thickness`, `bevel_length`, \
      `trailing_bevel_length`, the rail buttons' and launch lugs' sizes and positions, \
-     `shape.reference_diameter`), `motor.scale`, `motor.propellant_mass` and the \
+     `shape.reference_diameter`), `motor.scale`, `motor.propellant_mass`, the \
      `kind = \"dry-plus-motor\"` masses (`mass.dry_mass`, `dry_cg`, `dry_inertia_axial`, \
-     `dry_inertia_transverse`, `propellant_cg`, `propellant_radius`, `propellant_length`)";
+     `dry_inertia_transverse`, `propellant_cg`, `propellant_radius`, `propellant_length`), and \
+     with `[engine]` and `[airframe]` the numbers of the files they name as `engine.KEY` \
+     (`engine.design.throat_diameter`, `engine.sizing.burn_time`) and `airframe.KEY` \
+     (`airframe.geometry.fin_root_chord`, `airframe.payload_mass`)";
 
 /// `a` as `B` when `A` and `B` are one type (the f64-only routes of [`load_text_with`] at
 /// `D = f64`).
@@ -868,6 +1084,20 @@ pub fn load_text_with<D: Scalar>(
     cache: Option<&LoadCache>,
     seeds: &[(String, D)],
 ) -> Result<LoadedVehicle<D>, Error> {
+    load_text_scheduled(path, text, cache, seeds, &mut StepSchedule::Adaptive)
+}
+
+/// [`load_text_with`] with the engine simulation of a seeded engine (a design variable in its
+/// engine problem file) stepped on `engine_steps` (record the steps, then replay them: one
+/// smooth discrete map for finite differences and the refinement's anchor). An engine with no
+/// seeds is simulated once per cache, adaptively.
+pub fn load_text_scheduled<D: Scalar>(
+    path: &Path,
+    text: &str,
+    cache: Option<&LoadCache>,
+    seeds: &[(String, D)],
+    engine_steps: &mut StepSchedule,
+) -> Result<LoadedVehicle<D>, Error> {
     let file = path.display().to_string();
     let src = Source::new(&file, text);
     // (another kind of karman file is named as such, not by its first unknown key: the
@@ -880,17 +1110,26 @@ pub fn load_text_with<D: Scalar>(
     if let Some(e) = spec.schema.as_deref().and_then(|s| other_kind(&src, s)) {
         return Err(e);
     }
-    let (seeds, spec) = if seeds.is_empty() {
-        (Seeded::resolve(&src, &toml::Table::new(), seeds)?, spec)
+    let (seeds, spec, engine_seeds, airframe_seeds) = if seeds.is_empty() {
+        (
+            Seeded::resolve(&src, &toml::Table::new(), seeds)?,
+            spec,
+            Vec::new(),
+            Vec::new(),
+        )
     } else {
-        // the seeded values written into the file's table, checked as the file's own numbers
+        // the seeded values written into the file's table, checked as the file's own numbers;
+        // `engine.KEY` and `airframe.KEY` that are not the vehicle file's own go to the files
+        // its [engine] and [airframe] name
         let mut doc: toml::Table = parse_toml(&file, text)?;
+        let split = split_seeds(&doc, &spec, seeds);
+        let (seeds, engine_seeds, airframe_seeds) = (&split.0[..], split.1, split.2);
         let seeded = Seeded::resolve(&src, &doc, seeds)?;
         seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
         let spec = toml::Value::Table(doc)
             .try_into::<VehicleFile>()
             .map_err(|e| src.error("", e.to_string()))?;
-        (seeded, spec)
+        (seeded, spec, engine_seeds, airframe_seeds)
     };
     check_ranges(&src, &spec)?;
     let f64_only = |what: &str| -> Result<(), Error> {
@@ -904,8 +1143,7 @@ pub fn load_text_with<D: Scalar>(
             key,
             format!(
                 "a vehicle with {what} loads in f64 only yet: its numbers cannot be design \
-                 variables yet (they can be in {DESIGN_KEYS}; a study's problem file varies an \
-                 airframe and engine, docs/study.md)"
+                 variables yet (they can be in {DESIGN_KEYS})"
             ),
         ))
     };
@@ -974,63 +1212,39 @@ pub fn load_text_with<D: Scalar>(
                     "with [engine] and [airframe] the masses come from the build-up; remove [mass]",
                 ));
             }
-            // in `D` without seeds: the engine simulated in f64 and lifted as constants, the
-            // flight's derivatives then flow from inputs downstream (dispersion::uncertainty)
-            if !seeds.is_empty() {
-                f64_only("[engine] and [airframe]")?;
-            }
             let pa = match e.ambient_pressure {
                 Some(p) => p,
                 None => AtmosphereModel::<f64>::air(&earth, spec.launch.site_altitude)?.pressure,
             };
             let problem_path = resolve(path, &e.problem);
-            let key = (problem_path.clone(), pa.to_bits());
-            let cached = cache.and_then(|c| {
-                let list = c.engines.lock().ok()?;
-                list.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone())
-            });
-            let (params, design, history) = match cached {
-                Some(v) => v,
-                None => {
-                    let problem = EngineProblem::load(problem_path)
-                        .map_err(data_error(&src, "engine.problem"))?;
-                    let table = problem.thermo_table()?;
-                    let mut sched = StepSchedule::Adaptive;
-                    let (design, history) = match (&problem.design, &problem.sizing) {
-                        (Some(d), _) => (*d, simulate(&problem.params, &table, d, pa, &mut sched)?),
-                        (None, Some((inputs, opts))) => {
-                            let (sized, h) = size_and_simulate(
-                                &problem.params,
-                                &table,
-                                inputs,
-                                opts,
-                                &mut sched,
-                            )?;
-                            (sized.design, h)
-                        }
-                        (None, None) => {
-                            return Err(src.error(
-                                "engine.problem",
-                                "engine problem has neither [design] nor [sizing]",
-                            ));
-                        }
-                    };
-                    let v = (problem.params.clone(), design, history);
-                    if let Some(c) = cache
-                        && let Ok(mut list) = c.engines.lock()
-                    {
-                        list.push((key, v.clone()));
-                    }
-                    v
-                }
-            };
-            if std::any::TypeId::of::<D>() != std::any::TypeId::of::<f64>() {
+            let af_path = resolve(path, &a.file);
+            if !engine_seeds.is_empty() || !airframe_seeds.is_empty() {
+                // design variables in the engine problem or airframe file: the engine (when
+                // seeded) simulated in `D` on `engine_steps`, the airframe built in `D`
+                let (params, design, history) = if engine_seeds.is_empty() {
+                    let (params, design, history) =
+                        cached_engine(&src, cache, &problem_path, pa)?;
+                    (params, design.lifted::<D>(), history.lifted::<D>())
+                } else {
+                    seeded_engine(&src, cache, &problem_path, pa, &engine_seeds, engine_steps)?
+                };
+                let input = engine_input(&params, &design, &history)?;
+                let built = seeded_airframe(&af_path, &input, &airframe_seeds)?;
+                let v = AssembledVehicle::new(built.airframe, &design, history)?;
+                engine_history = Some(v.engine().real_parts());
+                build_up = Some(v.aero().model.clone());
+                let aero: BoxedAero<D> = Box::new(v.aero().clone());
+                let mass: BoxedMass<D> = Box::new(v.clone());
+                let propulsion: BoxedPropulsion<D> = Box::new(v);
+                (Some(aero), Some(mass), propulsion)
+            } else if std::any::TypeId::of::<D>() != std::any::TypeId::of::<f64>() {
+                // in `D` without seeds: the engine simulated in f64 and lifted as constants,
+                // the flight's derivatives then flow from inputs downstream
+                // (dispersion::uncertainty)
+                let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
                 let (design_d, history_d) = (design.lifted::<D>(), history.lifted::<D>());
                 let input = engine_input(&params, &design_d, &history_d)?;
-                let af_path = resolve(path, &a.file);
-                let af = AirframeFile::load(&af_path)?;
-                let db = MaterialDb::builtin()?;
-                let built = build_airframe_in(&af_path, af, &input, &db)?;
+                let built = seeded_airframe(&af_path, &input, &[])?;
                 let v = AssembledVehicle::new(built.airframe, &design_d, history_d)?;
                 engine_history = Some(history);
                 build_up = Some(v.aero().model.clone());
@@ -1039,6 +1253,7 @@ pub fn load_text_with<D: Scalar>(
                 let propulsion: BoxedPropulsion<D> = Box::new(v);
                 (Some(aero), Some(mass), propulsion)
             } else {
+                let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
                 let input = engine_input(&params, &design, &history)?;
                 let built = build_airframe(path, a, Some(&input))?;
                 let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
@@ -1057,6 +1272,16 @@ pub fn load_text_with<D: Scalar>(
         (Some(m), None) => {
             let built = match &spec.airframe {
                 Some(a) => {
+                    if let Some((k, _)) = airframe_seeds.first() {
+                        return Err(src.error(
+                            "airframe",
+                            format!(
+                                "`airframe.{k}`: the airframe file's numbers can be design \
+                                 variables with an [engine] model, not yet with a [motor] \
+                                 thrust curve (its mass build-up burns in f64)"
+                            ),
+                        ));
+                    }
                     f64_only("[airframe]")?;
                     Some(build_airframe(path, a, None)?)
                 }

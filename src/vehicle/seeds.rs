@@ -114,11 +114,6 @@ impl<D: Scalar> Seeded<D> {
         }
     }
 
-    /// `true` when nothing is seeded.
-    pub(crate) fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-
     /// The first seed no builder took, as written and resolved.
     pub(crate) fn unused(&self) -> Option<(&str, &str)> {
         self.entries
