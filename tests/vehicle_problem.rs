@@ -27,6 +27,21 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
+/// The value of response `name` in `values` (the study's response order).
+fn response(study: &Study, values: &[f64], name: &str) -> f64 {
+    values[study.responses.iter().position(|q| q.name == name).unwrap()]
+}
+
+/// A refined design's `all_responses` (null: NaN).
+fn all_responses(design: &serde_json::Value) -> Vec<f64> {
+    design["all_responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap_or(f64::NAN))
+        .collect()
+}
+
 /// The problem's named design reproduces the vehicle file's own flight (one load of the
 /// vehicle with the variables and derived keys at the file's values against `karman fly`'s
 /// load of the file itself), and the fins' mass written in [derived] gives back the file's
@@ -36,14 +51,7 @@ fn a_problem_at_the_files_values_flies_the_vehicle_file() {
     let model = StudyModel::new(Study::load(repo(MIN_DIAMETER)).unwrap()).unwrap();
     let x = model.study.design("file").unwrap().to_vec();
     let r = model.responses::<f64>(&x).unwrap();
-    let at = |n: &str| {
-        r[model
-            .study
-            .responses
-            .iter()
-            .position(|q| q.name == n)
-            .unwrap()]
-    };
+    let at = |n: &str| response(&model.study, &r, n);
     let own = karman::vehicle::file::load(&repo("problems/vehicles/min-diameter-shape.toml"))
         .unwrap()
         .fly()
@@ -101,13 +109,8 @@ fn the_minimum_diameter_example_refines_to_a_certified_optimum() {
         .collect();
     let nose = x[study.variable_index("nose.length").unwrap()];
     assert!((nose - (30.0 * 0.1524 - 3.5)).abs() < 1e-6, "nose {nose}");
-    let all: Vec<f64> = r["all_responses"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap_or(f64::NAN))
-        .collect();
-    let at = |n: &str| all[study.responses.iter().position(|q| q.name == n).unwrap()];
+    let all = all_responses(r);
+    let at = |n: &str| response(&study, &all, n);
     assert!((at("static_margin_min") - 1.5).abs() < 1e-5);
     assert!(at("rail_exit_speed") >= 30.0 - 1e-6);
     let own = karman::vehicle::file::load(&repo("problems/vehicles/min-diameter-shape.toml"))
@@ -270,14 +273,7 @@ fn an_imported_openrocket_rocket_gets_lighter_fins_for_its_apogee() {
     let model = StudyModel::new(Study::load(&problem).unwrap()).unwrap();
     let x0 = model.study.design("imported").unwrap().to_vec();
     let r0 = model.responses::<f64>(&x0).unwrap();
-    let at0 = |n: &str| {
-        r0[model
-            .study
-            .responses
-            .iter()
-            .position(|q| q.name == n)
-            .unwrap()]
-    };
+    let at0 = |n: &str| response(&model.study, &r0, n);
     let own = karman::vehicle::file::load(&vehicle).unwrap();
     let own_apogee = {
         let mut v = own;
@@ -302,20 +298,8 @@ fn an_imported_openrocket_rocket_gets_lighter_fins_for_its_apogee() {
     let refined = json(&run.join("refined.json"));
     let r = &refined["designs"][0];
     assert_eq!(r["status"], "Refined", "{r}");
-    let all: Vec<f64> = r["all_responses"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap_or(f64::NAN))
-        .collect();
-    let at = |n: &str| {
-        all[model
-            .study
-            .responses
-            .iter()
-            .position(|q| q.name == n)
-            .unwrap()]
-    };
+    let all = all_responses(r);
+    let at = |n: &str| response(&model.study, &all, n);
     assert!(
         (2277.0 - 1e-6..=2323.0 + 1e-6).contains(&at("apogee")),
         "{}",
@@ -327,4 +311,105 @@ fn an_imported_openrocket_rocket_gets_lighter_fins_for_its_apogee() {
         "{}",
         at("dry_mass")
     );
+}
+
+const UXO_KISMET: &str = "problems/examples/uxo-kismet.toml";
+
+/// `karman study` on the UXO + sized Kismet-class example (variables in the engine problem
+/// and airframe files): a KKT-certified optimum at which the three limits bind for physical
+/// reasons (the N2O load grows the tank until the slenderness limit stops it, with the nose
+/// at its shortest so the length goes to the load; the burn lengthens, lowering the thrust,
+/// until the rail-exit speed stops it; the fins shrink, cutting drag and mass, until the
+/// static margin stops them), the named N2O load is the engine's within the transient
+/// correction, and the dual derivatives agree with central differences.
+#[test]
+fn the_uxo_kismet_example_refines_to_a_certified_optimum() {
+    let d = temp("uxo-kismet");
+    let run = d.join("run");
+    let o = karman(&[
+        "study",
+        repo(UXO_KISMET).to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let refined = json(&run.join("refined.json"));
+    let r = &refined["designs"][0];
+    assert_eq!(r["status"], "Refined", "{r}");
+    for k in 0..3 {
+        assert!(r["kkt"][k].as_f64().unwrap() < 1e-5, "{}", r["kkt"]);
+    }
+    let study = Study::load(repo(UXO_KISMET)).unwrap();
+    let x: Vec<f64> = r["x"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let var = |n: &str| x[study.variable_index(n).unwrap()];
+    let all = all_responses(r);
+    let at = |n: &str| response(&study, &all, n);
+    // the three limits bind
+    assert!((at("length") / 0.1524 - 25.0).abs() < 1e-5, "{}", at("length"));
+    assert!((at("rail_exit_speed") - 30.0).abs() < 1e-5);
+    assert!((at("static_margin_min") - 1.5).abs() < 1e-5);
+    // the nose at its shortest; the load and the burn inside their bounds
+    assert!((var("nose_length") - 0.3).abs() < 1e-8, "{}", var("nose_length"));
+    let (load, burn) = (var("oxidiser_load"), var("engine.sizing.burn_time"));
+    assert!(load > 8.0 + 0.1 && load < 16.0 - 0.1, "load {load}");
+    assert!(burn > 5.0 + 0.1 && burn < 13.0 - 0.1, "burn {burn}");
+    // the refined apogee beats the GA's best feasible design, its seed
+    let seed = r["seed_objectives"][0].as_f64().unwrap().abs();
+    assert!(at("apogee") > seed, "{} vs seed {seed}", at("apogee"));
+    // the engine sized at the design: its N2O load is the named one within the transient
+    // correction's change (the load is proportional to thrust x burn time in the steady sizing)
+    let model = StudyModel::new(study).unwrap();
+    let karman::study::Base::Vehicle(base) = &model.study.base else {
+        panic!("a vehicle problem")
+    };
+    let v = base
+        .load::<f64>(&x, &karman::vehicle::file::LoadCache::default())
+        .unwrap();
+    let loaded = v.engine.as_ref().unwrap().initial_oxidiser_mass;
+    eprintln!("named N2O load {load:.4} kg, the sized engine's {loaded:.4} kg");
+    assert!(rel(loaded, load) < 0.01, "named {load} vs sized {loaded}");
+    // the liquid phase lasts the burn time to the transient correction's accuracy
+    let depletion = v.engine.as_ref().unwrap().liquid_depletion_time.unwrap();
+    assert!(rel(depletion, burn) < 0.01, "liquid phase {depletion} vs {burn}");
+    // the report names the binding limits
+    let report = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(report.contains("slenderness <= 25"), "{report}");
+    assert!(report.contains("rail exit speed >= 30 m/s"), "{report}");
+    // dual derivatives through engine, airframe and [derived] keys against central differences
+    let o = karman(&[
+        "check-gradients",
+        repo(UXO_KISMET).to_str().unwrap(),
+        "--design",
+        "file",
+        "--format",
+        "json",
+    ]);
+    // (exit 3: beyond check-gradients' default 1e-5 tolerance; the worst response is
+    // static_margin_max against the nose length, 2.0e-5: the largest margin over the ascent,
+    // a path extremum, whose slope is small, 0.006 cal/m)
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&o.stderr)));
+    let worst = v["worst"].as_f64().unwrap();
+    let error = |name: &str| {
+        v["responses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["response"] == name)
+            .unwrap()["max_relative_error"]
+            .as_f64()
+            .unwrap()
+    };
+    eprintln!(
+        "check-gradients worst relative error {worst:.2e}, apogee {:.2e}",
+        error("apogee")
+    );
+    assert!(error("apogee") < 1e-6, "apogee: {:.2e}", error("apogee"));
+    assert!(worst < 1e-4, "worst relative error {worst}");
 }

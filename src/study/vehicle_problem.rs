@@ -481,12 +481,21 @@ fn total_impulse<D: Scalar>(v: &LoadedVehicle<D>) -> D {
 }
 
 /// The unit of a vehicle-file key path by its last key (docs/vehicle-file.md: SI, angles in
-/// degrees for `_deg` keys), for reports; a variable's `unit = "..."` overrides it.
+/// degrees for `_deg` keys; times, thrust, pressures and volumes of an engine problem file),
+/// for reports; a variable's `unit = "..."` overrides it.
 fn unit_of_key(path: &str) -> &'static str {
     let last = path.rsplit('.').next().unwrap_or(path);
     let last = last.split('[').next().unwrap_or(last);
     if last.ends_with("_deg") {
         "deg"
+    } else if last.ends_with("time") {
+        "s"
+    } else if last == "thrust" {
+        "N"
+    } else if last.ends_with("pressure") {
+        "Pa"
+    } else if last.ends_with("volume") {
+        "m^3"
     } else if last.contains("mass") {
         "kg"
     } else if [
