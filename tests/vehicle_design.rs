@@ -303,7 +303,11 @@ fn check_engine_keys<const N: usize>(file: &str, keys: [(&str, f64); N]) -> f64 
         .map(|(i, &(k, v))| (k.to_string(), DualSVec64::<N>::from(v).derivative(i)))
         .collect();
     let dual = engine_vehicle_apogee(&path, &text, &seeds, &mut replay(&e), &mut replay(&f));
-    assert!(rel(dual.re, base) < 1e-12, "{file}: dual apogee {} vs {base}", dual.re);
+    assert!(
+        rel(dual.re, base) < 1e-12,
+        "{file}: dual apogee {} vs {base}",
+        dual.re
+    );
     let grad = dual
         .eps
         .unwrap_generic(nalgebra::Const::<N>, nalgebra::Const::<1>);
@@ -363,7 +367,10 @@ fn bad_engine_and_airframe_key_paths_are_located_in_their_files() {
     let line_in = |file: &str, pat: &str| {
         let t = std::fs::read_to_string(repo(file)).unwrap();
         let n = t.lines().position(|l| l.starts_with(pat)).unwrap() + 1;
-        let name = std::path::Path::new(file).file_name().unwrap().to_string_lossy();
+        let name = std::path::Path::new(file)
+            .file_name()
+            .unwrap()
+            .to_string_lossy();
         format!("{name}:{n}:")
     };
     // a key the engine problem file does not have: named in that file
@@ -373,7 +380,10 @@ fn bad_engine_and_airframe_key_paths_are_located_in_their_files() {
         "{e}"
     );
     // a count and a model parameter: numbers, but no design variables
-    for key in ["engine.design.injector_orifices", "engine.models.cstar_efficiency"] {
+    for key in [
+        "engine.design.injector_orifices",
+        "engine.models.cstar_efficiency",
+    ] {
         let e = seed_error(&uxo, &text, key, 1.0);
         assert!(e.contains("cannot be a design variable yet"), "{key}: {e}");
     }

@@ -351,11 +351,19 @@ fn the_uxo_kismet_example_refines_to_a_certified_optimum() {
     let all = all_responses(r);
     let at = |n: &str| response(&study, &all, n);
     // the three limits bind
-    assert!((at("length") / 0.1524 - 25.0).abs() < 1e-5, "{}", at("length"));
+    assert!(
+        (at("length") / 0.1524 - 25.0).abs() < 1e-5,
+        "{}",
+        at("length")
+    );
     assert!((at("rail_exit_speed") - 30.0).abs() < 1e-5);
     assert!((at("static_margin_min") - 1.5).abs() < 1e-5);
     // the nose at its shortest; the load and the burn inside their bounds
-    assert!((var("nose_length") - 0.3).abs() < 1e-8, "{}", var("nose_length"));
+    assert!(
+        (var("nose_length") - 0.3).abs() < 1e-8,
+        "{}",
+        var("nose_length")
+    );
     let (load, burn) = (var("oxidiser_load"), var("engine.sizing.burn_time"));
     assert!(load > 8.0 + 0.1 && load < 16.0 - 0.1, "load {load}");
     assert!(burn > 5.0 + 0.1 && burn < 13.0 - 0.1, "burn {burn}");
@@ -376,7 +384,10 @@ fn the_uxo_kismet_example_refines_to_a_certified_optimum() {
     assert!(rel(loaded, load) < 0.01, "named {load} vs sized {loaded}");
     // the liquid phase lasts the burn time to the transient correction's accuracy
     let depletion = v.engine.as_ref().unwrap().liquid_depletion_time.unwrap();
-    assert!(rel(depletion, burn) < 0.01, "liquid phase {depletion} vs {burn}");
+    assert!(
+        rel(depletion, burn) < 0.01,
+        "liquid phase {depletion} vs {burn}"
+    );
     // the report names the binding limits
     let report = std::fs::read_to_string(run.join("report.md")).unwrap();
     assert!(report.contains("slenderness <= 25"), "{report}");

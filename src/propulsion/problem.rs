@@ -350,9 +350,8 @@ fn design_of<D: Scalar>(
             ),
             tip_radius: g(
                 "star_tip_radius",
-                d.star_tip_radius.ok_or_else(|| {
-                    src.error("design.star_tip_radius", "needed for a star port")
-                })?,
+                d.star_tip_radius
+                    .ok_or_else(|| src.error("design.star_tip_radius", "needed for a star port"))?,
             ),
         },
         other => {

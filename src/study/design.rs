@@ -374,9 +374,10 @@ impl StudyModel {
         match self.vehicle_base() {
             Some(v) => {
                 check_vector(&self.study, x)?;
-                Ok(v
-                    .evaluate(x, &self.cache, &v.flight, engine_steps, flight_steps)?
-                    .0)
+                Ok(
+                    v.evaluate(x, &self.cache, &v.flight, engine_steps, flight_steps)?
+                        .0,
+                )
             }
             None => Ok(self
                 .evaluate_scheduled(x, engine_steps, flight_steps)?
@@ -394,15 +395,14 @@ impl StudyModel {
                     record: true,
                     ..v.flight
                 };
-                Ok(v
-                    .evaluate(
-                        x,
-                        &self.cache,
-                        &options,
-                        &mut StepSchedule::Adaptive,
-                        &mut StepSchedule::Adaptive,
-                    )?
-                    .1)
+                Ok(v.evaluate(
+                    x,
+                    &self.cache,
+                    &options,
+                    &mut StepSchedule::Adaptive,
+                    &mut StepSchedule::Adaptive,
+                )?
+                .1)
             }
             None => Ok(self.evaluate_recorded(x)?.flight),
         }

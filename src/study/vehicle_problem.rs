@@ -15,7 +15,7 @@ use super::{Base, Study};
 use crate::error::{Error, EvalError};
 use crate::scalar::Scalar;
 use crate::trajectory::{FlightOptions, FlightResult, Launch, StepSchedule, StopAt};
-use crate::vehicle::file::{LoadCache, LoadedVehicle, load_text_scheduled, load_text_with};
+use crate::vehicle::file::{LoadCache, LoadedVehicle, load_table_scheduled, load_text_with};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -57,6 +57,8 @@ pub struct VehicleBase {
     pub vehicle: PathBuf,
     /// Its text, read once at load.
     pub text: String,
+    /// Its table, parsed once at load (each evaluation patches a clone).
+    pub doc: toml::Table,
     /// Per design variable: the key path it sets, or `None` for a name only `[derived]` uses.
     pub keys: Vec<Option<String>>,
     /// Key paths set from expressions of the design variables (`[derived]`), in key order.
@@ -175,9 +177,12 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
             ));
         }
     }
+    let doc: toml::Table =
+        crate::config::parse_toml(&vehicle.display().to_string(), &vehicle_text)?;
     let base = VehicleBase {
         vehicle,
         text: vehicle_text,
+        doc,
         keys,
         derived,
         flight: FlightOptions {
@@ -316,9 +321,10 @@ impl VehicleBase {
                 ));
             }
         }
-        load_text_scheduled(
+        load_table_scheduled(
             &self.vehicle,
             &self.text,
+            &self.doc,
             Some(cache),
             &self.seeds(x),
             engine_steps,

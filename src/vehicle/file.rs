@@ -21,11 +21,11 @@ use crate::config::{Range, Source, Table, parse_toml, read_text, resolve};
 use crate::error::{Error, EvalError};
 use crate::interp::{Curve, Extrapolation, Interpolation};
 use crate::propulsion::engine::{EngineDesign, EngineHistory, EngineParams, simulate};
-use crate::thermo::PerformanceTable;
 use crate::propulsion::problem::EngineProblem;
 use crate::propulsion::sizing::size_and_simulate;
 use crate::scalar::Scalar;
 use crate::structures::{AirframeDesign, AirframeFile, MaterialDb, build_vehicle};
+use crate::thermo::PerformanceTable;
 use crate::trajectory::integrator::StepSchedule;
 use crate::trajectory::solid_motor::{DryPlusSolidMotor, GrainBurn, Grains};
 use crate::trajectory::vehicle::{
@@ -794,11 +794,7 @@ fn build_airframe_in<D: Scalar>(
 /// off. A key path the vehicle file has (`engine.ambient_pressure`) is the vehicle file's.
 type SplitSeeds<D> = (Vec<(String, D)>, Vec<(String, D)>, Vec<(String, D)>);
 
-fn split_seeds<D: Scalar>(
-    doc: &toml::Table,
-    spec: &VehicleFile,
-    seeds: &[(String, D)],
-) -> SplitSeeds<D> {
+fn split_seeds<D: Scalar>(doc: &toml::Table, seeds: &[(String, D)]) -> SplitSeeds<D> {
     let (mut own, mut engine, mut airframe) = (Vec::new(), Vec::new(), Vec::new());
     for (written, v) in seeds {
         // `engine.problem` is the vehicle file's: its [engine] table has the key
@@ -811,9 +807,9 @@ fn split_seeds<D: Scalar>(
                 .is_some_and(|t| t.contains_key(first));
             (named && !own).then(|| rest.to_string())
         };
-        if let Some(k) = referenced("engine.", spec.engine.is_some()) {
+        if let Some(k) = referenced("engine.", doc.contains_key("engine")) {
             engine.push((k, *v));
-        } else if let Some(k) = referenced("airframe.", spec.airframe.is_some()) {
+        } else if let Some(k) = referenced("airframe.", doc.contains_key("airframe")) {
             airframe.push((k, *v));
         } else {
             own.push((written.clone(), *v));
@@ -831,7 +827,8 @@ pub fn has_key_path(path: &Path, text: &str, key: &str) -> bool {
     let Ok(doc) = text.parse::<toml::Table>() else {
         return false;
     };
-    let found = |doc: &toml::Table, key: &str| key_path(key).is_some_and(|p| lookup(doc, &p).is_ok());
+    let found =
+        |doc: &toml::Table, key: &str| key_path(key).is_some_and(|p| lookup(doc, &p).is_ok());
     if found(&doc, key) {
         return true;
     }
@@ -955,7 +952,8 @@ fn seeded_engine<D: Scalar>(
     seeds: &[(String, D)],
     steps: &mut StepSchedule,
 ) -> Result<(EngineParams, EngineDesign<D>, EngineHistory<D>), Error> {
-    let (text, mut doc) = text_and_table(problem_path).map_err(data_error(vsrc, "engine.problem"))?;
+    let (text, mut doc) =
+        text_and_table(problem_path).map_err(data_error(vsrc, "engine.problem"))?;
     let fname = problem_path.display().to_string();
     let src = Source::new(&fname, &text);
     let seeded = Seeded::resolve(&src, &doc, seeds)?;
@@ -1098,22 +1096,50 @@ pub fn load_text_scheduled<D: Scalar>(
     seeds: &[(String, D)],
     engine_steps: &mut StepSchedule,
 ) -> Result<LoadedVehicle<D>, Error> {
+    load_parsed(path, text, None, cache, seeds, engine_steps)
+}
+
+/// [`load_text_scheduled`] of a vehicle file whose table `doc` is `text` parsed once by the
+/// caller (a design problem loads its vehicle at every evaluation: with seeds, the table is
+/// cloned and patched, the text not parsed again). `doc` must be `text`'s table.
+pub fn load_table_scheduled<D: Scalar>(
+    path: &Path,
+    text: &str,
+    doc: &toml::Table,
+    cache: Option<&LoadCache>,
+    seeds: &[(String, D)],
+    engine_steps: &mut StepSchedule,
+) -> Result<LoadedVehicle<D>, Error> {
+    load_parsed(path, text, Some(doc), cache, seeds, engine_steps)
+}
+
+fn load_parsed<D: Scalar>(
+    path: &Path,
+    text: &str,
+    parsed: Option<&toml::Table>,
+    cache: Option<&LoadCache>,
+    seeds: &[(String, D)],
+    engine_steps: &mut StepSchedule,
+) -> Result<LoadedVehicle<D>, Error> {
     let file = path.display().to_string();
     let src = Source::new(&file, text);
     // (another kind of karman file is named as such, not by its first unknown key: the
     // schema is looked at when the file does not parse as a vehicle file, and after)
-    let spec: VehicleFile = parse_toml(&file, text).map_err(|e| {
-        let doc: Option<toml::Table> = parse_toml(&file, text).ok();
-        let schema = doc.as_ref().and_then(|d| d.get("schema")?.as_str());
-        schema.and_then(|s| other_kind(&src, s)).unwrap_or(e)
-    })?;
-    if let Some(e) = spec.schema.as_deref().and_then(|s| other_kind(&src, s)) {
-        return Err(e);
-    }
+    let from_text = || -> Result<VehicleFile, Error> {
+        let spec: VehicleFile = parse_toml(&file, text).map_err(|e| {
+            let doc: Option<toml::Table> = parse_toml(&file, text).ok();
+            let schema = doc.as_ref().and_then(|d| d.get("schema")?.as_str());
+            schema.and_then(|s| other_kind(&src, s)).unwrap_or(e)
+        })?;
+        if let Some(e) = spec.schema.as_deref().and_then(|s| other_kind(&src, s)) {
+            return Err(e);
+        }
+        Ok(spec)
+    };
     let (seeds, spec, engine_seeds, airframe_seeds) = if seeds.is_empty() {
         (
             Seeded::resolve(&src, &toml::Table::new(), seeds)?,
-            spec,
+            from_text()?,
             Vec::new(),
             Vec::new(),
         )
@@ -1121,8 +1147,21 @@ pub fn load_text_scheduled<D: Scalar>(
         // the seeded values written into the file's table, checked as the file's own numbers;
         // `engine.KEY` and `airframe.KEY` that are not the vehicle file's own go to the files
         // its [engine] and [airframe] name
-        let mut doc: toml::Table = parse_toml(&file, text)?;
-        let split = split_seeds(&doc, &spec, seeds);
+        let mut doc: toml::Table = match parsed {
+            Some(d) => d.clone(),
+            None => {
+                from_text()?;
+                parse_toml(&file, text)?
+            }
+        };
+        if let Some(e) = doc
+            .get("schema")
+            .and_then(|s| s.as_str())
+            .and_then(|s| other_kind(&src, s))
+        {
+            return Err(e);
+        }
+        let split = split_seeds(&doc, seeds);
         let (seeds, engine_seeds, airframe_seeds) = (&split.0[..], split.1, split.2);
         let seeded = Seeded::resolve(&src, &doc, seeds)?;
         seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
@@ -1222,8 +1261,7 @@ pub fn load_text_scheduled<D: Scalar>(
                 // design variables in the engine problem or airframe file: the engine (when
                 // seeded) simulated in `D` on `engine_steps`, the airframe built in `D`
                 let (params, design, history) = if engine_seeds.is_empty() {
-                    let (params, design, history) =
-                        cached_engine(&src, cache, &problem_path, pa)?;
+                    let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
                     (params, design.lifted::<D>(), history.lifted::<D>())
                 } else {
                     seeded_engine(&src, cache, &problem_path, pa, &engine_seeds, engine_steps)?
