@@ -501,7 +501,12 @@ pub struct LoadCache {
     /// The thermochemistry table of each engine problem file (a seeded engine is simulated
     /// at every load).
     tables: std::sync::Mutex<Vec<(std::path::PathBuf, std::sync::Arc<PerformanceTable>)>>,
+    /// The text and table of each engine problem and airframe file a seeded load patches
+    /// (read and parsed once).
+    files: std::sync::Mutex<Vec<(std::path::PathBuf, ParsedFile)>>,
 }
+
+type ParsedFile = std::sync::Arc<(String, toml::Table)>;
 
 type CachedEngine = (
     (std::path::PathBuf, u64),
@@ -932,11 +937,25 @@ const AIRFRAME_KEYS: &str = "`payload_mass`, `[geometry]`'s Table 3 numbers (`bo
      `trailing_edge_ratio`, `fin_tail_offset`) and `body_tube_length` (`fin_count`, \
      `[construction]`, `[engine]` and `[aero]` are fixed)";
 
-/// The text and table of the file at `path`.
-fn text_and_table(path: &Path) -> Result<(String, toml::Table), Error> {
+/// The text and table of the file at `path`: from `cache`, or read and parsed (and kept
+/// there).
+fn text_and_table(cache: Option<&LoadCache>, path: &Path) -> Result<ParsedFile, Error> {
+    let found = cache.and_then(|c| {
+        let list = c.files.lock().ok()?;
+        list.iter().find(|(k, _)| k == path).map(|(_, f)| f.clone())
+    });
+    if let Some(f) = found {
+        return Ok(f);
+    }
     let text = read_text(path)?;
     let doc: toml::Table = parse_toml(&path.display().to_string(), &text)?;
-    Ok((text, doc))
+    let f = std::sync::Arc::new((text, doc));
+    if let Some(c) = cache
+        && let Ok(mut list) = c.files.lock()
+    {
+        list.push((path.to_path_buf(), f.clone()));
+    }
+    Ok(f)
 }
 
 /// The engine of problem file `problem_path` with design variables `seeds` (key paths of that
@@ -952,13 +971,13 @@ fn seeded_engine<D: Scalar>(
     seeds: &[(String, D)],
     steps: &mut StepSchedule,
 ) -> Result<(EngineParams, EngineDesign<D>, EngineHistory<D>), Error> {
-    let (text, mut doc) =
-        text_and_table(problem_path).map_err(data_error(vsrc, "engine.problem"))?;
+    let parsed = text_and_table(cache, problem_path).map_err(data_error(vsrc, "engine.problem"))?;
+    let (text, mut doc) = (&parsed.0, parsed.1.clone());
     let fname = problem_path.display().to_string();
-    let src = Source::new(&fname, &text);
+    let src = Source::new(&fname, text);
     let seeded = Seeded::resolve(&src, &doc, seeds)?;
     seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
-    let problem = EngineProblem::from_table(problem_path, &text, doc)?;
+    let problem = EngineProblem::from_table(problem_path, text, doc)?;
     let table = thermo_table(cache, &problem)?;
     let get = |k: &str, v: f64| seeded.get(k, v);
     let (design, history) = match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get)) {
@@ -989,16 +1008,18 @@ fn seeded_engine<D: Scalar>(
 /// The airframe file at `af_path` built in `D` around the engine values `input`, with design
 /// variables `seeds` (key paths of that file: `geometry.fin_root_chord`, `payload_mass`).
 fn seeded_airframe<D: Scalar>(
+    cache: Option<&LoadCache>,
     af_path: &Path,
     input: &crate::structures::EngineInput<D>,
     seeds: &[(String, D)],
 ) -> Result<BuiltAirframe<D>, Error> {
-    let (text, mut doc) = text_and_table(af_path)?;
+    let parsed = text_and_table(cache, af_path)?;
+    let (text, mut doc) = (&parsed.0, parsed.1.clone());
     let fname = af_path.display().to_string();
-    let src = Source::new(&fname, &text);
+    let src = Source::new(&fname, text);
     let seeded = Seeded::resolve(&src, &doc, seeds)?;
     seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
-    let af = AirframeFile::from_table(af_path, &text, doc)?;
+    let af = AirframeFile::from_table(af_path, text, doc)?;
     let db = MaterialDb::builtin()?;
     let built = build_airframe_in(af_path, af, input, &db, &|k, v| seeded.get(k, v))?;
     if let Some((written, key)) = seeded.unused() {
@@ -1070,12 +1091,15 @@ fn same_type<A: 'static, B: 'static>(a: A) -> Option<B> {
 
 /// Load a vehicle file in `D`, the numbers at the key paths of `seeds` (as
 /// `dispersion::spec::key_path` parses them: `fins.root_chord`, `fins[0].span`, `nose.length`,
-/// `mass.dry_mass`, `motor.scale`) taking the seeded values with their derivatives
-/// (docs/vehicle-file.md, "Design variables"); every other number is the file's, constant.
-/// The seeded values' real parts are written into the file's table and checked as the file's
-/// own numbers are (ranges, shape validation). A key path that does not exist or is not a
-/// number, or names a number no builder can yet carry in `D` (an `[airframe]`, `[engine]`,
-/// table data, a count), is an error with file, line and key.
+/// `mass.dry_mass`, `motor.scale`; with `[engine]` and `[airframe]` also `engine.KEY` and
+/// `airframe.KEY`, numbers of the engine problem and airframe files they name:
+/// `engine.sizing.burn_time`, `airframe.geometry.fin_root_chord`) taking the seeded values
+/// with their derivatives (docs/vehicle-file.md, "Design variables"); every other number is
+/// the file's, constant. The seeded values' real parts are written into the table of the file
+/// that holds them and checked as its own numbers are (ranges, shape validation). A key path
+/// that does not exist or is not a number, or names a number no builder can yet carry in `D`
+/// (table data, a count, an engine's model parameters, an airframe flown with a `[motor]`),
+/// is an error with file, line and key.
 pub fn load_text_with<D: Scalar>(
     path: &Path,
     text: &str,
@@ -1267,7 +1291,7 @@ fn load_parsed<D: Scalar>(
                     seeded_engine(&src, cache, &problem_path, pa, &engine_seeds, engine_steps)?
                 };
                 let input = engine_input(&params, &design, &history)?;
-                let built = seeded_airframe(&af_path, &input, &airframe_seeds)?;
+                let built = seeded_airframe(cache, &af_path, &input, &airframe_seeds)?;
                 let v = AssembledVehicle::new(built.airframe, &design, history)?;
                 engine_history = Some(v.engine().real_parts());
                 build_up = Some(v.aero().model.clone());
@@ -1282,7 +1306,7 @@ fn load_parsed<D: Scalar>(
                 let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
                 let (design_d, history_d) = (design.lifted::<D>(), history.lifted::<D>());
                 let input = engine_input(&params, &design_d, &history_d)?;
-                let built = seeded_airframe(&af_path, &input, &[])?;
+                let built = seeded_airframe(cache, &af_path, &input, &[])?;
                 let v = AssembledVehicle::new(built.airframe, &design_d, history_d)?;
                 engine_history = Some(history);
                 build_up = Some(v.aero().model.clone());
