@@ -37,8 +37,8 @@ pub trait Function {
 
 /// Value and Jacobian (`m x n`, row i = gradient of output i) of `f` at `x`, by chunked forward
 /// mode: one pass of [`SMALL_CHUNK`] directions for up to that many inputs, else [`CHUNK`]
-/// directions per pass. (Each lane is computed by the same operations whatever the width, so
-/// the result does not depend on it.)
+/// directions per pass (the width can change the last bits of some entries: docs/conventions.md
+/// rule 7).
 pub fn jacobian<F: Function>(f: &F, x: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>), F::Error> {
     if x.len() <= SMALL_CHUNK {
         jacobian_chunked::<SMALL_CHUNK, F>(f, x)
