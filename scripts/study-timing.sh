@@ -6,10 +6,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 profile=${PROFILE:-release}
 cargo build --profile "$profile" --quiet
-dir=$([ "$profile" = dev ] && echo debug || echo "$profile")
+dir=${CARGO_TARGET_DIR:-target}/$([ "$profile" = dev ] && echo debug || echo "$profile")
 out=${OUT:-runs/timing-sounding-100km-paraffin}
 rm -rf "$out"
 start=$(date +%s.%N)
-./target/$dir/karman study problems/sounding-100km-paraffin.toml --out "$out" --quiet "$@"
+"$dir/karman" study problems/sounding-100km-paraffin.toml --out "$out" --quiet "$@"
 end=$(date +%s.%N)
 echo "wall time: $(echo "$end - $start" | bc) s ($(nproc) cores); report: $out/report.md"

@@ -249,6 +249,9 @@ pub struct RefineArgs {
     /// Output format: a table, or JSON (the refined set as refined.json holds it).
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// SQP settings of the refinement.
@@ -394,6 +397,56 @@ fn ga(problem: &StudyProblem, a: &GaArgs) -> anyhow::Result<PathBuf> {
     Ok(o.out)
 }
 
+/// Refine a run's designs with a progress bar on standard error (hidden when `quiet`): one
+/// step per refinement start, a line per finished start with the target's status.
+fn refine_with_progress(
+    problem: &StudyProblem,
+    run: &Path,
+    which: &Seeds,
+    sqp: SqpOptions,
+    replace: bool,
+    quiet: bool,
+) -> anyhow::Result<crate::study::run::RefinedSet> {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(0)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] refinement start {pos}/{len} {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let unit = objective_unit(problem);
+    let observer = |p: &crate::study::run::RefineProgress| {
+        bar.set_length(p.planned as u64);
+        bar.set_position(p.done as u64);
+        let objective = p
+            .objective
+            .map_or(String::new(), |f| format!(", {f:.3} {unit}"));
+        bar.println(format!(
+            "  {}: {} start -> {}{objective}",
+            p.label, p.kind, p.status
+        ));
+        bar.set_message(p.label.clone());
+    };
+    let set = crate::study::run::refine_run_with(problem, run, which, sqp, replace, &observer);
+    bar.finish_and_clear();
+    Ok(set?)
+}
+
+/// The unit of the refined (minimised) objective.
+fn objective_unit(problem: &StudyProblem) -> String {
+    let study = &problem.model().study;
+    let k = crate::study::run::refined_objective(problem);
+    study
+        .objectives
+        .get(k)
+        .and_then(|o| o.expr.response())
+        .map_or(String::new(), |r| study.responses[r].unit.to_string())
+}
+
 /// Run `karman optimise`.
 pub fn optimise(a: &OptimiseArgs) -> anyhow::Result<ExitCode> {
     let problem = problem_of(&a.file)?;
@@ -457,7 +510,8 @@ pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
     let sqp = a.sqp.options()?;
     let _lock = lock(&a.from, false)?;
     let t0 = std::time::Instant::now();
-    let set = crate::study::run::refine_run(&problem, &a.from, &which, sqp, a.force)?;
+    let quiet = a.quiet || a.format == Format::Json;
+    let set = refine_with_progress(&problem, &a.from, &which, sqp, a.force, quiet)?;
     crate::study::report::write_report(&problem, &a.from)?;
     if a.format == Format::Json {
         crate::say!("{}", serde_json::to_string_pretty(&set)?);
@@ -486,7 +540,7 @@ pub fn study(a: &StudyArgs) -> anyhow::Result<ExitCode> {
     let which = Seeds::of_file(&problem.model().study.optimiser, a.refine);
     let t1 = std::time::Instant::now();
     // (the GA step made the folder this run's: its refined designs are this study's to renew)
-    let set = crate::study::run::refine_run(&problem, &out, &which, sqp, true)?;
+    let set = refine_with_progress(&problem, &out, &which, sqp, true, a.ga.quiet)?;
     crate::say!(
         "refined {} designs in {:.1} s",
         set.designs.len(),

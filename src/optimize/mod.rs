@@ -45,6 +45,8 @@ pub use problem::{
     Bound, Constraint, Counters, Model, ModelProblem, Objective, Parameter, Problem, Sense, Spec,
     Variable,
 };
-pub use refine::{EpsilonProblem, RefineStatus, Refined, Refiner, epsilon_name};
+pub use refine::{
+    Diagnosis, EpsilonProblem, RefineStatus, Refined, Refiner, Violated, epsilon_name,
+};
 pub use sensitivity::{PostOptimal, Sensitivity, post_optimal, sensitivity, shadow_price};
 pub use sqp::{Iteration, Kkt, MAX_MULTIPLIER_GROWTH, Sqp, SqpOptions, SqpResult, SqpStatus};

@@ -160,6 +160,148 @@ pub struct Refined {
     pub reason: String,
     /// The SQP run on the epsilon-constraint problem (`None` when it was not run).
     pub sqp: Option<SqpResult>,
+    /// Why the point is not certified, from the SQP's end (`None` when certified or when
+    /// the SQP did not run).
+    pub diagnosis: Option<Diagnosis>,
+}
+
+/// The constraint of largest scaled violation at a point.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Violated {
+    /// Constraint name (an `epsilon(...)` row bounds another objective).
+    pub name: String,
+    /// `<=`, `>=` or `=`.
+    pub relation: String,
+    /// Bound.
+    pub bound: f64,
+    /// Value at the point.
+    pub value: f64,
+    /// Violation over the constraint's scale.
+    pub scaled: f64,
+}
+
+/// Why an SQP left a point uncertified: how it ended, the constraint it could not meet, its
+/// last step and its KKT residuals against the tolerance.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Diagnosis {
+    /// How the SQP ended.
+    pub status: SqpStatus,
+    /// The SQP's message.
+    pub message: String,
+    /// Iterations.
+    pub iterations: usize,
+    /// The constraint of largest scaled violation at the SQP's point, when one is violated
+    /// beyond the acceptable tolerance.
+    pub worst: Option<Violated>,
+    /// The last step taken, max |dz| over the scaled variables (0: none taken).
+    pub last_step: f64,
+    /// KKT residuals at the point: stationarity, feasibility, complementarity (scaled).
+    pub kkt: [f64; 3],
+    /// The KKT tolerance of a certificate.
+    pub tolerance: f64,
+}
+
+impl Diagnosis {
+    /// The diagnosis of SQP result `r` on problem `spec` (its responses in `spec` order).
+    pub fn of(spec: &Spec, r: &SqpResult, tolerance: f64, acceptable: f64) -> Diagnosis {
+        let no = spec.objectives.len();
+        let worst = (r.responses.len() == spec.n_responses())
+            .then(|| {
+                spec.constraints
+                    .iter()
+                    .zip(&r.responses[no..])
+                    .map(|(c, &v)| {
+                        let (relation, bound, excess) = match c.bound {
+                            Bound::Upper(b) => ("<=", b, v - b),
+                            Bound::Lower(b) => (">=", b, b - v),
+                            Bound::Equal(b) => ("=", b, (v - b).abs()),
+                        };
+                        Violated {
+                            name: c.name.clone(),
+                            relation: relation.into(),
+                            bound,
+                            value: v,
+                            scaled: excess.max(0.0) / c.scale,
+                        }
+                    })
+                    .max_by(|a, b| a.scaled.total_cmp(&b.scaled))
+            })
+            .flatten()
+            .filter(|w| w.scaled > acceptable);
+        Diagnosis {
+            status: r.status,
+            message: r.message.clone(),
+            iterations: r.iterations,
+            worst,
+            last_step: r
+                .log
+                .iter()
+                .rev()
+                .map(|it| it.step_norm)
+                .find(|&s| s > 0.0)
+                .unwrap_or(0.0),
+            kkt: [
+                r.kkt.stationarity,
+                r.kkt.feasibility,
+                r.kkt.complementarity,
+            ],
+            tolerance,
+        }
+    }
+
+    /// The diagnosis in words: which constraint could not be met (value against bound), the
+    /// SQP's end and last step, and the KKT residuals above the tolerance.
+    pub fn words(&self) -> String {
+        let constraint = match &self.worst {
+            Some(w) => format!(
+                "could not meet `{}` {} {}: {} there (scaled violation {:.2e})",
+                w.name,
+                w.relation,
+                num(w.bound),
+                num(w.value),
+                w.scaled
+            ),
+            None => "every constraint met".into(),
+        };
+        let names = ["stationarity", "feasibility", "complementarity"];
+        let above: Vec<String> = names
+            .iter()
+            .zip(&self.kkt)
+            .filter(|(_, v)| !(**v <= self.tolerance))
+            .map(|(n, v)| format!("{n} {v:.1e}"))
+            .collect();
+        format!(
+            "{constraint}; the SQP ended {}{} after {} iterations, last step {:.1e} (scaled); KKT residuals {:.1e}, {:.1e}, {:.1e} ({} above the tolerance {:.0e})",
+            self.status,
+            if self.message.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", self.message)
+            },
+            self.iterations,
+            self.last_step,
+            self.kkt[0],
+            self.kkt[1],
+            self.kkt[2],
+            if above.is_empty() {
+                "none".to_string()
+            } else {
+                above.join(", ")
+            },
+            self.tolerance
+        )
+    }
+}
+
+/// A number in a reason: 6 significant digits, plain or in exponent form.
+fn num(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) {
+        format!("{v:.5e}")
+    } else {
+        let s = format!("{v:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    }
 }
 
 /// The epsilon-constraint refiner.
@@ -235,23 +377,59 @@ impl Refiner {
 
     /// Refine one seed.
     pub fn refine_one<P: Problem + ?Sized>(&self, problem: &P, seed: &[f64]) -> Refined {
+        self.refine_from(problem, seed, seed)
+    }
+
+    /// Refine the target of `seed` (the other objectives bounded at their values there) by an
+    /// SQP started at `start`: another start for the same epsilon-constraint problem (e.g. a
+    /// neighbouring target's refined design). The result is held to the seed's objectives
+    /// when the seed is feasible, as [`Refiner::refine_one`]; when the seed cannot be
+    /// evaluated, the bounds are the start's objectives.
+    pub fn refine_from<P: Problem + ?Sized>(
+        &self,
+        problem: &P,
+        seed: &[f64],
+        start: &[f64],
+    ) -> Refined {
         let spec = problem.spec();
         let p = spec.parameter_values();
         let no = spec.objectives.len();
         // (the model anchored at the seed evaluates as it is there, whatever an earlier
         // refinement left anchored)
-        let seed_responses = problem
-            .anchor(seed)
-            .and_then(|()| problem.evaluate(seed, &p))
-            .ok()
-            .filter(|r| r.len() == spec.n_responses() && r.iter().all(|v| v.is_finite()));
+        let responses_at = |x: &[f64]| {
+            problem
+                .anchor(x)
+                .and_then(|()| problem.evaluate(x, &p))
+                .ok()
+                .filter(|r| r.len() == spec.n_responses() && r.iter().all(|v| v.is_finite()))
+        };
+        let mut seed_responses = responses_at(seed);
         let seed_violation = seed_responses
             .as_ref()
             .map_or(f64::INFINITY, |r| spec.violation(r));
-        let kept =
-            |reason: String, seed_obj: Vec<f64>, eps: Vec<f64>, sqp: Option<SqpResult>| Refined {
+        if seed_responses.is_none() && start != seed {
+            seed_responses = responses_at(start);
+        }
+        let diagnose = |eps: &[f64], r: &SqpResult| {
+            Diagnosis::of(
+                EpsilonProblem::new(problem, self.objective, eps).spec(),
+                r,
+                self.sqp.tolerance,
+                self.sqp.acceptable_tolerance,
+            )
+        };
+        let kept = |reason: String,
+                    seed_obj: Vec<f64>,
+                    eps: Vec<f64>,
+                    sqp: Option<SqpResult>| {
+            let diagnosis = sqp.as_ref().map(|r| diagnose(&eps, r));
+            Refined {
                 status: RefineStatus::KeptSeed,
-                reason,
+                reason: match &diagnosis {
+                    Some(d) => format!("{reason}: {}", d.words()),
+                    None => reason,
+                },
+                diagnosis,
                 seed: seed.to_vec(),
                 x: seed.to_vec(),
                 objectives: seed_obj.clone(),
@@ -264,10 +442,15 @@ impl Refiner {
                     complementarity: f64::INFINITY,
                 },
                 sqp,
-            };
+            }
+        };
         let Some(seed_responses) = seed_responses else {
             return kept(
-                "the seed cannot be evaluated".into(),
+                if start == seed {
+                    "the seed cannot be evaluated".into()
+                } else {
+                    "neither the seed nor the start can be evaluated".into()
+                },
                 Vec::new(),
                 vec![0.0; no],
                 None,
@@ -275,6 +458,10 @@ impl Refiner {
         };
         let seed_obj = seed_responses[..no].to_vec();
         let seed_feasible = seed_violation <= self.sqp.acceptable_tolerance;
+        // (the SQP's start, anchored there)
+        if start != seed {
+            let _ = problem.anchor(start);
+        }
         if self.objective >= no {
             return kept(
                 format!("objective index {} out of range", self.objective),
@@ -299,11 +486,11 @@ impl Refiner {
         };
         let mut eps = bounds(10.0);
         let mut r = Sqp::new(self.sqp.clone())
-            .solve(&EpsilonProblem::new(problem, self.objective, &eps), seed);
+            .solve(&EpsilonProblem::new(problem, self.objective, &eps), start);
         if r.status == SqpStatus::Infeasible {
             eps = bounds(0.0);
             r = Sqp::new(self.sqp.clone())
-                .solve(&EpsilonProblem::new(problem, self.objective, &eps), seed);
+                .solve(&EpsilonProblem::new(problem, self.objective, &eps), start);
         }
         // polish rounds: each anchors at the last polished point, whose discretisation differs
         // from the one before by the integrators' error; they end at a certificate or when a
@@ -328,7 +515,7 @@ impl Refiner {
         }
         let converged = matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable);
         if !converged && !(r.kkt.feasibility <= self.sqp.acceptable_tolerance) {
-            let why = format!("SQP ended {}: {}", r.status, r.message);
+            let why = "seed kept, the SQP found no feasible point no worse than it".to_string();
             return kept(why, seed_obj, eps, Some(r));
         }
         let obj: Vec<f64> = match problem.evaluate(&r.x, &p) {
@@ -357,29 +544,22 @@ impl Refiner {
                 Some(r),
             );
         }
+        let diagnosis = (!converged).then(|| diagnose(&eps, &r));
         Refined {
             status: if converged {
                 RefineStatus::Refined
             } else {
                 RefineStatus::Improved
             },
-            reason: if converged {
-                String::new()
-            } else {
-                format!(
-                    "SQP ended {} with KKT residuals {:.1e}, {:.1e}, {:.1e}{}: feasible and no worse than the seed, not certified",
-                    r.status,
-                    r.kkt.stationarity,
-                    r.kkt.feasibility,
-                    r.kkt.complementarity,
-                    // (a degenerate point's message names the failed constraint qualification)
-                    if r.status == SqpStatus::Degenerate {
-                        format!(" ({})", r.message)
-                    } else {
-                        String::new()
-                    }
-                )
+            // (a degenerate point's message names the failed constraint qualification)
+            reason: match &diagnosis {
+                Some(d) => format!(
+                    "feasible and no worse than the seed, not certified: {}",
+                    d.words()
+                ),
+                None => String::new(),
             },
+            diagnosis,
             seed: seed.to_vec(),
             seed_objectives: seed_obj,
             seed_violation,

@@ -132,6 +132,10 @@ pub struct Iteration {
     pub kkt: Kkt,
     /// Step length taken.
     pub step: f64,
+    /// Size of the step taken, max |dz| over the scaled variables (0 when no step was taken:
+    /// a restoration, a reset or the last iterate).
+    #[serde(default)]
+    pub step_norm: f64,
     /// l1 penalty parameter.
     pub penalty: f64,
     /// Interior-point iterations of the QP.
@@ -555,6 +559,7 @@ impl Sqp {
                 objective: pt.raw[0],
                 kkt,
                 step: 0.0,
+                step_norm: 0.0,
                 penalty: mu,
                 qp_iterations: sol.iterations,
                 kind: kind.into(),
@@ -678,11 +683,12 @@ impl Sqp {
             if soc {
                 row.kind = "soc".into();
             }
-            log.push(row);
             // damped BFGS (N&W Procedure 18.2) with y from the Lagrangian gradient
             let s = DVector::from_iterator(n, p1.z.iter().zip(&pt.z).map(|(a, b)| a - b));
-            let y = grad_lagrangian(&d1, &mult) - grad_lagrangian(&d, &mult);
             let snorm = s.amax();
+            row.step_norm = snorm;
+            log.push(row);
+            let y = grad_lagrangian(&d1, &mult) - grad_lagrangian(&d, &mult);
             if snorm <= 1e-15 * (1.0 + DVector::from_column_slice(&pt.z).amax()) {
                 stall += 1;
             } else {

@@ -5,7 +5,7 @@
 //! constraint activity.
 
 use super::design::{R, RESPONSES, StudyModel, VARIABLES};
-use super::run::{DesignSet, Manifest, RefinedSet, StudyProblem, read_json};
+use super::run::{DesignSet, Manifest, RefinedRecord, RefinedSet, StudyProblem, read_json};
 use crate::error::Error;
 use crate::optimize::{Problem, RefineStatus};
 use crate::report::write_atomic;
@@ -354,6 +354,12 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
                 d.iterations
             );
         }
+        starts_section(&mut s, problem, rs, &|_, d: &RefinedRecord| {
+            format!(
+                "{} kg",
+                d.seed_objectives.get(ip).copied().unwrap_or(f64::NAN)
+            )
+        });
         let ok: Vec<_> = rs
             .designs
             .iter()
@@ -791,6 +797,7 @@ fn write_problem_report(problem: &StudyProblem, run: &Path) -> Result<String, Er
                 d.iterations
             );
         }
+        starts_section(&mut s, problem, rs, &|i, _: &RefinedRecord| format!("#{i}"));
         let _ = writeln!(s, "\n### Refined designs\n");
         let mut head = String::from("| quantity |");
         let mut rule = String::from("|---|");
@@ -887,4 +894,111 @@ fn write_problem_report(problem: &StudyProblem, run: &Path) -> Result<String, Er
     );
     write_atomic(&run.join("report.html"), html.as_bytes())?;
     Ok(s)
+}
+
+/// The unit of the refined (minimised) objective of `problem` (empty for an expression).
+pub fn refined_unit(problem: &StudyProblem) -> String {
+    let study = &problem.model().study;
+    study
+        .objectives
+        .get(super::run::refined_objective(problem))
+        .and_then(|o| o.expr.response())
+        .map_or(String::new(), |r| study.responses[r].unit.to_string())
+}
+
+/// A target's starts in one line (docs/study.md section 3): how many ran and ended
+/// certified, the spread of the certified optima, and whether the answer depends on the start
+/// (naming the starts whose optimum differs from the chosen one), or, for a target left
+/// uncertified, why.
+pub fn starts_line(d: &RefinedRecord, objective: &str, unit: &str) -> String {
+    let Some(sp) = &d.spread else {
+        return "one start (refined before the starts were recorded)".into();
+    };
+    let f = |v: f64| format!("{v:.3} {unit}").trim_end().to_string();
+    let mut line = format!(
+        "{} start{}: {} certified",
+        sp.starts,
+        if sp.starts == 1 { "" } else { "s" },
+        sp.certified
+    );
+    match sp.objective_range {
+        Some(range) if sp.optima <= 1 => {
+            let _ = write!(
+                line,
+                ", {objective} spread {}{}",
+                f(range),
+                if sp.certified > 1 {
+                    ": the answer does not depend on the start"
+                } else {
+                    ": one certified start, the others did not certify"
+                }
+            );
+        }
+        Some(range) => {
+            let chosen = d.starts.iter().find(|s| s.chosen);
+            let best = chosen.and_then(|c| c.objective).unwrap_or(f64::NAN);
+            let scale = best.abs().max(1e-12);
+            let differ: Vec<String> = d
+                .starts
+                .iter()
+                .filter(|s| {
+                    s.status == RefineStatus::Refined
+                        && s.objective.is_some_and(|v| {
+                            (v - best).abs() > super::run::SAME_OPTIMUM * scale
+                        })
+                })
+                .map(|s| format!("{} {}", s.kind, f(s.objective.unwrap_or(f64::NAN))))
+                .collect();
+            let _ = write!(
+                line,
+                ", {objective} spread {} over {} local optima: the answer depends on the start ({} against {} from the {} start, kept)",
+                f(range),
+                sp.optima,
+                differ.join(", "),
+                f(best),
+                chosen.map_or("chosen".to_string(), |c| c.kind.to_string())
+            );
+        }
+        None => {
+            let _ = write!(line, ": the target is left {} (why: below)", d.status);
+        }
+    }
+    line
+}
+
+/// The report's "starts per target" list ([`starts_line`]), and each uncertified target's
+/// reason in words.
+fn starts_section(
+    s: &mut String,
+    problem: &StudyProblem,
+    rs: &RefinedSet,
+    label: &dyn Fn(usize, &RefinedRecord) -> String,
+) {
+    let unit = refined_unit(problem);
+    let _ = writeln!(
+        s,
+        "\n### Starts per target\n\nEach target is refined from its GA seed, the best other front design and its neighbours' refined designs moved to it (docs/study.md section 3), and keeps the best outcome; the spread is that of the certified outcomes' {} (optima apart by more than {:.0e} of it are distinct).\n",
+        rs.objective,
+        super::run::SAME_OPTIMUM
+    );
+    for (i, d) in rs.designs.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "- {}: {}.",
+            label(i, d),
+            starts_line(d, &rs.objective, &unit)
+        );
+    }
+    let uncertified: Vec<(usize, &RefinedRecord)> = rs
+        .designs
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| d.status != RefineStatus::Refined)
+        .collect();
+    if !uncertified.is_empty() {
+        let _ = writeln!(s, "\nWhy targets are not certified:\n");
+        for (i, d) in uncertified {
+            let _ = writeln!(s, "- {} ({}): {}", label(i, d), d.status, d.reason);
+        }
+    }
 }

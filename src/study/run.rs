@@ -114,6 +114,19 @@ pub struct RefinedRecord {
     /// does not give (a vehicle problem's landing on a flight to apogee) is NaN, `null` in JSON.
     #[serde(with = "nan_as_null")]
     pub all_responses: Vec<f64>,
+    /// Index of the refined (minimised) objective in `objectives`.
+    #[serde(default)]
+    pub refined: usize,
+    /// Why the result is not certified, from its SQP's end: the constraint of largest scaled
+    /// violation, the last step, the KKT residuals (`None` when certified or not run).
+    #[serde(default)]
+    pub diagnosis: Option<crate::optimize::Diagnosis>,
+    /// Every start of this target's refinement with its outcome, in the order run.
+    #[serde(default)]
+    pub starts: Vec<StartRecord>,
+    /// The spread of the local optima the starts found.
+    #[serde(default)]
+    pub spread: Option<Spread>,
 }
 
 /// A vector with NaN entries as JSON: NaN written and read as `null`.
@@ -1009,14 +1022,19 @@ pub fn refined_objective(problem: &StudyProblem) -> usize {
         .unwrap_or(0)
 }
 
-/// Refine `seeds` (epsilon-constraint SQP on the refined objective), with the constraint
-/// activity of each result.
+/// Refine `seeds` (epsilon-constraint SQP on the refined objective), one start each, with
+/// the constraint activity of each result.
 pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> RefinedSet {
     let k = refined_objective(problem);
     let refiner = Refiner { sqp, objective: k };
     let designs = seeds
         .iter()
-        .map(|s| refine_record(problem, &refiner, s))
+        .map(|s| {
+            let mut rec = refine_record(problem, &refiner, s, s);
+            rec.starts = vec![StartRecord::of(StartKind::GaSeed, None, &rec, true)];
+            rec.spread = Some(spread(problem, k, &[&rec]));
+            rec
+        })
         .collect();
     RefinedSet {
         objective: problem.spec().objectives[k].name.clone(),
@@ -1024,18 +1042,402 @@ pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> Re
     }
 }
 
-/// Refine payload targets by continuation (`docs/study.md`, refinement). Ascending, each
-/// target starts from its GA seed ([`payload_seeds`]), or, when that is infeasible, from the
-/// refined design of the target below with its payload set to this one if that violates the
-/// constraints less (a front that ends below a target leaves its GA seed far from feasible);
-/// a target left uncertified is restarted from the other of the two seeds. Then, descending,
-/// a target still uncertified is restarted from the refined design above it. Each target keeps
-/// its best result: certified before improved before kept seed, then the lighter.
+/// Where a refinement start of a target came from (`refined.json` `designs[].starts[].kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartKind {
+    /// The target's own GA seed.
+    GaSeed,
+    /// The refined design of the target below (the next lighter payload target, or the
+    /// previous design along the front), moved to this target.
+    NeighbourBelow,
+    /// The refined design of the target above, moved to this target.
+    NeighbourAbove,
+    /// The best other GA-front design, moved to this target.
+    FrontDesign,
+    /// A continuation with a halved step: this target's result moved halfway to a certified
+    /// neighbour's target, refined there, and moved back.
+    HalfStep,
+}
+
+impl std::fmt::Display for StartKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(match self {
+            StartKind::GaSeed => "GA seed",
+            StartKind::NeighbourBelow => "neighbour below",
+            StartKind::NeighbourAbove => "neighbour above",
+            StartKind::FrontDesign => "front design",
+            StartKind::HalfStep => "half step",
+        })
+    }
+}
+
+/// One start of a target's refinement and its outcome (`refined.json` `designs[].starts`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StartRecord {
+    /// Where the start came from.
+    pub kind: StartKind,
+    /// The neighbouring target (index into `designs`) whose refined design it is, or the
+    /// front design (index into `front.json`, or `population.json` when the run has no
+    /// feasible front); `None` for the GA seed.
+    pub from: Option<usize>,
+    /// Outcome.
+    pub status: RefineStatus,
+    /// The refined (minimised) objective at the outcome; `None` when none was evaluated.
+    pub objective: Option<f64>,
+    /// Largest KKT residual (scaled) at the outcome; `None` without a certificate.
+    pub kkt_max: Option<f64>,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Whether this start's outcome is the target's result.
+    pub chosen: bool,
+    /// Why it is not certified (empty when it is).
+    pub reason: String,
+}
+
+impl StartRecord {
+    fn of(kind: StartKind, from: Option<usize>, r: &RefinedRecord, chosen: bool) -> Self {
+        StartRecord {
+            kind,
+            from,
+            status: r.status,
+            objective: r.objectives.get(r.refined).copied(),
+            kkt_max: r.kkt.map(|k| k[0].max(k[1]).max(k[2])),
+            iterations: r.iterations,
+            chosen,
+            reason: r.reason.clone(),
+        }
+    }
+}
+
+/// The spread of the local optima a target's starts found (`refined.json`
+/// `designs[].spread`): whether the answer depends on the start.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Spread {
+    /// Starts run.
+    pub starts: usize,
+    /// Starts that ended certified (status `Refined`).
+    pub certified: usize,
+    /// Distinct local optima among the certified outcomes: objectives apart by more than
+    /// [`SAME_OPTIMUM`] of max(|objective|, its scale).
+    pub optima: usize,
+    /// Range (max - min) of the refined objective among the certified outcomes, in its unit
+    /// (0 with one; `None` with none).
+    pub objective_range: Option<f64>,
+    /// Largest distance between two certified designs: max over the variables of |dx| over
+    /// the variable's range (upper - lower); 0 with one, `None` with none.
+    pub max_distance: Option<f64>,
+}
+
+/// Relative objective difference below which two certified outcomes are one optimum.
+pub const SAME_OPTIMUM: f64 = 1e-4;
+
+/// The spread of the certified outcomes among `outcomes` (objective `k`).
+fn spread(problem: &StudyProblem, k: usize, outcomes: &[&RefinedRecord]) -> Spread {
+    let spec = problem.spec();
+    let certified: Vec<&RefinedRecord> = outcomes
+        .iter()
+        .copied()
+        .filter(|r| r.status == RefineStatus::Refined)
+        .collect();
+    let mut f: Vec<f64> = certified
+        .iter()
+        .filter_map(|r| r.objectives.get(k).copied())
+        .collect();
+    f.sort_by(f64::total_cmp);
+    let scale = spec.objectives[k].scale;
+    let optima = if f.is_empty() {
+        0
+    } else {
+        1 + f
+            .windows(2)
+            .filter(|w| w[1] - w[0] > SAME_OPTIMUM * w[1].abs().max(scale))
+            .count()
+    };
+    let mut distance: Option<f64> = (!certified.is_empty()).then_some(0.0);
+    for (a, ra) in certified.iter().enumerate() {
+        for rb in &certified[a + 1..] {
+            let d = spec
+                .variables
+                .iter()
+                .zip(ra.x.iter().zip(&rb.x))
+                .map(|(v, (xa, xb))| {
+                    let range = v.upper - v.lower;
+                    if range > 0.0 {
+                        (xa - xb).abs() / range
+                    } else {
+                        0.0
+                    }
+                })
+                .fold(0.0, f64::max);
+            distance = distance.map(|m| m.max(d));
+        }
+    }
+    Spread {
+        starts: outcomes.len(),
+        certified: certified.len(),
+        optima,
+        objective_range: f.first().zip(f.last()).map(|(a, b)| b - a),
+        max_distance: distance,
+    }
+}
+
+/// A refinement's progress, for a caller's progress bar (library code never prints): one
+/// start of one target finished.
+#[derive(Debug, Clone)]
+pub struct RefineProgress {
+    /// The target (index into `refined.json` `designs`).
+    pub target: usize,
+    /// The target's label (its payload for payload targets, else its front index).
+    pub label: String,
+    /// The start.
+    pub kind: StartKind,
+    /// Its outcome.
+    pub status: RefineStatus,
+    /// The refined objective at the outcome.
+    pub objective: Option<f64>,
+    /// Starts finished so far.
+    pub done: usize,
+    /// Starts planned so far (later rounds of continuation add more).
+    pub planned: usize,
+}
+
+/// Observer of a refinement's progress; called from the worker threads.
+pub type RefineObserver<'a> = &'a (dyn Fn(&RefineProgress) + Sync);
+
+/// A refinement start to run: target, kind, origin, the SQP's start, and (for a half step)
+/// the design refined first at the halfway target.
+struct Job {
+    target: usize,
+    kind: StartKind,
+    from: Option<usize>,
+    start: Vec<f64>,
+    halfway: Option<Vec<f64>>,
+}
+
+/// Targets of a multi-start refinement, in neighbour order (ascending payload, or the front
+/// designs along the first objective).
+struct Targets<'a> {
+    /// Each target's seed: it sets the epsilon bounds, and its objectives are the standard.
+    seeds: Vec<Vec<f64>>,
+    /// Labels for progress.
+    labels: Vec<String>,
+    /// The other front design of each target (its index and the design moved to the target).
+    others: Vec<Option<(usize, Vec<f64>)>>,
+    /// A design moved to target `n`.
+    moved: &'a (dyn Fn(&[f64], usize) -> Vec<f64> + Sync),
+    /// A design moved halfway from target `n` to target `m` (payload targets only).
+    halfway: Option<&'a (dyn Fn(&[f64], usize, usize) -> Vec<f64> + Sync)>,
+}
+
+/// Rounds of continuation from the neighbours at most.
+const CONTINUATION_ROUNDS: usize = 8;
+
+/// Refine every target from at least three starts (`docs/study.md`, refinement): its GA seed
+/// and the best other front design (round 0), then the refined designs of its neighbours
+/// moved to it (continuation; a round per change of a neighbour's result, until none
+/// changes), then, for a target still only improved, a half-step continuation from a
+/// certified neighbour. Each target keeps its best outcome ([`better`]). The starts of a
+/// round are independent and run in parallel (rayon); results are collected in order and
+/// each SQP anchors the model on its own thread, so they do not depend on the thread count.
+fn refine_targets(
+    problem: &StudyProblem,
+    refiner: &Refiner,
+    t: &Targets,
+    observer: RefineObserver,
+) -> Vec<RefinedRecord> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let n = t.seeds.len();
+    let k = refiner.objective;
+    let tol = refiner.sqp.acceptable_tolerance;
+    let done = AtomicUsize::new(0);
+    let mut planned = 0;
+    let mut outcomes: Vec<Vec<(StartKind, Option<usize>, Vec<f64>, RefinedRecord)>> =
+        vec![Vec::new(); n];
+    let mut run = |jobs: Vec<Job>,
+                   outcomes: &mut Vec<Vec<(StartKind, Option<usize>, Vec<f64>, RefinedRecord)>>| {
+        planned += jobs.len();
+        let planned = planned;
+        let results: Vec<(Job, RefinedRecord)> = jobs
+            .into_par_iter()
+            .map(|job| {
+                let start = match &job.halfway {
+                    Some(mid) => {
+                        let r = refine_record(problem, refiner, mid, mid);
+                        matches!(r.status, RefineStatus::Refined | RefineStatus::Improved)
+                            .then(|| (t.moved)(&r.x, job.target))
+                    }
+                    None => Some(job.start.clone()),
+                };
+                let rec = match start {
+                    Some(s) => refine_record(problem, refiner, &t.seeds[job.target], &s),
+                    None => kept_record(
+                        problem,
+                        refiner,
+                        &t.seeds[job.target],
+                        "the halfway target could not be refined",
+                    ),
+                };
+                observer(&RefineProgress {
+                    target: job.target,
+                    label: t.labels[job.target].clone(),
+                    kind: job.kind,
+                    status: rec.status,
+                    objective: rec.objectives.get(k).copied(),
+                    done: done.fetch_add(1, Ordering::Relaxed) + 1,
+                    planned,
+                });
+                (job, rec)
+            })
+            .collect();
+        for (job, rec) in results {
+            outcomes[job.target].push((job.kind, job.from, job.start, rec));
+        }
+    };
+    let best_of = |o: &[(StartKind, Option<usize>, Vec<f64>, RefinedRecord)]| {
+        (1..o.len()).fold(0, |b, i| if better(&o[i].3, &o[b].3, k, tol) { i } else { b })
+    };
+    let usable =
+        |r: &RefinedRecord| matches!(r.status, RefineStatus::Refined | RefineStatus::Improved);
+    // round 0: the GA seed and the other front design
+    let mut jobs = Vec::new();
+    for (i, seed) in t.seeds.iter().enumerate() {
+        jobs.push(Job {
+            target: i,
+            kind: StartKind::GaSeed,
+            from: None,
+            start: seed.clone(),
+            halfway: None,
+        });
+        if let Some((j, x)) = &t.others[i]
+            && x != seed
+        {
+            jobs.push(Job {
+                target: i,
+                kind: StartKind::FrontDesign,
+                from: Some(*j),
+                start: x.clone(),
+                halfway: None,
+            });
+        }
+    }
+    run(jobs, &mut outcomes);
+    let mut best: Vec<usize> = outcomes.iter().map(|o| best_of(o)).collect();
+    // continuation: each target from its neighbours' results, again when one changes
+    let mut changed = vec![true; n];
+    for _ in 0..CONTINUATION_ROUNDS {
+        let mut jobs = Vec::new();
+        for i in 0..n {
+            for (m, kind) in [
+                (i.wrapping_sub(1), StartKind::NeighbourBelow),
+                (i + 1, StartKind::NeighbourAbove),
+            ] {
+                if m >= n || !changed[m] {
+                    continue;
+                }
+                let (_, from, _, rec) = &outcomes[m][best[m]];
+                // (not a result that this target's own design seeded)
+                let seeded_here = matches!(
+                    outcomes[m][best[m]].0,
+                    StartKind::NeighbourBelow | StartKind::NeighbourAbove | StartKind::HalfStep
+                ) && *from == Some(i);
+                if !usable(rec) || seeded_here {
+                    continue;
+                }
+                let start = (t.moved)(&rec.x, i);
+                if outcomes[i].iter().any(|o| o.2 == start) {
+                    continue;
+                }
+                jobs.push(Job {
+                    target: i,
+                    kind,
+                    from: Some(m),
+                    start,
+                    halfway: None,
+                });
+            }
+        }
+        if jobs.is_empty() {
+            break;
+        }
+        run(jobs, &mut outcomes);
+        let now: Vec<usize> = outcomes.iter().map(|o| best_of(o)).collect();
+        // (a new best within the same optimum starts no round of its own)
+        changed = (0..n)
+            .map(|i| {
+                let (a, b) = (&outcomes[i][now[i]].3, &outcomes[i][best[i]].3);
+                now[i] != best[i] && !same_optimum(problem, a, b, k)
+            })
+            .collect();
+        best = now;
+    }
+    // a half step for a target still only improved: its result moved halfway to a certified
+    // neighbour's target, refined there, and moved back (a full step from the neighbour can
+    // land where the SQP cycles at the derivatives' accuracy)
+    if let Some(halfway) = t.halfway {
+        let mut jobs = Vec::new();
+        for i in 0..n {
+            if outcomes[i][best[i]].3.status != RefineStatus::Improved {
+                continue;
+            }
+            let neighbour = [i + 1, i.wrapping_sub(1)]
+                .into_iter()
+                .find(|&m| m < n && outcomes[m][best[m]].3.status == RefineStatus::Refined);
+            let Some(m) = neighbour else { continue };
+            jobs.push(Job {
+                target: i,
+                kind: StartKind::HalfStep,
+                from: Some(m),
+                start: Vec::new(),
+                halfway: Some(halfway(&outcomes[i][best[i]].3.x, i, m)),
+            });
+        }
+        if !jobs.is_empty() {
+            run(jobs, &mut outcomes);
+            best = outcomes.iter().map(|o| best_of(o)).collect();
+        }
+    }
+    outcomes
+        .into_iter()
+        .zip(best)
+        .map(|(o, b)| {
+            let records: Vec<&RefinedRecord> = o.iter().map(|x| &x.3).collect();
+            let sp = spread(problem, k, &records);
+            let starts = o
+                .iter()
+                .enumerate()
+                .map(|(i, (kind, from, _, r))| StartRecord::of(*kind, *from, r, i == b))
+                .collect();
+            let mut rec = o[b].3.clone();
+            rec.starts = starts;
+            rec.spread = Some(sp);
+            rec
+        })
+        .collect()
+}
+
+/// Refine payload targets from three starts each (`docs/study.md`, refinement): the GA seed
+/// ([`payload_seeds`]), the best other GA-front design moved to the target
+/// ([`other_front_designs`]), and the refined designs of the neighbouring targets moved to it
+/// (continuation), with [`refine_targets`]. `front` is the run's front, or its population
+/// when the front is empty.
 pub fn refine_payloads(
     problem: &StudyProblem,
     front: &[DesignRecord],
     targets: &[f64],
     sqp: SqpOptions,
+) -> Result<RefinedSet, Error> {
+    refine_payloads_with(problem, front, targets, sqp, &|_| {})
+}
+
+/// [`refine_payloads`] with an observer of its progress.
+pub fn refine_payloads_with(
+    problem: &StudyProblem,
+    front: &[DesignRecord],
+    targets: &[f64],
+    sqp: SqpOptions,
+    observer: RefineObserver,
 ) -> Result<RefinedSet, Error> {
     check_payload_targets(problem, targets, "payload target")?;
     let ga = payload_seeds(problem, front, targets)?;
@@ -1044,93 +1446,207 @@ pub fn refine_payloads(
     let refiner = Refiner { sqp, objective: k };
     let mut order: Vec<usize> = (0..targets.len()).collect();
     order.sort_by(|&a, &b| targets[a].total_cmp(&targets[b]));
-    let moved = |x: &[f64], target: f64| {
+    let sorted: Vec<f64> = order.iter().map(|&i| targets[i]).collect();
+    let others = other_front_designs(problem, front, &sorted, ip);
+    let moved = |x: &[f64], n: usize| {
         let mut c = x.to_vec();
-        c[ip] = target;
+        c[ip] = sorted[n];
         c
     };
-    let usable =
-        |r: &RefinedRecord| matches!(r.status, RefineStatus::Refined | RefineStatus::Improved);
-    let mut designs: Vec<RefinedRecord> = Vec::with_capacity(targets.len());
-    // the target (in `order`) whose refined design seeded each result (None: the GA seed)
-    let mut origin: Vec<Option<usize>> = Vec::with_capacity(targets.len());
-    for (n, &i) in order.iter().enumerate() {
-        let mut seeds = vec![(ga[i].clone(), None)];
-        if let Some(m) = (0..n).rev().find(|&m| usable(&designs[m])) {
-            let c = (moved(&designs[m].x, targets[i]), Some(m));
-            let v = violation(problem, &seeds[0].0);
-            if v > 0.0 && violation(problem, &c.0) < v {
-                seeds.insert(0, c);
-            } else {
-                seeds.push(c);
-            }
-        }
-        let mut rec = refine_record(problem, &refiner, &seeds[0].0);
-        let mut from = seeds[0].1;
-        for alt in &seeds[1..] {
-            if rec.status == RefineStatus::Refined {
-                break;
-            }
-            let other = refine_record(problem, &refiner, &alt.0);
-            if better(&other, &rec, k, refiner.sqp.acceptable_tolerance) {
-                rec = other;
-                from = alt.1;
-            }
-        }
-        designs.push(rec);
-        origin.push(from);
-    }
-    // Continuation both ways: the refined points are local optima, and neighbouring targets
-    // can reach different ones (e.g. the boat tail at its angle bound or at its ratio bound);
-    // each target is restarted from the refined design of the target above it (descending),
-    // then of the one below (ascending), unless that design was itself seeded from this
-    // target's, and keeps the better result (`better`).
-    let neighbours: Vec<(usize, usize)> = (0..designs.len().saturating_sub(1))
-        .rev()
-        .map(|n| (n, n + 1))
-        .chain((1..designs.len()).map(|n| (n, n - 1)))
-        .collect();
-    for (n, m) in neighbours {
-        if !usable(&designs[m]) || origin[m] == Some(n) {
-            continue;
-        }
-        let other = refine_record(problem, &refiner, &moved(&designs[m].x, targets[order[n]]));
-        if better(&other, &designs[n], k, refiner.sqp.acceptable_tolerance) {
-            designs[n] = other;
-            origin[n] = Some(m);
-        }
-    }
-    // continuation with a halved step for a target still uncertified: its result moved to the
-    // target halfway to a certified neighbour's, refined there, and moved back (a full step
-    // from the neighbour can land where the SQP cycles at the derivatives' accuracy)
-    for n in 0..designs.len() {
-        if designs[n].status != RefineStatus::Improved {
-            continue;
-        }
-        let neighbour = [n + 1, n.wrapping_sub(1)].into_iter().find(|&m| {
-            designs
-                .get(m)
-                .is_some_and(|r| r.status == RefineStatus::Refined)
-        });
-        let Some(m) = neighbour else { continue };
-        let (tn, tm) = (targets[order[n]], targets[order[m]]);
-        let mid = refine_record(problem, &refiner, &moved(&designs[n].x, 0.5 * (tn + tm)));
-        if !usable(&mid) {
-            continue;
-        }
-        let other = refine_record(problem, &refiner, &moved(&mid.x, tn));
-        if better(&other, &designs[n], k, refiner.sqp.acceptable_tolerance) {
-            designs[n] = other;
-        }
-    }
+    let halfway = |x: &[f64], n: usize, m: usize| {
+        let mut c = x.to_vec();
+        c[ip] = 0.5 * (sorted[n] + sorted[m]);
+        c
+    };
+    let t = Targets {
+        seeds: order.iter().map(|&i| ga[i].clone()).collect(),
+        labels: sorted.iter().map(|p| format!("{p} kg")).collect(),
+        others,
+        moved: &moved,
+        halfway: Some(&halfway),
+    };
+    let designs = refine_targets(problem, &refiner, &t, observer);
     let mut ordered: Vec<Option<RefinedRecord>> = vec![None; targets.len()];
-    for (rec, &i) in designs.into_iter().zip(&order) {
+    for (mut rec, &i) in designs.into_iter().zip(&order) {
+        // (neighbours by their index in refined.json)
+        for s in &mut rec.starts {
+            if matches!(s.kind, StartKind::NeighbourBelow | StartKind::NeighbourAbove | StartKind::HalfStep) {
+                s.from = s.from.map(|m| order[m]);
+            }
+        }
         ordered[i] = Some(rec);
     }
     Ok(RefinedSet {
         objective: problem.spec().objectives[k].name.clone(),
         designs: ordered.into_iter().flatten().collect(),
     })
+}
+
+/// Front designs considered for a target's "other front design" start at most (the nearest
+/// in payload), each evaluated moved to the target.
+const OTHER_CANDIDATES: usize = 8;
+
+/// The best other GA-front design of each payload target (ascending `targets`): among the
+/// feasible designs of `front` (all evaluated ones when none is feasible) other than the one
+/// the GA seed came from, the [`OTHER_CANDIDATES`] nearest in payload are moved to the target
+/// and evaluated; the least violating wins, then the smaller refined objective, then the
+/// nearer payload. `None` when the front has no other design.
+pub fn other_front_designs(
+    problem: &StudyProblem,
+    front: &[DesignRecord],
+    targets: &[f64],
+    ip: usize,
+) -> Vec<Option<(usize, Vec<f64>)>> {
+    use rayon::prelude::*;
+    let k = refined_objective(problem);
+    let evaluated: Vec<usize> = (0..front.len())
+        .filter(|&i| front[i].failure.is_none())
+        .collect();
+    let feasible: Vec<usize> = evaluated
+        .iter()
+        .copied()
+        .filter(|&i| front[i].violation <= 0.0)
+        .collect();
+    let pool = if feasible.is_empty() { evaluated } else { feasible };
+    let seeds = payload_seeds(problem, front, targets).unwrap_or_default();
+    let moved = |x: &[f64], t: f64| {
+        let mut c = x.to_vec();
+        c[ip] = t;
+        c
+    };
+    let mut jobs: Vec<(usize, usize, Vec<f64>)> = Vec::new();
+    for (n, &t) in targets.iter().enumerate() {
+        let mut near: Vec<usize> = pool
+            .iter()
+            .copied()
+            .filter(|&i| seeds.get(n).is_none_or(|s| moved(&front[i].x, t) != *s))
+            .collect();
+        near.sort_by(|&a, &b| {
+            (front[a].x[ip] - t)
+                .abs()
+                .total_cmp(&(front[b].x[ip] - t).abs())
+                .then(a.cmp(&b))
+        });
+        // (one of designs identical after the move)
+        let mut seen: Vec<Vec<f64>> = Vec::new();
+        for i in near {
+            let x = moved(&front[i].x, t);
+            if seen.contains(&x) {
+                continue;
+            }
+            seen.push(x.clone());
+            jobs.push((n, i, x));
+            if seen.len() == OTHER_CANDIDATES {
+                break;
+            }
+        }
+    }
+    let scored: Vec<(usize, usize, Vec<f64>, f64, f64)> = jobs
+        .into_par_iter()
+        .map(|(n, i, x)| {
+            let (v, f) = match problem.evaluate(&x, &[]) {
+                Ok(r) => (problem.spec().violation(&r), r[k]),
+                Err(_) => (f64::INFINITY, f64::INFINITY),
+            };
+            (n, i, x, v, f)
+        })
+        .collect();
+    (0..targets.len())
+        .map(|n| {
+            scored
+                .iter()
+                .filter(|s| s.0 == n && s.3.is_finite())
+                .min_by(|a, b| a.3.total_cmp(&b.3).then(a.4.total_cmp(&b.4)))
+                .map(|s| (s.1, s.2.clone()))
+        })
+        .collect()
+}
+
+/// Refine front designs `chosen` (indices into `front`) from three starts each, as payload
+/// targets are ([`refine_targets`]): each design's own point, the refined designs of its
+/// neighbours along the first objective, and the nearest other front design in the scaled
+/// objectives; every start is held to the chosen design's epsilon bounds and objectives.
+pub fn refine_front_designs(
+    problem: &StudyProblem,
+    front: &[DesignRecord],
+    chosen: &[usize],
+    sqp: SqpOptions,
+    observer: RefineObserver,
+) -> RefinedSet {
+    let k = refined_objective(problem);
+    let refiner = Refiner { sqp, objective: k };
+    let spec = problem.spec();
+    let no = spec.objectives.len();
+    let objective0 = |i: usize| front[i].responses.first().copied().unwrap_or(f64::NAN);
+    let mut order: Vec<usize> = (0..chosen.len()).collect();
+    order.sort_by(|&a, &b| {
+        objective0(chosen[a])
+            .total_cmp(&objective0(chosen[b]))
+            .then(a.cmp(&b))
+    });
+    let distance = |a: &DesignRecord, b: &DesignRecord| -> f64 {
+        if a.responses.len() < no || b.responses.len() < no {
+            return f64::INFINITY;
+        }
+        spec.objectives
+            .iter()
+            .enumerate()
+            .map(|(j, o)| ((a.responses[j] - b.responses[j]) / o.scale).powi(2))
+            .sum::<f64>()
+    };
+    let others = order
+        .iter()
+        .map(|&c| {
+            let i = chosen[c];
+            (0..front.len())
+                .filter(|&j| {
+                    j != i
+                        && front[j].failure.is_none()
+                        && front[j].violation <= 0.0
+                        && front[j].x != front[i].x
+                })
+                .min_by(|&a, &b| {
+                    distance(&front[a], &front[i])
+                        .total_cmp(&distance(&front[b], &front[i]))
+                        .then(a.cmp(&b))
+                })
+                .map(|j| (j, front[j].x.clone()))
+        })
+        .collect();
+    let moved = |x: &[f64], _: usize| x.to_vec();
+    let t = Targets {
+        seeds: order.iter().map(|&c| front[chosen[c]].x.clone()).collect(),
+        labels: order.iter().map(|&c| format!("front design {}", chosen[c])).collect(),
+        others,
+        moved: &moved,
+        halfway: None,
+    };
+    let designs = refine_targets(problem, &refiner, &t, observer);
+    let mut ordered: Vec<Option<RefinedRecord>> = vec![None; chosen.len()];
+    for (mut rec, &c) in designs.into_iter().zip(&order) {
+        for s in &mut rec.starts {
+            if matches!(s.kind, StartKind::NeighbourBelow | StartKind::NeighbourAbove) {
+                s.from = s.from.map(|m| order[m]);
+            }
+        }
+        ordered[c] = Some(rec);
+    }
+    RefinedSet {
+        objective: spec.objectives[k].name.clone(),
+        designs: ordered.into_iter().flatten().collect(),
+    }
+}
+
+/// Whether outcomes `a` and `b` are one optimum: the same status and objective `k` within
+/// [`SAME_OPTIMUM`] of max(|objective|, its scale).
+fn same_optimum(problem: &StudyProblem, a: &RefinedRecord, b: &RefinedRecord, k: usize) -> bool {
+    let scale = problem.spec().objectives[k].scale;
+    match (a.objectives.get(k), b.objectives.get(k)) {
+        (Some(fa), Some(fb)) => {
+            a.status == b.status && (fa - fb).abs() <= SAME_OPTIMUM * fa.abs().max(scale)
+        }
+        _ => false,
+    }
 }
 
 /// Whether refinement `a` beats `b`: certified before improved before a kept feasible seed
@@ -1148,17 +1664,15 @@ fn better(a: &RefinedRecord, b: &RefinedRecord, k: usize, tolerance: f64) -> boo
     (rank(a), objective(a)) < (rank(b), objective(b))
 }
 
-/// Total scaled constraint violation of `x` (infinite when it cannot be evaluated).
-fn violation(problem: &StudyProblem, x: &[f64]) -> f64 {
-    problem
-        .evaluate(x, &[])
-        .map_or(f64::INFINITY, |r| problem.spec().violation(&r))
-}
-
-/// Refine one seed and record it with its constraint activity.
-fn refine_record(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> RefinedRecord {
+/// Refine target `seed` from `start` and record it with its constraint activity.
+fn refine_record(
+    problem: &StudyProblem,
+    refiner: &Refiner,
+    seed: &[f64],
+    start: &[f64],
+) -> RefinedRecord {
     let k = refiner.objective;
-    let r = refine_anchored(problem, refiner, seed);
+    let r = refine_anchored(problem, refiner, seed, start);
     let (constraints, iterations) = match (&r.sqp, r.status) {
         (Some(sol), RefineStatus::Refined | RefineStatus::Improved) => {
             let eps = crate::optimize::EpsilonProblem::new(problem, k, &r.epsilon);
@@ -1181,6 +1695,41 @@ fn refine_record(problem: &StudyProblem, refiner: &Refiner, seed: &[f64]) -> Ref
         iterations,
         constraints,
         all_responses,
+        refined: k,
+        diagnosis: r.diagnosis,
+        starts: Vec::new(),
+        spread: None,
+    }
+}
+
+/// The record of target `seed` kept without a refinement, for `reason`.
+fn kept_record(
+    problem: &StudyProblem,
+    refiner: &Refiner,
+    seed: &[f64],
+    reason: &str,
+) -> RefinedRecord {
+    let r = refine_record(
+        problem,
+        &Refiner {
+            sqp: SqpOptions {
+                max_iterations: 0,
+                ..refiner.sqp.clone()
+            },
+            objective: refiner.objective,
+        },
+        seed,
+        seed,
+    );
+    RefinedRecord {
+        status: RefineStatus::KeptSeed,
+        reason: reason.into(),
+        x: r.seed.clone(),
+        objectives: r.seed_objectives.clone(),
+        kkt: None,
+        constraints: Vec::new(),
+        diagnosis: None,
+        ..r
     }
 }
 
@@ -1192,8 +1741,9 @@ fn refine_anchored(
     problem: &StudyProblem,
     refiner: &Refiner,
     seed: &[f64],
+    start: &[f64],
 ) -> crate::optimize::Refined {
-    let r = refiner.refine_one(problem, seed);
+    let r = refiner.refine_from(problem, seed, start);
     problem.model().clear_anchor();
     r
 }
@@ -1208,6 +1758,19 @@ pub fn refine_run(
     which: &Seeds,
     sqp: SqpOptions,
     replace: bool,
+) -> Result<RefinedSet, Error> {
+    refine_run_with(problem, run, which, sqp, replace, &|_| {})
+}
+
+/// [`refine_run`] with an observer of the refinement's progress (one call per finished
+/// start, from the worker threads).
+pub fn refine_run_with(
+    problem: &StudyProblem,
+    run: &Path,
+    which: &Seeds,
+    sqp: SqpOptions,
+    replace: bool,
+    observer: RefineObserver,
 ) -> Result<RefinedSet, Error> {
     let _lock = RunLock::acquire(run)?;
     let m = check_manifest(problem, run)?;
@@ -1254,23 +1817,23 @@ pub fn refine_run(
     };
     let options = sqp.clone();
     let set = match which {
-        Seeds::Payloads(t) if front.designs.is_empty() => refine_payloads(
+        Seeds::Payloads(t) if front.designs.is_empty() => refine_payloads_with(
             problem,
             &read_json::<DesignSet>(&run.join("population.json"))?.designs,
             t,
             sqp,
+            observer,
         )?,
-        Seeds::Payloads(t) => refine_payloads(problem, &front.designs, t, sqp)?,
+        Seeds::Payloads(t) => refine_payloads_with(problem, &front.designs, t, sqp, observer)?,
         _ => {
-            let seeds: Vec<Vec<f64>> = chosen.iter().map(|&i| front.designs[i].x.clone()).collect();
-            if seeds.is_empty() {
+            if chosen.is_empty() {
                 return Err(Error::invalid(
                     "front",
                     "no feasible design",
                     "at least one feasible GA design to refine",
                 ));
             }
-            refine(problem, &seeds, sqp)
+            refine_front_designs(problem, &front.designs, &chosen, sqp, observer)
         }
     };
     json(&run.join("refined.json"), &set)?;
