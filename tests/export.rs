@@ -49,6 +49,10 @@ fn run_folder(name: &str) -> PathBuf {
             iterations: 0,
             constraints: vec![],
             all_responses: vec![],
+            refined: 1,
+            diagnosis: None,
+            starts: vec![],
+            spread: None,
         }],
     };
     std::fs::write(

@@ -79,6 +79,10 @@ fn record(status: RefineStatus, payload: f64, propellant: f64) -> RefinedRecord 
         iterations: 0,
         constraints: vec![],
         all_responses: vec![],
+        refined: 1,
+        diagnosis: None,
+        starts: vec![],
+        spread: None,
     }
 }
 

@@ -17,8 +17,18 @@ fn mach_grid() -> Vec<f64> {
     (1..=60).map(|i| i as f64 * 0.1).collect()
 }
 
-/// Run the subcommand.
-pub fn run(file: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
+/// Run the subcommand: the report for people, or (`format` JSON) one object (docs/cli.md).
+pub fn run(file: &Path, out: Option<&Path>, format: super::Format) -> anyhow::Result<ExitCode> {
+    let table = format == super::Format::Table;
+    // (the report's lines only for people)
+    macro_rules! say {
+        ($($arg:tt)*) => {
+            if table {
+                crate::say!($($arg)*);
+            }
+        };
+    }
+    let mut json = serde_json::Map::new();
     let spec = AirframeFile::load(file)?;
     let db = MaterialDb::builtin()?;
     let (geom, mass) = spec.build(&db).map_err(|e| match e {
@@ -34,10 +44,12 @@ pub fn run(file: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
         other => other,
     })?;
     let aero = AeroModel::new(&geom, spec.aero).map_err(crate::Error::from)?;
-    crate::say!("{}  ({})", spec.name, file.display());
-    crate::say!("\nmass breakdown (dry)");
+    say!("{}  ({})", spec.name, file.display());
+    say!("\nmass breakdown (dry)");
+    let mut breakdown = serde_json::Map::new();
     for (name, m) in mass.breakdown() {
-        crate::say!("  {name:<18} {m:8.2} kg");
+        say!("  {name:<18} {m:8.2} kg");
+        breakdown.insert(name.to_string(), m.into());
     }
     let wet = mass
         .properties(&mass.initial_state)
@@ -49,21 +61,44 @@ pub fn run(file: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
     };
     let dry = mass.properties(&burnout).map_err(crate::Error::from)?;
     let prop = mass.propellant_mass();
-    crate::say!("  {:<18} {:8.2} kg", "dry total", mass.dry_mass());
-    crate::say!("  {:<18} {:8.2} kg", "propellant", prop);
-    crate::say!("  {:<18} {:8.2} kg", "lift-off", wet.mass);
-    crate::say!(
+    say!("  {:<18} {:8.2} kg", "dry total", mass.dry_mass());
+    say!("  {:<18} {:8.2} kg", "propellant", prop);
+    say!("  {:<18} {:8.2} kg", "lift-off", wet.mass);
+    say!(
         "\nlength {:.3} m (component stack {:.3} m), diameter {:.3} m",
         geom.total_length(),
         mass.stack_length,
         geom.diameter
     );
-    crate::say!(
+    say!(
         "CG lift-off {:.3} m, burnout {:.3} m from the nose tip",
         wet.x_cg,
         dry.x_cg
     );
-    crate::say!(
+    for (k, v) in [
+        ("name", serde_json::json!(spec.name)),
+        ("file", file.display().to_string().into()),
+        ("mass_breakdown_kg", breakdown.into()),
+        ("dry_mass_kg", mass.dry_mass().into()),
+        ("propellant_mass_kg", prop.into()),
+        ("liftoff_mass_kg", wet.mass.into()),
+        ("length_m", geom.total_length().into()),
+        ("stack_length_m", mass.stack_length.into()),
+        ("diameter_m", geom.diameter.into()),
+        ("cg_liftoff_m", wet.x_cg.into()),
+        ("cg_burnout_m", dry.x_cg.into()),
+        (
+            "inertia_liftoff_kg_m2",
+            serde_json::json!({"roll": wet.inertia[0][0], "pitch": wet.inertia[1][1]}),
+        ),
+        (
+            "inertia_burnout_kg_m2",
+            serde_json::json!({"roll": dry.inertia[0][0], "pitch": dry.inertia[1][1]}),
+        ),
+    ] {
+        json.insert(k.into(), v);
+    }
+    say!(
         "inertia lift-off: roll {:.3}, pitch {:.2} kg m^2; burnout: roll {:.3}, pitch {:.2} kg m^2",
         wet.inertia[0][0],
         wet.inertia[1][1],
@@ -71,28 +106,41 @@ pub fn run(file: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
         dry.inertia[1][1]
     );
     if let Some(r) = &spec.reference {
-        crate::say!("\ncomparison with {}", r.source);
+        say!("\ncomparison with {}", r.source);
         let rows = [
             ("length", geom.total_length(), r.length, "m"),
             ("propellant mass", prop, r.propellant_mass, "kg"),
             ("vehicle (dry) mass", mass.dry_mass(), r.dry_mass, "kg"),
             ("lift-off mass", wet.mass, r.liftoff_mass, "kg"),
         ];
+        let mut cmp = Vec::new();
         for (name, est, truth, unit) in rows {
             if let Some(t) = truth {
-                crate::say!(
+                cmp.push(serde_json::json!({
+                    "quantity": name, "unit": unit, "estimated": est, "reference": t,
+                    "error_percent": (est - t) / t * 100.0,
+                }));
+                say!(
                     "  {name:<20} estimated {est:8.2} {unit:<2} true {t:8.2} {unit:<2} error {:+6.1} %",
                     (est - t) / t * 100.0
                 );
             }
         }
+        json.insert(
+            "reference".into(),
+            serde_json::json!({ "source": r.source, "comparison": cmp }),
+        );
     }
-    crate::say!("\ngeometric constraints (feasible <= 0)");
+    say!("\ngeometric constraints (feasible <= 0)");
+    let mut geometric = serde_json::Map::new();
     for (name, v) in &mass.constraints {
-        crate::say!("  {name:<18} {v:+9.4} m");
+        say!("  {name:<18} {v:+9.4} m");
+        geometric.insert(name.to_string(), (*v).into());
     }
+    json.insert("geometric_constraints_m".into(), geometric.into());
+    let mut flutter = Vec::new();
     let shear = db.material(&spec.construction.fin_material)?.shear_modulus;
-    crate::say!(
+    say!(
         "\nfin flutter velocity at sea level (G = {:.1} GPa):",
         shear / 1e9
     );
@@ -108,9 +156,15 @@ pub fn run(file: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
         } else {
             ""
         };
-        crate::say!("  {model}: {vf:.1} m/s{mark}");
+        say!("  {model}: {vf:.1} m/s{mark}");
+        flutter.push(serde_json::json!({
+            "model": model.to_string(), "velocity_m_s": vf, "selected": model == spec.flutter.model,
+        }));
     }
-    crate::say!(
+    json.insert("fin_shear_modulus_pa".into(), shear.into());
+    json.insert("flutter_velocity_sea_level".into(), flutter.into());
+    let mut aero_rows = Vec::new();
+    say!(
         "\n  Mach   CD0(off) CD0(on)  CN_a/rad  CP [m]  SM lift-off  SM burnout [cal]   Cmq     Clp"
     );
     let mut rows = Vec::new();
@@ -124,9 +178,15 @@ pub fn run(file: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
             .map_err(crate::Error::from)?;
         let sm0 = static_margin(off.x_cp, wet.x_cg, geom.diameter);
         let sm1 = static_margin(off.x_cp, dry.x_cg, geom.diameter);
+        let dmp = aero.damping(&flow, wet.x_cg);
+        aero_rows.push(serde_json::json!({
+            "mach": m, "cd0_power_off": off.cd0, "cd0_power_on": on.cd0,
+            "cn_alpha_per_rad": off.cn_alpha, "x_cp_m": off.x_cp,
+            "static_margin_liftoff_cal": sm0, "static_margin_burnout_cal": sm1,
+            "cmq": dmp.cmq, "clp": dmp.clp,
+        }));
         if ((m * 10.0).round() as i64) % 5 == 0 || m < 1.3 && m > 0.85 {
-            let dmp = aero.damping(&flow, wet.x_cg);
-            crate::say!(
+            say!(
                 "  {m:4.1}   {:7.3}  {:7.3}  {:8.3}  {:6.3}  {sm0:9.2}  {sm1:9.2}        {:8.1} {:7.2}",
                 off.cd0,
                 on.cd0,
@@ -154,7 +214,18 @@ pub fn run(file: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
     .map_err(|e| crate::Error::io(&sch, e))?;
     let plot = out_dir.join(format!("{stem}_aero.svg"));
     plot_coefficients(&plot, &rows)?;
-    crate::say!("\nwrote {} and {}", sch.display(), plot.display());
+    say!("\nwrote {} and {}", sch.display(), plot.display());
+    if !table {
+        json.insert("aero_sea_level".into(), aero_rows.into());
+        json.insert(
+            "files".into(),
+            serde_json::json!([sch.display().to_string(), plot.display().to_string()]),
+        );
+        crate::say!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::Value::Object(json))?
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -27,6 +27,9 @@ pub struct ImportArgs {
     /// as a `[drag]` CSV beside the vehicle file (default: karman's aerodynamics).
     #[arg(long)]
     pub drag_from_simulation: bool,
+    /// Output format: lines for people, or JSON (docs/cli.md).
+    #[arg(long, value_enum, default_value_t = super::Format::Table)]
+    pub format: super::Format,
 }
 
 /// Run `karman import`.
@@ -74,6 +77,33 @@ pub fn run(args: &ImportArgs) -> anyhow::Result<ExitCode> {
     write_atomic(&out, imp.vehicle_toml.as_bytes())?;
     // the file must load as a vehicle file
     crate::vehicle::file::load(&out)?;
+    if args.format == super::Format::Json {
+        let s = &imp.simulation;
+        let mut files = vec![out.display().to_string()];
+        if imp.thrust_csv.is_some() {
+            files.push(dir.join(&csv_name).display().to_string());
+        }
+        if let (Some(_), Some(name)) = (&imp.drag_csv, &opts.drag_csv_name) {
+            files.push(dir.join(name).display().to_string());
+        }
+        let v = serde_json::json!({
+            "vehicle_file": out.display().to_string(),
+            "files": files,
+            "motor": imp.motor_designation,
+            "motor_loaded_mass_kg": imp.motor.mass,
+            "propellant_mass_kg": imp.propellant_mass,
+            "dry_mass_kg": imp.dry.mass,
+            "dry_cg_m": imp.dry.cg,
+            "length_m": imp.length,
+            "liftoff_mass_kg": imp.liftoff.mass,
+            "liftoff_cg_m": imp.liftoff.cg,
+            "openrocket_liftoff_mass_kg": s.mass0,
+            "openrocket_liftoff_cg_m": s.cg0,
+            "notes": imp.notes,
+        });
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
     crate::say!("wrote {}", out.display());
     if imp.thrust_csv.is_some() {
         crate::say!("wrote {}", dir.join(&csv_name).display());

@@ -207,6 +207,9 @@ pub struct GaArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Output format: a summary for people, or JSON (docs/cli.md; no progress bar).
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 /// Arguments of `karman optimise`.
@@ -311,6 +314,7 @@ pub enum ReportCommand {
     /// Constraint activity of each refined design of a run (values, margins, active set,
     /// multipliers, shadow prices), the limits ranked by what relaxing them saves, and the
     /// full report.
+    #[command(after_help = super::EXIT_CODES)]
     Constraints {
         /// Run folder.
         run: PathBuf,
@@ -343,7 +347,8 @@ fn lock(run: &Path, create: bool) -> anyhow::Result<crate::study::run::RunLock> 
     Ok(lock)
 }
 
-fn ga(problem: &StudyProblem, a: &GaArgs) -> anyhow::Result<PathBuf> {
+/// Run NSGA-II for `optimise` and `study`: the run folder and the summary (`--format json`).
+fn ga(problem: &StudyProblem, a: &GaArgs) -> anyhow::Result<(PathBuf, serde_json::Value)> {
     let o = OptimiseOptions {
         population: a.population,
         generations: a.generations,
@@ -352,7 +357,7 @@ fn ga(problem: &StudyProblem, a: &GaArgs) -> anyhow::Result<PathBuf> {
         resume: a.resume,
         force: a.force,
     };
-    let bar = if a.quiet {
+    let bar = if a.quiet || a.format == Format::Json {
         indicatif::ProgressBar::hidden()
     } else {
         indicatif::ProgressBar::new(0)
@@ -375,17 +380,28 @@ fn ga(problem: &StudyProblem, a: &GaArgs) -> anyhow::Result<PathBuf> {
         ControlFlow::Continue(())
     })?;
     bar.finish();
-    crate::say!(
-        "NSGA-II: {} generations, {} evaluations ({} failed) in {:.1} s; front {} designs -> {}",
-        r.generations,
-        r.counters.values,
-        r.counters.failures,
-        t0.elapsed().as_secs_f64(),
-        r.front.len(),
-        o.out.display()
-    );
-    for (k, v) in &r.failures {
-        crate::say!("  failed {v:>6}  {k}");
+    let summary = serde_json::json!({
+        "run": o.out.display().to_string(),
+        "generations": r.generations,
+        "evaluations": r.counters.values,
+        "failed": r.counters.failures,
+        "failures": r.failures,
+        "front": r.front.len(),
+        "seconds": t0.elapsed().as_secs_f64(),
+    });
+    if a.format == Format::Table {
+        crate::say!(
+            "NSGA-II: {} generations, {} evaluations ({} failed) in {:.1} s; front {} designs -> {}",
+            r.generations,
+            r.counters.values,
+            r.counters.failures,
+            t0.elapsed().as_secs_f64(),
+            r.front.len(),
+            o.out.display()
+        );
+        for (k, v) in &r.failures {
+            crate::say!("  failed {v:>6}  {k}");
+        }
     }
     if r.counters.values > 0 && r.counters.failures >= r.counters.values {
         anyhow::bail!(
@@ -394,7 +410,7 @@ fn ga(problem: &StudyProblem, a: &GaArgs) -> anyhow::Result<PathBuf> {
             problem.model().study.path.display()
         );
     }
-    Ok(o.out)
+    Ok((o.out, summary))
 }
 
 /// Refine a run's designs with a progress bar on standard error (hidden when `quiet`): one
@@ -436,6 +452,22 @@ fn refine_with_progress(
     Ok(set?)
 }
 
+/// Write the run's report (report.md, figures, report.html) with a spinner on standard error
+/// (hidden when `quiet`): the figures fly the refined designs, some seconds.
+fn report_with_spinner(problem: &StudyProblem, run: &Path, quiet: bool) -> anyhow::Result<()> {
+    let spinner = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new_spinner()
+    };
+    spinner.set_message("report and figures");
+    spinner.enable_steady_tick(std::time::Duration::from_millis(200));
+    let r = crate::study::report::write_report(problem, run);
+    spinner.finish_and_clear();
+    r?;
+    Ok(())
+}
+
 /// The unit of the refined (minimised) objective.
 fn objective_unit(problem: &StudyProblem) -> String {
     let study = &problem.model().study;
@@ -451,7 +483,10 @@ fn objective_unit(problem: &StudyProblem) -> String {
 pub fn optimise(a: &OptimiseArgs) -> anyhow::Result<ExitCode> {
     let problem = problem_of(&a.file)?;
     let _lock = lock(&run_folder(&problem, &a.ga.out), true)?;
-    ga(&problem, &a.ga)?;
+    let (_, summary) = ga(&problem, &a.ga)?;
+    if a.ga.format == Format::Json {
+        crate::say!("{}", serde_json::to_string_pretty(&summary)?);
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -512,7 +547,7 @@ pub fn refine(a: &RefineArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let quiet = a.quiet || a.format == Format::Json;
     let set = refine_with_progress(&problem, &a.from, &which, sqp, a.force, quiet)?;
-    crate::study::report::write_report(&problem, &a.from)?;
+    report_with_spinner(&problem, &a.from, quiet)?;
     if a.format == Format::Json {
         crate::say!("{}", serde_json::to_string_pretty(&set)?);
         return Ok(ExitCode::SUCCESS);
@@ -536,11 +571,27 @@ pub fn study(a: &StudyArgs) -> anyhow::Result<ExitCode> {
     let t_load = t0.elapsed().as_secs_f64();
     let sqp = a.sqp.options()?;
     let _lock = lock(&run_folder(&problem, &a.ga.out), true)?;
-    let out = ga(&problem, &a.ga)?;
+    let (out, summary) = ga(&problem, &a.ga)?;
     let which = Seeds::of_file(&problem.model().study.optimiser, a.refine);
     let t1 = std::time::Instant::now();
+    let json = a.ga.format == Format::Json;
     // (the GA step made the folder this run's: its refined designs are this study's to renew)
-    let set = refine_with_progress(&problem, &out, &which, sqp, true, a.ga.quiet)?;
+    let set = refine_with_progress(&problem, &out, &which, sqp, true, a.ga.quiet || json)?;
+    if json {
+        let t_refine = t1.elapsed().as_secs_f64();
+        crate::study::report::write_report(&problem, &out)?;
+        let v = serde_json::json!({
+            "run": out.display().to_string(),
+            "nsga2": summary,
+            "refined": set,
+            "refine_seconds": t_refine,
+            "seconds": t0.elapsed().as_secs_f64(),
+            "load_seconds": t_load,
+            "report": out.join("report.md").display().to_string(),
+        });
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
     crate::say!(
         "refined {} designs in {:.1} s",
         set.designs.len(),
@@ -549,7 +600,7 @@ pub fn study(a: &StudyArgs) -> anyhow::Result<ExitCode> {
     let spec = crate::optimize::Problem::spec(&problem);
     let objectives: Vec<&str> = spec.objectives.iter().map(|o| o.name.as_str()).collect();
     print_refined(&set, &objectives);
-    crate::study::report::write_report(&problem, &out)?;
+    report_with_spinner(&problem, &out, a.ga.quiet)?;
     crate::say!(
         "study finished in {:.1} s (problem and thermochemistry {:.1} s); report {}",
         t0.elapsed().as_secs_f64(),
@@ -789,7 +840,7 @@ pub fn report(c: &ReportCommand) -> anyhow::Result<ExitCode> {
                 }
                 crate::say!("{t}");
             }
-            crate::study::report::write_report(&problem, run)?;
+            report_with_spinner(&problem, run, false)?;
             // what binds and what relaxing it buys, ranked (the report's section; activity.json)
             let act = crate::study::activity::ensure(&problem, run, &set)?;
             if act.designs.is_empty() {

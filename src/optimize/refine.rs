@@ -195,7 +195,9 @@ pub struct Diagnosis {
     pub worst: Option<Violated>,
     /// The last step taken, max |dz| over the scaled variables (0: none taken).
     pub last_step: f64,
-    /// KKT residuals at the point: stationarity, feasibility, complementarity (scaled).
+    /// KKT residuals at the point: stationarity, feasibility, complementarity (scaled; an
+    /// infinite one, where the point could not be evaluated, is `null` in JSON).
+    #[serde(with = "infinite_as_null")]
     pub kkt: [f64; 3],
     /// The KKT tolerance of a certificate.
     pub tolerance: f64,
@@ -240,11 +242,7 @@ impl Diagnosis {
                 .map(|it| it.step_norm)
                 .find(|&s| s > 0.0)
                 .unwrap_or(0.0),
-            kkt: [
-                r.kkt.stationarity,
-                r.kkt.feasibility,
-                r.kkt.complementarity,
-            ],
+            kkt: [r.kkt.stationarity, r.kkt.feasibility, r.kkt.complementarity],
             tolerance,
         }
     }
@@ -273,7 +271,8 @@ impl Diagnosis {
         format!(
             "{constraint}; the SQP ended {}{} after {} iterations, last step {:.1e} (scaled); KKT residuals {:.1e}, {:.1e}, {:.1e} ({} above the tolerance {:.0e})",
             self.status,
-            if self.message.is_empty() {
+            if self.message.is_empty() || self.message == format!("{} iterations", self.iterations)
+            {
                 String::new()
             } else {
                 format!(" ({})", self.message)
@@ -290,6 +289,19 @@ impl Diagnosis {
             },
             self.tolerance
         )
+    }
+}
+
+/// Non-finite residuals as JSON: written as `null`, read back as infinite.
+mod infinite_as_null {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &[f64; 3], s: S) -> Result<S::Ok, S::Error> {
+        v.map(|x| x.is_finite().then_some(x)).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        Ok(<[Option<f64>; 3]>::deserialize(d)?.map(|x| x.unwrap_or(f64::INFINITY)))
     }
 }
 
@@ -418,10 +430,7 @@ impl Refiner {
                 self.sqp.acceptable_tolerance,
             )
         };
-        let kept = |reason: String,
-                    seed_obj: Vec<f64>,
-                    eps: Vec<f64>,
-                    sqp: Option<SqpResult>| {
+        let kept = |reason: String, seed_obj: Vec<f64>, eps: Vec<f64>, sqp: Option<SqpResult>| {
             let diagnosis = sqp.as_ref().map(|r| diagnose(&eps, r));
             Refined {
                 status: RefineStatus::KeptSeed,

@@ -915,6 +915,14 @@ pub fn starts_line(d: &RefinedRecord, objective: &str, unit: &str) -> String {
         return "one start (refined before the starts were recorded)".into();
     };
     let f = |v: f64| format!("{v:.3} {unit}").trim_end().to_string();
+    // (a spread below the printed digits says so)
+    let spread = |v: f64| {
+        if v < 5e-4 {
+            format!("< 0.001 {unit}").trim_end().to_string()
+        } else {
+            f(v)
+        }
+    };
     let mut line = format!(
         "{} start{}: {} certified",
         sp.starts,
@@ -926,7 +934,7 @@ pub fn starts_line(d: &RefinedRecord, objective: &str, unit: &str) -> String {
             let _ = write!(
                 line,
                 ", {objective} spread {}{}",
-                f(range),
+                spread(range),
                 if sp.certified > 1 {
                     ": the answer does not depend on the start"
                 } else {
@@ -943,9 +951,8 @@ pub fn starts_line(d: &RefinedRecord, objective: &str, unit: &str) -> String {
                 .iter()
                 .filter(|s| {
                     s.status == RefineStatus::Refined
-                        && s.objective.is_some_and(|v| {
-                            (v - best).abs() > super::run::SAME_OPTIMUM * scale
-                        })
+                        && s.objective
+                            .is_some_and(|v| (v - best).abs() > super::run::SAME_OPTIMUM * scale)
                 })
                 .map(|s| format!("{} {}", s.kind, f(s.objective.unwrap_or(f64::NAN))))
                 .collect();

@@ -96,8 +96,9 @@ pub struct RefinedRecord {
     /// Seed objectives.
     pub seed_objectives: Vec<f64>,
     /// Total scaled constraint violation of the seed (0: feasible; its objectives are then
-    /// the standard the refined point is held to).
-    #[serde(default)]
+    /// the standard the refined point is held to); `null` (infinite) when the seed cannot be
+    /// evaluated.
+    #[serde(default, with = "infinite_as_null")]
     pub seed_violation: f64,
     /// Refined design.
     pub x: Vec<f64>,
@@ -127,6 +128,19 @@ pub struct RefinedRecord {
     /// The spread of the local optima the starts found.
     #[serde(default)]
     pub spread: Option<Spread>,
+}
+
+/// A violation as JSON: infinite written and read as `null`.
+mod infinite_as_null {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        v.is_finite().then_some(*v).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
 }
 
 /// A vector with NaN entries as JSON: NaN written and read as `null`.
@@ -608,6 +622,9 @@ pub fn schema(problem: &StudyProblem) -> serde_json::Value {
                 "designs[].seed": names(&variables),
                 "designs[].objectives": study.objectives.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
                 "designs[].all_responses": names(&responses),
+                "designs[].starts[]": ["kind", "from", "status", "objective", "kkt_max", "iterations", "chosen", "reason"],
+                "designs[].spread": ["starts", "certified", "optima", "objective_range", "max_distance"],
+                "designs[].diagnosis": ["status", "message", "iterations", "worst", "last_step", "kkt", "tolerance"],
             },
         },
         "columns": {
@@ -616,6 +633,18 @@ pub fn schema(problem: &StudyProblem) -> serde_json::Value {
             "failure": "why the evaluation failed (empty: it did not)",
             "status": "Refined (KKT-certified), Improved (feasible, not certified) or KeptSeed",
             "stationarity, feasibility, complementarity": "scaled KKT residuals of a refined design",
+        },
+        "refined": {
+            "reason": "why the target is not certified, in words (empty when it is): the constraint of largest scaled violation with its value against its bound, how the SQP ended, its last step, the KKT residuals above the tolerance",
+            "diagnosis": "the same for machines: SQP status and message, iterations, worst {name, relation, bound, value, scaled} (null: every constraint met), last_step (max |dz| over the scaled variables), kkt [stationarity, feasibility, complementarity], tolerance; null when certified",
+            "starts[].kind": "where the start came from: ga_seed, front_design (the best other GA-front design moved to the target), neighbour_below, neighbour_above (the adjacent target's refined design moved to this one), half_step",
+            "starts[].from": "the neighbour's index in designs, or the front design's in front.json (population.json when the front is empty); null for the GA seed",
+            "starts[].objective": "the refined objective at the start's outcome, in its unit",
+            "starts[].kkt_max": "largest scaled KKT residual at the outcome (null: no certificate)",
+            "starts[].chosen": "whether the outcome is the target's result",
+            "spread.optima": "distinct local optima among the certified outcomes (objectives apart by more than 1e-4 of max(|objective|, scale))",
+            "spread.objective_range": "max - min of the refined objective over the certified outcomes, in its unit (null: none certified)",
+            "spread.max_distance": "largest distance between two certified designs: max over the variables of |dx| / (upper - lower)",
         },
     })
 }
@@ -1255,48 +1284,55 @@ fn refine_targets(
     let mut planned = 0;
     let mut outcomes: Vec<Vec<(StartKind, Option<usize>, Vec<f64>, RefinedRecord)>> =
         vec![Vec::new(); n];
-    let mut run = |jobs: Vec<Job>,
-                   outcomes: &mut Vec<Vec<(StartKind, Option<usize>, Vec<f64>, RefinedRecord)>>| {
-        planned += jobs.len();
-        let planned = planned;
-        let results: Vec<(Job, RefinedRecord)> = jobs
-            .into_par_iter()
-            .map(|job| {
-                let start = match &job.halfway {
-                    Some(mid) => {
-                        let r = refine_record(problem, refiner, mid, mid);
-                        matches!(r.status, RefineStatus::Refined | RefineStatus::Improved)
-                            .then(|| (t.moved)(&r.x, job.target))
-                    }
-                    None => Some(job.start.clone()),
-                };
-                let rec = match start {
-                    Some(s) => refine_record(problem, refiner, &t.seeds[job.target], &s),
-                    None => kept_record(
-                        problem,
-                        refiner,
-                        &t.seeds[job.target],
-                        "the halfway target could not be refined",
-                    ),
-                };
-                observer(&RefineProgress {
-                    target: job.target,
-                    label: t.labels[job.target].clone(),
-                    kind: job.kind,
-                    status: rec.status,
-                    objective: rec.objectives.get(k).copied(),
-                    done: done.fetch_add(1, Ordering::Relaxed) + 1,
-                    planned,
-                });
-                (job, rec)
-            })
-            .collect();
-        for (job, rec) in results {
-            outcomes[job.target].push((job.kind, job.from, job.start, rec));
-        }
-    };
+    let mut run =
+        |jobs: Vec<Job>,
+         outcomes: &mut Vec<Vec<(StartKind, Option<usize>, Vec<f64>, RefinedRecord)>>| {
+            planned += jobs.len();
+            let planned = planned;
+            let results: Vec<(Job, RefinedRecord)> = jobs
+                .into_par_iter()
+                .map(|job| {
+                    let start = match &job.halfway {
+                        Some(mid) => {
+                            let r = refine_record(problem, refiner, mid, mid);
+                            matches!(r.status, RefineStatus::Refined | RefineStatus::Improved)
+                                .then(|| (t.moved)(&r.x, job.target))
+                        }
+                        None => Some(job.start.clone()),
+                    };
+                    let rec = match start {
+                        Some(s) => refine_record(problem, refiner, &t.seeds[job.target], &s),
+                        None => kept_record(
+                            problem,
+                            refiner,
+                            &t.seeds[job.target],
+                            "the halfway target could not be refined",
+                        ),
+                    };
+                    observer(&RefineProgress {
+                        target: job.target,
+                        label: t.labels[job.target].clone(),
+                        kind: job.kind,
+                        status: rec.status,
+                        objective: rec.objectives.get(k).copied(),
+                        done: done.fetch_add(1, Ordering::Relaxed) + 1,
+                        planned,
+                    });
+                    (job, rec)
+                })
+                .collect();
+            for (job, rec) in results {
+                outcomes[job.target].push((job.kind, job.from, job.start, rec));
+            }
+        };
     let best_of = |o: &[(StartKind, Option<usize>, Vec<f64>, RefinedRecord)]| {
-        (1..o.len()).fold(0, |b, i| if better(&o[i].3, &o[b].3, k, tol) { i } else { b })
+        (1..o.len()).fold(0, |b, i| {
+            if better(&o[i].3, &o[b].3, k, tol) {
+                i
+            } else {
+                b
+            }
+        })
     };
     let usable =
         |r: &RefinedRecord| matches!(r.status, RefineStatus::Refined | RefineStatus::Improved);
@@ -1470,7 +1506,10 @@ pub fn refine_payloads_with(
     for (mut rec, &i) in designs.into_iter().zip(&order) {
         // (neighbours by their index in refined.json)
         for s in &mut rec.starts {
-            if matches!(s.kind, StartKind::NeighbourBelow | StartKind::NeighbourAbove | StartKind::HalfStep) {
+            if matches!(
+                s.kind,
+                StartKind::NeighbourBelow | StartKind::NeighbourAbove | StartKind::HalfStep
+            ) {
                 s.from = s.from.map(|m| order[m]);
             }
         }
@@ -1507,7 +1546,11 @@ pub fn other_front_designs(
         .copied()
         .filter(|&i| front[i].violation <= 0.0)
         .collect();
-    let pool = if feasible.is_empty() { evaluated } else { feasible };
+    let pool = if feasible.is_empty() {
+        evaluated
+    } else {
+        feasible
+    };
     let seeds = payload_seeds(problem, front, targets).unwrap_or_default();
     let moved = |x: &[f64], t: f64| {
         let mut c = x.to_vec();
@@ -1616,7 +1659,10 @@ pub fn refine_front_designs(
     let moved = |x: &[f64], _: usize| x.to_vec();
     let t = Targets {
         seeds: order.iter().map(|&c| front[chosen[c]].x.clone()).collect(),
-        labels: order.iter().map(|&c| format!("front design {}", chosen[c])).collect(),
+        labels: order
+            .iter()
+            .map(|&c| format!("front design {}", chosen[c]))
+            .collect(),
         others,
         moved: &moved,
         halfway: None,
@@ -1625,7 +1671,10 @@ pub fn refine_front_designs(
     let mut ordered: Vec<Option<RefinedRecord>> = vec![None; chosen.len()];
     for (mut rec, &c) in designs.into_iter().zip(&order) {
         for s in &mut rec.starts {
-            if matches!(s.kind, StartKind::NeighbourBelow | StartKind::NeighbourAbove) {
+            if matches!(
+                s.kind,
+                StartKind::NeighbourBelow | StartKind::NeighbourAbove
+            ) {
                 s.from = s.from.map(|m| order[m]);
             }
         }
