@@ -1244,6 +1244,13 @@ struct Job {
     halfway: Option<Vec<f64>>,
 }
 
+/// One start's outcome for its target: kind, origin, the SQP's start, the result.
+type Outcome = (StartKind, Option<usize>, Vec<f64>, RefinedRecord);
+
+/// A design moved to a target (`n`), or halfway from target `n` to target `m`.
+type Move<'a> = &'a (dyn Fn(&[f64], usize) -> Vec<f64> + Sync);
+type Halfway<'a> = &'a (dyn Fn(&[f64], usize, usize) -> Vec<f64> + Sync);
+
 /// Targets of a multi-start refinement, in neighbour order (ascending payload, or the front
 /// designs along the first objective).
 struct Targets<'a> {
@@ -1254,9 +1261,9 @@ struct Targets<'a> {
     /// The other front design of each target (its index and the design moved to the target).
     others: Vec<Option<(usize, Vec<f64>)>>,
     /// A design moved to target `n`.
-    moved: &'a (dyn Fn(&[f64], usize) -> Vec<f64> + Sync),
+    moved: Move<'a>,
     /// A design moved halfway from target `n` to target `m` (payload targets only).
-    halfway: Option<&'a (dyn Fn(&[f64], usize, usize) -> Vec<f64> + Sync)>,
+    halfway: Option<Halfway<'a>>,
 }
 
 /// Rounds of continuation from the neighbours at most.
@@ -1282,50 +1289,47 @@ fn refine_targets(
     let tol = refiner.sqp.acceptable_tolerance;
     let done = AtomicUsize::new(0);
     let mut planned = 0;
-    let mut outcomes: Vec<Vec<(StartKind, Option<usize>, Vec<f64>, RefinedRecord)>> =
-        vec![Vec::new(); n];
-    let mut run =
-        |jobs: Vec<Job>,
-         outcomes: &mut Vec<Vec<(StartKind, Option<usize>, Vec<f64>, RefinedRecord)>>| {
-            planned += jobs.len();
-            let planned = planned;
-            let results: Vec<(Job, RefinedRecord)> = jobs
-                .into_par_iter()
-                .map(|job| {
-                    let start = match &job.halfway {
-                        Some(mid) => {
-                            let r = refine_record(problem, refiner, mid, mid);
-                            matches!(r.status, RefineStatus::Refined | RefineStatus::Improved)
-                                .then(|| (t.moved)(&r.x, job.target))
-                        }
-                        None => Some(job.start.clone()),
-                    };
-                    let rec = match start {
-                        Some(s) => refine_record(problem, refiner, &t.seeds[job.target], &s),
-                        None => kept_record(
-                            problem,
-                            refiner,
-                            &t.seeds[job.target],
-                            "the halfway target could not be refined",
-                        ),
-                    };
-                    observer(&RefineProgress {
-                        target: job.target,
-                        label: t.labels[job.target].clone(),
-                        kind: job.kind,
-                        status: rec.status,
-                        objective: rec.objectives.get(k).copied(),
-                        done: done.fetch_add(1, Ordering::Relaxed) + 1,
-                        planned,
-                    });
-                    (job, rec)
-                })
-                .collect();
-            for (job, rec) in results {
-                outcomes[job.target].push((job.kind, job.from, job.start, rec));
-            }
-        };
-    let best_of = |o: &[(StartKind, Option<usize>, Vec<f64>, RefinedRecord)]| {
+    let mut outcomes: Vec<Vec<Outcome>> = vec![Vec::new(); n];
+    let mut run = |jobs: Vec<Job>, outcomes: &mut Vec<Vec<Outcome>>| {
+        planned += jobs.len();
+        let planned = planned;
+        let results: Vec<(Job, RefinedRecord)> = jobs
+            .into_par_iter()
+            .map(|job| {
+                let start = match &job.halfway {
+                    Some(mid) => {
+                        let r = refine_record(problem, refiner, mid, mid);
+                        matches!(r.status, RefineStatus::Refined | RefineStatus::Improved)
+                            .then(|| (t.moved)(&r.x, job.target))
+                    }
+                    None => Some(job.start.clone()),
+                };
+                let rec = match start {
+                    Some(s) => refine_record(problem, refiner, &t.seeds[job.target], &s),
+                    None => kept_record(
+                        problem,
+                        refiner,
+                        &t.seeds[job.target],
+                        "the halfway target could not be refined",
+                    ),
+                };
+                observer(&RefineProgress {
+                    target: job.target,
+                    label: t.labels[job.target].clone(),
+                    kind: job.kind,
+                    status: rec.status,
+                    objective: rec.objectives.get(k).copied(),
+                    done: done.fetch_add(1, Ordering::Relaxed) + 1,
+                    planned,
+                });
+                (job, rec)
+            })
+            .collect();
+        for (job, rec) in results {
+            outcomes[job.target].push((job.kind, job.from, job.start, rec));
+        }
+    };
+    let best_of = |o: &[Outcome]| {
         (1..o.len()).fold(0, |b, i| {
             if better(&o[i].3, &o[b].3, k, tol) {
                 i
