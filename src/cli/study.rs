@@ -435,7 +435,17 @@ fn refine_with_progress(
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let unit = objective_unit(problem);
-    let observer = |p: &crate::study::run::RefineProgress| {
+    let observer = |e: crate::study::run::RefineEvent| {
+        let p = match e {
+            crate::study::run::RefineEvent::Start(p) => p,
+            crate::study::run::RefineEvent::Activity { designs } => {
+                bar.set_message(format!(
+                    "constraint activity of {designs} designs (re-solves at relaxed bounds)"
+                ));
+                bar.enable_steady_tick(std::time::Duration::from_millis(200));
+                return;
+            }
+        };
         bar.set_length(p.planned as u64);
         bar.set_position(p.done as u64);
         let objective = p

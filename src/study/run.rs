@@ -1231,8 +1231,21 @@ pub struct RefineProgress {
     pub planned: usize,
 }
 
+/// What a refinement run reports to its observer.
+#[derive(Debug, Clone)]
+pub enum RefineEvent<'a> {
+    /// A start finished.
+    Start(&'a RefineProgress),
+    /// The refinement is done; the constraint activity of the refined designs (re-solves at
+    /// relaxed bounds, `activity.json`) begins.
+    Activity {
+        /// Designs refined.
+        designs: usize,
+    },
+}
+
 /// Observer of a refinement's progress; called from the worker threads.
-pub type RefineObserver<'a> = &'a (dyn Fn(&RefineProgress) + Sync);
+pub type RefineObserver<'a> = &'a (dyn Fn(RefineEvent) + Sync);
 
 /// A refinement start to run: target, kind, origin, the SQP's start, and (for a half step)
 /// the design refined first at the halfway target.
@@ -1313,7 +1326,7 @@ fn refine_targets(
                         "the halfway target could not be refined",
                     ),
                 };
-                observer(&RefineProgress {
+                observer(RefineEvent::Start(&RefineProgress {
                     target: job.target,
                     label: t.labels[job.target].clone(),
                     kind: job.kind,
@@ -1321,7 +1334,7 @@ fn refine_targets(
                     objective: rec.objectives.get(k).copied(),
                     done: done.fetch_add(1, Ordering::Relaxed) + 1,
                     planned,
-                });
+                }));
                 (job, rec)
             })
             .collect();
@@ -1929,6 +1942,9 @@ pub fn refine_run_with(
     write_atomic(&run.join("refined.csv"), csv.as_bytes())?;
     write_schema(problem, run)?;
     // what binds and what relaxing it buys (activity.json; docs/study.md section 4.1)
+    observer(RefineEvent::Activity {
+        designs: set.designs.len(),
+    });
     super::activity::write(run, &super::activity::activity(problem, &set, &options))?;
     Ok(set)
 }
