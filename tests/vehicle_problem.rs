@@ -123,6 +123,10 @@ fn the_minimum_diameter_example_refines_to_a_certified_optimum() {
     assert!(report.contains("static margin min >= 1.5 cal"), "{report}");
     assert!(report.contains("slenderness <= 30"), "{report}");
     assert!(report.contains("apogee gained (first order)"), "{report}");
+    assert!(
+        report.contains("## Refinement (maximise apogee)"),
+        "{report}"
+    );
     assert!(run.join("report.html").exists());
 }
 

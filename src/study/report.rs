@@ -7,7 +7,7 @@
 use super::design::{R, RESPONSES, StudyModel, VARIABLES};
 use super::run::{DesignSet, Manifest, RefinedRecord, RefinedSet, StudyProblem, read_json};
 use crate::error::Error;
-use crate::optimize::{Problem, RefineStatus};
+use crate::optimize::{Problem, RefineStatus, Sense};
 use crate::report::write_atomic;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -769,7 +769,11 @@ fn write_problem_report(problem: &StudyProblem, run: &Path) -> Result<String, Er
         }
     }
     if let Some(rs) = &refined {
-        let _ = writeln!(s, "\n## Refinement (minimise {})\n", rs.objective);
+        let sense = match spec.objectives.iter().find(|o| o.name == rs.objective) {
+            Some(o) if o.sense == Sense::Maximise => "maximise",
+            _ => "minimise",
+        };
+        let _ = writeln!(s, "\n## Refinement ({sense} {})\n", rs.objective);
         let _ = writeln!(
             s,
             "| # | status | objectives seed -> refined | stationarity | feasibility | complementarity | iterations |\n|---:|---|---|---:|---:|---:|---:|"
