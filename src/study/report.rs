@@ -251,6 +251,36 @@ fn design_table(out: &mut String, title: &str, sel: &[(f64, Vec<f64>, Vec<f64>)]
     table(out, title, &heads, &rows);
 }
 
+/// The NSGA-II section of a report: evaluations, the final population and its feasible share,
+/// the first feasible front, and the failed evaluations by reason.
+fn nsga2_section(s: &mut String, front: &DesignSet, population: &DesignSet) {
+    let feasible = population
+        .designs
+        .iter()
+        .filter(|d| d.failure.is_none() && d.violation == 0.0)
+        .count();
+    let _ = writeln!(
+        s,
+        "## NSGA-II\n\n{} evaluations; final population {} ({} feasible); first feasible front {} designs.\n",
+        front.evaluations,
+        population.designs.len(),
+        feasible,
+        front.designs.len()
+    );
+    let total_fail: u64 = front.failures.values().sum();
+    let _ = writeln!(
+        s,
+        "Failed evaluations: {total_fail} ({:.1} %)\n",
+        100.0 * total_fail as f64 / front.evaluations.max(1) as f64
+    );
+    if !front.failures.is_empty() {
+        let _ = writeln!(s, "| reason | count |\n|---|---:|");
+        for (k, v) in &front.failures {
+            let _ = writeln!(s, "| {k} | {v} |");
+        }
+    }
+}
+
 /// Write `report.md`, the figures ([`super::figures`], [`super::history`]) and `report.html`
 /// ([`super::html`]) into the run folder; returns the report text.
 pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error> {
@@ -281,31 +311,7 @@ pub fn write_report(problem: &StudyProblem, run: &Path) -> Result<String, Error>
         front.generations
     );
     let _ = writeln!(s, "{}\n", model.study.description);
-    let feasible = population
-        .designs
-        .iter()
-        .filter(|d| d.failure.is_none() && d.violation == 0.0)
-        .count();
-    let _ = writeln!(
-        s,
-        "## NSGA-II\n\n{} evaluations; final population {} ({} feasible); first feasible front {} designs.\n",
-        front.evaluations,
-        population.designs.len(),
-        feasible,
-        front.designs.len()
-    );
-    let total_fail: u64 = front.failures.values().sum();
-    let _ = writeln!(
-        s,
-        "Failed evaluations: {total_fail} ({:.1} %)\n",
-        100.0 * total_fail as f64 / front.evaluations.max(1) as f64
-    );
-    if !front.failures.is_empty() {
-        let _ = writeln!(s, "| reason | count |\n|---|---:|");
-        for (k, v) in &front.failures {
-            let _ = writeln!(s, "| {k} | {v} |");
-        }
-    }
+    nsga2_section(&mut s, &front, &population);
     let ga_x: Vec<Vec<f64>> = front.designs.iter().map(|d| d.x.clone()).collect();
     // (each selection evaluates its designs: the GA's serves this table and Table 6 below)
     let ga_sel = selected(model, &ga_x);
@@ -743,31 +749,8 @@ fn write_problem_report(problem: &StudyProblem, run: &Path) -> Result<String, Er
             v.unit
         );
     }
-    let feasible = population
-        .designs
-        .iter()
-        .filter(|d| d.failure.is_none() && d.violation == 0.0)
-        .count();
-    let _ = writeln!(
-        s,
-        "\n## NSGA-II\n\n{} evaluations; final population {} ({} feasible); first feasible front {} designs.\n",
-        front.evaluations,
-        population.designs.len(),
-        feasible,
-        front.designs.len()
-    );
-    let total_fail: u64 = front.failures.values().sum();
-    let _ = writeln!(
-        s,
-        "Failed evaluations: {total_fail} ({:.1} %)\n",
-        100.0 * total_fail as f64 / front.evaluations.max(1) as f64
-    );
-    if !front.failures.is_empty() {
-        let _ = writeln!(s, "| reason | count |\n|---|---:|");
-        for (k, v) in &front.failures {
-            let _ = writeln!(s, "| {k} | {v} |");
-        }
-    }
+    s.push('\n');
+    nsga2_section(&mut s, &front, &population);
     if let Some(rs) = &refined {
         let sense = match spec.objectives.iter().find(|o| o.name == rs.objective) {
             Some(o) if o.sense == Sense::Maximise => "maximise",
