@@ -10,6 +10,8 @@ use num_dual::{Dual64, DualNum, DualSVec64};
 /// Comparisons (`<`, `>`) look at real parts only; every branch on a `Scalar` is a possible
 /// kink and is reviewed as such.
 pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync + 'static {
+    /// Derivative directions carried (0 for `f64`).
+    const LANES: usize;
     /// Real part (the value without derivatives).
     #[inline]
     fn val(&self) -> f64 {
@@ -35,6 +37,7 @@ pub fn identical_slices<D: Scalar>(a: &[D], b: &[D]) -> bool {
 }
 
 impl Scalar for f64 {
+    const LANES: usize = 0;
     #[inline]
     fn is_finite_all(&self) -> bool {
         self.is_finite()
@@ -46,6 +49,7 @@ impl Scalar for f64 {
 }
 
 impl Scalar for Dual64 {
+    const LANES: usize = 1;
     #[inline]
     fn is_finite_all(&self) -> bool {
         self.re.is_finite() && self.eps.is_finite()
@@ -57,6 +61,7 @@ impl Scalar for Dual64 {
 }
 
 impl<const N: usize> Scalar for DualSVec64<N> {
+    const LANES: usize = N;
     #[inline]
     fn is_finite_all(&self) -> bool {
         self.re.is_finite()
@@ -78,6 +83,37 @@ impl<const N: usize> Scalar for DualSVec64<N> {
                 (a, b) => zero(a) && zero(b),
             }
     }
+}
+
+/// Lanes of the two-input lift [`lift2`].
+pub type Lift2 = DualSVec64<2>;
+
+/// A function of two scalars, `f(x, y)`, in the scalar type of its inputs: evaluated once
+/// with two derivative lanes at their real parts (the value and both partial derivatives),
+/// then lifted to `D` by the chain rule, `f + f_x (x - x_0) + f_y (y - y_0)`. Exact, like
+/// evaluating `f` in `D` (the value is the same arithmetic; derivatives differ by rounding),
+/// and cheaper when `D` carries many lanes and `f` is long (a table interpolation: each of
+/// its operations costs two lanes instead of `D::LANES`). Callers pass `f` generic code
+/// instantiated at [`Lift2`]; for `D` with at most two lanes call `f` in `D` directly.
+pub fn lift2<D: Scalar, const M: usize, E>(
+    x: D,
+    y: D,
+    f: impl FnOnce(Lift2, Lift2) -> Result<[Lift2; M], E>,
+) -> Result<[D; M], E> {
+    use nalgebra::SVector;
+    use num_dual::Derivative;
+    let (x0, y0) = (x.val(), y.val());
+    let seed = |v: f64, k: usize| {
+        let mut e = SVector::<f64, 2>::zeros();
+        e[k] = 1.0;
+        Lift2::new(v, Derivative::some(e))
+    };
+    let r = f(seed(x0, 0), seed(y0, 1))?;
+    let (dx, dy) = (x - x0, y - y0);
+    Ok(r.map(|q| {
+        let (fx, fy) = q.eps.0.as_ref().map_or((0.0, 0.0), |e| (e[0], e[1]));
+        D::cst(q.re) + dx * fx + dy * fy
+    }))
 }
 
 /// Larger of two values by real part (a kink where they cross; prefer [`smooth_max`] in
@@ -154,6 +190,26 @@ mod tests {
                 && !identical_slices(&[a, a], &[a, b])
                 && !identical_slices(&[a], &[a, a])
         );
+    }
+
+    #[test]
+    fn lift2_gives_the_value_and_chain_rule_of_the_direct_evaluation() {
+        fn f<D: Scalar>(x: D, y: D) -> Result<[D; 2], ()> {
+            Ok([x * y.sin() + (x / y).ln(), (x * x + y).sqrt()])
+        }
+        let lane = |v: f64, e: [f64; 4]| {
+            DualSVec64::<4>::new(v, num_dual::Derivative::some(nalgebra::SVector::from(e)))
+        };
+        // inputs that are themselves functions of four seeds
+        let (x, y) = (lane(1.3, [1.0, 0.5, 0.0, -2.0]), lane(0.7, [0.0, 1.0, 3.0, 0.25]));
+        let direct = f(x, y).unwrap();
+        let lifted = lift2(x, y, f).unwrap();
+        for (a, b) in direct.iter().zip(&lifted) {
+            assert_eq!(a.re, b.re);
+            let (ea, eb) = (a.eps.0.unwrap(), b.eps.0.unwrap());
+            assert!((ea - eb).amax() <= 1e-14 * ea.amax(), "{ea} against {eb}");
+        }
+        assert_eq!(lift2(1.3, 0.7, f).unwrap(), f(1.3, 0.7).unwrap());
     }
 
     #[test]

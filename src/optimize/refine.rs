@@ -496,7 +496,15 @@ impl Refiner {
         let mut eps = bounds(10.0);
         let mut r = Sqp::new(self.sqp.clone())
             .solve(&EpsilonProblem::new(problem, self.objective, &eps), start);
-        if r.status == SqpStatus::Infeasible {
+        // (also when the solve ended elsewhere with an epsilon bound the one violated most:
+        // the margin can leave the bounds' reach, and the SQP then ends wherever it stalls)
+        let eps_violated = || {
+            !matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable)
+                && diagnose(&eps, &r)
+                    .worst
+                    .is_some_and(|w| w.name.starts_with("epsilon("))
+        };
+        if r.status == SqpStatus::Infeasible || eps_violated() {
             eps = bounds(0.0);
             r = Sqp::new(self.sqp.clone())
                 .solve(&EpsilonProblem::new(problem, self.objective, &eps), start);

@@ -1282,6 +1282,13 @@ struct Targets<'a> {
 /// Rounds of continuation from the neighbours at most.
 const CONTINUATION_ROUNDS: usize = 8;
 
+/// SQP iterations of a start other than the GA seed at most (the seed's limit is the
+/// refinement's `max_iterations`): such a start serves to find another local optimum or to
+/// certify the target from near its neighbour's optimum, which takes tens of iterations; the
+/// starts that ran longer in the paraffin study ended at the seed's optimum, a worse one, or
+/// infeasible, and cost a third of the refinement (docs/study.md, refinement).
+pub const OTHER_START_ITERATIONS: usize = 100;
+
 /// Refine every target from at least three starts (`docs/study.md`, refinement): its GA seed
 /// and the best other front design (round 0), then the refined designs of its neighbours
 /// moved to it (continuation; a round per change of a neighbour's result, until none
@@ -1303,12 +1310,25 @@ fn refine_targets(
     let done = AtomicUsize::new(0);
     let mut planned = 0;
     let mut outcomes: Vec<Vec<Outcome>> = vec![Vec::new(); n];
+    // the other starts on an iteration budget (OTHER_START_ITERATIONS)
+    let budgeted = Refiner {
+        sqp: SqpOptions {
+            max_iterations: refiner.sqp.max_iterations.min(OTHER_START_ITERATIONS),
+            ..refiner.sqp
+        },
+        objective: k,
+    };
     let mut run = |jobs: Vec<Job>, outcomes: &mut Vec<Vec<Outcome>>| {
         planned += jobs.len();
         let planned = planned;
         let results: Vec<(Job, RefinedRecord)> = jobs
             .into_par_iter()
             .map(|job| {
+                let refiner = if job.kind == StartKind::GaSeed {
+                    refiner
+                } else {
+                    &budgeted
+                };
                 let start = match &job.halfway {
                     Some(mid) => {
                         let r = refine_record(problem, refiner, mid, mid);

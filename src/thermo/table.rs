@@ -398,7 +398,25 @@ impl PerformanceTable {
         self.eval_quantities(pc, of, [2, 6])
     }
 
+    /// The interpolation of [`eval_quantities_in`] in `D`; for duals of more than two lanes by
+    /// [`crate::scalar::lift2`] (the bicubic patch costs two lanes, not `D::LANES`).
     fn eval_quantities<D: Scalar, const N: usize>(
+        &self,
+        pc: D,
+        of: D,
+        quantities: [usize; N],
+    ) -> Result<ChamberProps<D>, EvalError> {
+        if D::LANES <= 2 {
+            return self.eval_quantities_in(pc, of, quantities);
+        }
+        let out = crate::scalar::lift2(pc, of, |p, o| {
+            self.eval_quantities_in(p, o, quantities)
+                .map(|c| c.to_array())
+        })?;
+        Ok(ChamberProps::from_array(out))
+    }
+
+    fn eval_quantities_in<D: Scalar, const N: usize>(
         &self,
         pc: D,
         of: D,
