@@ -201,7 +201,10 @@ mod tests {
             DualSVec64::<4>::new(v, num_dual::Derivative::some(nalgebra::SVector::from(e)))
         };
         // inputs that are themselves functions of four seeds
-        let (x, y) = (lane(1.3, [1.0, 0.5, 0.0, -2.0]), lane(0.7, [0.0, 1.0, 3.0, 0.25]));
+        let (x, y) = (
+            lane(1.3, [1.0, 0.5, 0.0, -2.0]),
+            lane(0.7, [0.0, 1.0, 3.0, 0.25]),
+        );
         let direct = f(x, y).unwrap();
         let lifted = lift2(x, y, f).unwrap();
         for (a, b) in direct.iter().zip(&lifted) {

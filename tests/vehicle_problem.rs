@@ -428,3 +428,95 @@ fn the_uxo_kismet_example_refines_to_a_certified_optimum() {
     assert!(error("apogee") < 1e-6, "apogee: {:.2e}", error("apogee"));
     assert!(worst < 1e-4, "worst relative error {worst}");
 }
+
+/// `karman export` of a vehicle problem's design (issue 22 section 3): a design away from the
+/// files' values (every variable moved) written as a vehicle file set — the vehicle file with
+/// the design at its key paths, the engine problem and airframe files with theirs, the data
+/// files copied — which `karman fly` flies to the problem's own apogee of the design (1e-6)
+/// after the folder is moved elsewhere (nothing in it points back to the problem's files).
+#[test]
+fn an_exported_vehicle_problem_design_flies_to_its_apogee_from_anywhere() {
+    for (example, data_file) in [
+        (UXO_KISMET, None),
+        (
+            MIN_DIAMETER,
+            Some("kismet_SF2_2018_thrust_DIGITIZED_approx.csv"),
+        ),
+    ] {
+        let d = temp(&format!("export-{}", example.len()));
+        // the example with its vehicle by absolute path and a design with every variable moved
+        let path = repo(example);
+        let mut doc: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+        let vehicle = path
+            .parent()
+            .unwrap()
+            .join(doc["vehicle"].as_str().unwrap());
+        doc.insert("vehicle".into(), vehicle.display().to_string().into());
+        let mut moved = doc["designs"]["file"].as_table().unwrap().clone();
+        for (_, v) in moved.iter_mut() {
+            *v = (v.as_float().unwrap() * 0.97).into();
+        }
+        let designs = doc["designs"].as_table().cloned().unwrap();
+        let mut designs = designs;
+        designs.insert("moved".into(), moved.into());
+        doc.insert("designs".into(), designs.into());
+        let problem = d.join("problem.toml");
+        std::fs::write(&problem, toml::to_string(&doc).unwrap()).unwrap();
+        let run = d.join("run");
+        let o = karman(&[
+            "optimise",
+            problem.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--population",
+            "4",
+            "--generations",
+            "1",
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = d.join("export");
+        let o = karman(&[
+            "export",
+            run.to_str().unwrap(),
+            "--design",
+            "moved",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let elsewhere = d.join("elsewhere");
+        std::fs::create_dir_all(&elsewhere).unwrap();
+        let moved_dir = elsewhere.join("export");
+        std::fs::rename(&out, &moved_dir).unwrap();
+        if let Some(f) = data_file {
+            assert!(moved_dir.join(f).is_file(), "{f} not copied");
+        }
+        let o = karman(&[
+            "fly",
+            moved_dir.join("vehicle.toml").to_str().unwrap(),
+            "--format",
+            "json",
+            "--out",
+            d.join("flown").to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let flown: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let flown = flown["apogee_asl"].as_f64().unwrap();
+        let study = Study::load(&problem).unwrap();
+        let x = study.design("moved").unwrap().to_vec();
+        let model = StudyModel::new(study).unwrap();
+        let r = model.responses::<f64>(&x).unwrap();
+        let own = response(&model.study, &r, "apogee_asl");
+        let base = response(&model.study, &r, "apogee");
+        eprintln!(
+            "{example}: moved design apogee {own:.6} m ASL ({base:.1} m AGL), exported and \
+             flown {flown:.6} m (rel {:.1e})",
+            rel(flown, own)
+        );
+        assert!(rel(flown, own) < 1e-6, "{flown} against {own}");
+        let record = json(&moved_dir.join("export.json"));
+        assert_eq!(record["design"], "moved");
+        assert!(record["key_paths"].as_object().unwrap().len() >= x.len());
+    }
+}

@@ -30,12 +30,17 @@ pub fn run(a: &ExportArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let rel = (e.flown_apogee - e.apogee).abs() / e.apogee;
+    let mut files: Vec<String> = std::fs::read_dir(&e.dir)?
+        .flatten()
+        .filter_map(|f| f.file_name().into_string().ok())
+        .collect();
+    files.sort();
     crate::say!(
-        "design `{}` of {} -> {}: vehicle.toml, engine.toml, airframe.toml, {}, trajectory.csv, flight.svg, rocket.svg, export.json",
+        "design `{}` of {} -> {}: {}",
         e.design,
         a.run.display(),
         e.dir.display(),
-        e.eng
+        files.join(", ")
     );
     crate::say!(
         "apogee {:.3} m (study), {:.3} m (karman fly {}/vehicle.toml; relative {rel:.1e})",
@@ -43,12 +48,14 @@ pub fn run(a: &ExportArgs) -> anyhow::Result<ExitCode> {
         e.flown_apogee,
         e.dir.display()
     );
-    crate::say!(
-        "total impulse {:.1} N s (simulated), {:.1} N s ({}, {} points)",
-        e.total_impulse,
-        e.eng_impulse,
-        e.eng,
-        e.eng_points
-    );
+    if !e.eng.is_empty() {
+        crate::say!(
+            "total impulse {:.1} N s (simulated), {:.1} N s ({}, {} points)",
+            e.total_impulse,
+            e.eng_impulse,
+            e.eng,
+            e.eng_points
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

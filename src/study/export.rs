@@ -46,6 +46,8 @@ pub struct RunDesigns<'a> {
     pub front: Option<&'a DesignSet>,
     /// The problem file's named designs.
     pub named: &'a [(String, Vec<f64>)],
+    /// The problem's number of design variables.
+    pub variables: usize,
 }
 
 impl RunDesigns<'_> {
@@ -110,11 +112,11 @@ impl RunDesigns<'_> {
                 .map(|d| d.x.clone()),
         };
         let x = x.ok_or_else(bad)?;
-        if x.len() != VARIABLES.len() {
+        if x.len() != self.variables {
             return Err(Error::invalid(
                 format!("{kind} design {i}"),
                 format!("{} values", x.len()),
-                format!("{} (the study's variables)", VARIABLES.len()),
+                format!("{} (the problem's variables)", self.variables),
             ));
         }
         Ok((format!("{kind}-{i}"), x))
@@ -188,9 +190,15 @@ pub fn export_with(
         refined: refined.as_ref(),
         front: front.as_ref(),
         named: &model.study.designs,
+        variables: model.study.variables.len(),
     };
     let (label, x) = designs.resolve(text)?;
-    export_design(model, run, &label, &x, out)
+    match &model.study.base {
+        super::Base::Vehicle(base) => {
+            super::export_vehicle::export_vehicle_design(model, base, run, &label, &x, out)
+        }
+        super::Base::Paper(_) => export_design(model, run, &label, &x, out),
+    }
 }
 
 /// Refuse `out` unless it is absent or an empty folder.
@@ -604,7 +612,6 @@ pub fn export_design(
     x: &[f64],
     out: &Path,
 ) -> Result<Exported, Error> {
-    check_out(out)?;
     let p = model.paper().map_err(Error::Eval)?.0;
     let e = model.evaluate_recorded(x).map_err(Error::Eval)?;
     let history = e.vehicle.engine();
@@ -658,7 +665,30 @@ pub fn export_design(
     let case_diameter = case.iter().map(|c| 2.0 * c.radius).fold(0.0, f64::max);
     let case_length = geometry.total_length() - case.first().map_or(0.0, |c| c.x_start);
 
-    // staging folder next to the destination, renamed into place when complete
+    staged(out, e.get(super::R::Apogee), |stage| {
+        write_set(
+            model,
+            run,
+            label,
+            x,
+            &e,
+            &input,
+            stage,
+            (case_diameter, case_length, hardware),
+        )
+    })
+}
+
+/// Write an export with `write` into a staging folder beside `out` (which must be absent or
+/// empty), rename it into place, and check that its vehicle file flies to the design's
+/// apogee (`apogee`, the study's) within [`APOGEE_TOLERANCE`]; a failed write leaves no
+/// half-written folder.
+pub(super) fn staged(
+    out: &Path,
+    apogee: f64,
+    write: impl FnOnce(&Path) -> Result<Exported, Error>,
+) -> Result<Exported, Error> {
+    check_out(out)?;
     let parent = out
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -672,17 +702,7 @@ pub fn export_design(
     ));
     let _ = std::fs::remove_dir_all(&stage);
     std::fs::create_dir_all(&stage).map_err(|err| Error::io(&stage, err))?;
-    let result = write_set(
-        model,
-        run,
-        label,
-        x,
-        &e,
-        &input,
-        &stage,
-        (case_diameter, case_length, hardware),
-    );
-    let exported = match result {
+    let exported = match write(&stage) {
         Ok(v) => v,
         Err(err) => {
             let _ = std::fs::remove_dir_all(&stage);
@@ -696,6 +716,7 @@ pub fn export_design(
     std::fs::rename(&stage, out).map_err(|err| Error::io(out, err))?;
     let exported = Exported {
         dir: out.to_path_buf(),
+        apogee,
         ..exported
     };
     let rel = (exported.flown_apogee - exported.apogee).abs() / exported.apogee.abs();

@@ -7,6 +7,7 @@ pub mod batch;
 pub mod compare;
 pub mod design;
 pub mod export;
+pub mod export_vehicle;
 pub mod expr;
 pub mod figures;
 pub mod history;

@@ -825,6 +825,58 @@ fn split_seeds<D: Scalar>(doc: &toml::Table, seeds: &[(String, D)]) -> SplitSeed
     (own, engine, airframe)
 }
 
+/// A vehicle file's tables with a design's values written at their key paths, each patched
+/// as a load with those seeds patches it (`karman export` of a design problem's design): the
+/// vehicle file's own table, and the engine problem and airframe files it names, with their
+/// paths, when it names them.
+pub struct PatchedFiles {
+    /// The vehicle file's table.
+    pub vehicle: toml::Table,
+    /// The `[engine] problem` file: its path and table (`engine.KEY` seeds written).
+    pub engine: Option<(std::path::PathBuf, toml::Table)>,
+    /// The `[airframe] file`: its path and table (`airframe.KEY` seeds written).
+    pub airframe: Option<(std::path::PathBuf, toml::Table)>,
+}
+
+/// [`PatchedFiles`] of the vehicle file `path` (its text and table) with `seeds` (key path as
+/// a design problem writes it, value) written in; the errors a load would give for a key path
+/// that does not exist or is not a number.
+pub fn patched_files(
+    path: &Path,
+    text: &str,
+    doc: &toml::Table,
+    seeds: &[(String, f64)],
+) -> Result<PatchedFiles, Error> {
+    let (own, engine, airframe) = split_seeds(doc, seeds);
+    let patch = |file: &str, text: &str, mut table: toml::Table, seeds: &[(String, f64)]| {
+        let src = Source::new(file, text);
+        Seeded::resolve(&src, &table, seeds)?
+            .patched(&mut table)
+            .map_err(|m| src.error("", m))?;
+        Ok::<_, Error>(table)
+    };
+    let vehicle = patch(&path.display().to_string(), text, doc.clone(), &own)?;
+    let named = |table: &str, key: &str, seeds: &[(String, f64)]| {
+        let Some(file) = doc
+            .get(table)
+            .and_then(|t| t.get(key))
+            .and_then(|v| v.as_str())
+        else {
+            return Ok::<_, Error>(None);
+        };
+        let p = resolve(path, file);
+        let text = read_text(&p)?;
+        let name = p.display().to_string();
+        let parsed: toml::Table = parse_toml(&name, &text)?;
+        Ok(Some((p, patch(&name, &text, parsed, seeds)?)))
+    };
+    Ok(PatchedFiles {
+        vehicle,
+        engine: named("engine", "problem", &engine)?,
+        airframe: named("airframe", "file", &airframe)?,
+    })
+}
+
 /// Whether `key` names a number of the vehicle file `text` (read from `path`) or, as
 /// `engine.KEY` / `airframe.KEY`, of the engine problem or airframe file it names (a design
 /// variable's key path, docs/vehicle-file.md "Design variables"). Whether the number can be
