@@ -520,3 +520,44 @@ fn an_exported_vehicle_problem_design_flies_to_its_apogee_from_anywhere() {
         assert!(record["key_paths"].as_object().unwrap().len() >= x.len());
     }
 }
+
+/// `karman sensitivity` of a vehicle problem (issue 22 section 1): the exact Jacobian on the
+/// frozen steps against central differences of the f64 responses on the same steps, and no
+/// model-parameter columns (the paper study's engine and aerodynamic parameters are not a
+/// vehicle problem's).
+#[test]
+fn a_vehicle_problem_has_sensitivities() {
+    let model = StudyModel::new(Study::load(repo(MIN_DIAMETER)).unwrap()).unwrap();
+    // (the file's design has its fins flush with the base: 3 % inside it)
+    let x: Vec<f64> = model
+        .study
+        .design("file")
+        .unwrap()
+        .iter()
+        .map(|v| v * 0.97)
+        .collect();
+    let s = karman::study::sensitivity::sensitivity(&model, &x).unwrap();
+    assert!(s.parameters.is_empty() && s.wrt_parameters.ncols() == 0);
+    let f = karman::study::FrozenSteps::record(&model, &x).unwrap();
+    let ia = model
+        .study
+        .responses
+        .iter()
+        .position(|r| r.name == "apogee")
+        .unwrap();
+    for k in 0..x.len() {
+        let h = 1e-6 * x[k].abs().max(1e-3);
+        let at = |d: f64| {
+            let mut y = x.clone();
+            y[k] += d;
+            karman::ad::Function::eval::<f64>(&f, &y).unwrap()[ia]
+        };
+        let fd = (at(h) - at(-h)) / (2.0 * h);
+        let exact = s.wrt_variables[(ia, k)];
+        assert!(
+            (exact - fd).abs() <= 1e-5 * exact.abs().max(1.0),
+            "d apogee / d {}: {exact} against {fd}",
+            model.study.variables[k].name
+        );
+    }
+}

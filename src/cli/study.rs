@@ -5,7 +5,7 @@ use super::Format;
 use crate::optimize::{ModelProblem, Progress, SqpOptions};
 use crate::report::TextTable;
 use crate::study::run::{OptimiseOptions, Seeds, StudyProblem};
-use crate::study::{R, RESPONSES, Study, StudyModel};
+use crate::study::{R, Study, StudyModel};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -917,7 +917,9 @@ pub fn sensitivity(a: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     s.wrt_variables = stack(&s.wrt_variables, dx);
     s.wrt_parameters = stack(&s.wrt_parameters, dp);
     s.elasticity_variables = stack(&s.elasticity_variables, el);
-    let rows: Vec<&str> = RESPONSES
+    let rows: Vec<&str> = model
+        .study
+        .responses
         .iter()
         .map(|r| r.name)
         .chain(names.iter().map(|n| n.as_str()))
@@ -928,7 +930,11 @@ pub fn sensitivity(a: &SensitivityArgs) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|v| v.name.as_str())
         .collect();
-    let pars: Vec<&str> = PARAMETERS.iter().map(|p| p.0).collect();
+    let pars: Vec<&str> = PARAMETERS
+        .iter()
+        .take(s.parameters.len())
+        .map(|p| p.0)
+        .collect();
     let out = a
         .out
         .clone()

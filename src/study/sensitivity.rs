@@ -4,7 +4,7 @@
 //! surface roughness, the drag factor: central differences on the recorded step schedules), with elasticities
 //! `(x_j / r_i) dr_i/dx_j`.
 
-use super::design::{FrozenSteps, RESPONSES, StudyModel};
+use super::design::{FrozenSteps, StudyModel};
 use super::expr::Expr;
 use super::problem_file::Study;
 use crate::aero::AeroOptions;
@@ -58,7 +58,7 @@ pub const PARAMETERS: &[Accessor] = &[
     ),
 ];
 
-/// Sensitivities of all responses ([`RESPONSES`] order) at one design.
+/// Sensitivities of all responses (the study's [`Study::responses`] order) at one design.
 #[derive(Debug, Clone)]
 pub struct StudySensitivity {
     /// The design.
@@ -77,21 +77,37 @@ pub struct StudySensitivity {
     pub elasticity_parameters: DMatrix<f64>,
 }
 
-fn elasticities(j: &DMatrix<f64>, r: &[f64], x: &[f64]) -> DMatrix<f64> {
+/// `(x_k / r_i) dr_i/dx_k`, with the response's scale for `r_i` where it is zero.
+fn elasticities(j: &DMatrix<f64>, r: &[f64], x: &[f64], scales: &[f64]) -> DMatrix<f64> {
     DMatrix::from_fn(j.nrows(), j.ncols(), |i, k| {
-        let ri = if r[i].abs() > 1e-12 * RESPONSES[i].scale {
+        let ri = if r[i].abs() > 1e-12 * scales[i] {
             r[i]
         } else {
-            RESPONSES[i].scale
+            scales[i]
         };
         x[k] / ri * j[(i, k)]
     })
 }
 
-/// Sensitivities at design `x`.
+/// Sensitivities at design `x`. The model parameters ([`PARAMETERS`]) are the paper study's
+/// engine and aerodynamic models; a design problem over a vehicle has none (its uncertain
+/// inputs are its `[dispersion]`, `karman uncertainty`), so its `wrt_parameters` has no column.
 pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, EvalError> {
     let f = FrozenSteps::record(model, x)?;
     let (responses, wrt_variables) = crate::ad::jacobian(&f, x)?;
+    let scales: Vec<f64> = model.study.responses.iter().map(|r| r.scale).collect();
+    let elasticity_variables = elasticities(&wrt_variables, &responses, x, &scales);
+    if let super::Base::Vehicle(_) = model.study.base {
+        return Ok(StudySensitivity {
+            x: x.to_vec(),
+            wrt_parameters: DMatrix::zeros(responses.len(), 0),
+            elasticity_parameters: DMatrix::zeros(responses.len(), 0),
+            responses,
+            parameters: Vec::new(),
+            wrt_variables,
+            elasticity_variables,
+        });
+    }
     let paper = model.paper()?.0;
     let base = (paper.engine.params.clone(), paper.aero);
     let parameters: Vec<f64> = PARAMETERS
@@ -111,8 +127,7 @@ pub fn sensitivity(model: &StudyModel, x: &[f64]) -> Result<StudySensitivity, Ev
             wrt_parameters[(i, k)] = (up[i] - down[i]) / (2.0 * h);
         }
     }
-    let elasticity_variables = elasticities(&wrt_variables, &responses, x);
-    let elasticity_parameters = elasticities(&wrt_parameters, &responses, &parameters);
+    let elasticity_parameters = elasticities(&wrt_parameters, &responses, &parameters, &scales);
     Ok(StudySensitivity {
         x: x.to_vec(),
         responses,
@@ -223,7 +238,7 @@ pub fn optimum_sensitivity(
     objective: &Expr,
     rows: &[crate::optimize::ActivityRow],
 ) -> Vec<f64> {
-    (0..PARAMETERS.len())
+    (0..s.parameters.len())
         .map(|k| {
             let bounds: f64 = rows
                 .iter()
