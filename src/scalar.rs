@@ -80,6 +80,24 @@ impl<const N: usize> Scalar for DualSVec64<N> {
     }
 }
 
+/// A dual number over design-variable dual vectors: its real part carries a value and its
+/// derivatives with respect to `N` design variables, its `eps` part a directional derivative
+/// in another space (the dispersed inputs) and that derivative's derivatives with respect to
+/// the design variables, i.e. exact mixed second derivatives (the chance constraints'
+/// gradients, docs/optimisation.md "Chance constraints").
+pub type NestedDual<const N: usize> = num_dual::Dual<DualSVec64<N>>;
+
+impl<const N: usize> Scalar for NestedDual<N> {
+    #[inline]
+    fn is_finite_all(&self) -> bool {
+        self.re.is_finite_all() && self.eps.is_finite_all()
+    }
+    #[inline]
+    fn identical(&self, other: &Self) -> bool {
+        self.re.identical(&other.re) && self.eps.identical(&other.eps)
+    }
+}
+
 /// Larger of two values by real part (a kink where they cross; prefer [`smooth_max`] in
 /// objective paths).
 #[inline]

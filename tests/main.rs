@@ -23,6 +23,7 @@ mod optimize;
 mod propulsion;
 mod refine_starts;
 mod repository;
+mod robust;
 mod rocketpy;
 mod run_folder;
 mod shape;

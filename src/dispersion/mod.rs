@@ -5,6 +5,7 @@
 
 pub mod apply;
 pub mod montecarlo;
+pub mod reliability;
 pub mod spec;
 pub mod uncertainty;
 

@@ -95,6 +95,12 @@ fn distribution_name(d: &Distribution) -> &'static str {
     }
 }
 
+/// Why the flight does not carry input target `t`'s derivative (a launch or recovery setting,
+/// the wind), or `None` when it does (a named factor; a key path when the loader can seed it).
+pub fn not_propagated(t: &Target) -> Option<&'static str> {
+    f64_only(t)
+}
+
 /// Why an input enters the flight only as an f64, or `None` when its derivative flows.
 fn f64_only(t: &Target) -> Option<&'static str> {
     match t {

@@ -226,6 +226,12 @@ pub struct StudyModel {
     fine: Mutex<HashSet<ThreadId>>,
     /// The engine simulations of a vehicle problem's loads.
     cache: LoadCache,
+    /// A vehicle problem's chance constraints and dispersion (docs/optimisation.md, "Chance
+    /// constraints").
+    robust: Option<super::chance::Robust>,
+    /// The dispersed flight's engine and flight step schedules at this thread's anchor (the
+    /// chance constraints' flights at the inputs' means), with the anchor's flight options.
+    robust_anchor: Mutex<HashMap<ThreadId, (Schedules, FlightOptions)>>,
 }
 
 /// Recorded engine and flight step schedules.
@@ -318,7 +324,13 @@ impl StudyModel {
         }
         let spec = study.spec();
         let graded = Graded::of(&study);
+        let robust = match &study.base {
+            Base::Vehicle(v) => super::chance::Robust::of(&study, v),
+            Base::Paper(_) => None,
+        };
         Ok(StudyModel {
+            robust,
+            robust_anchor: Mutex::new(HashMap::new()),
             study,
             thermo,
             materials,
@@ -457,6 +469,31 @@ impl StudyModel {
             Some(v) => {
                 check_vector(&self.study, x)?;
                 v.evaluate(x, &self.cache, &flight, &mut e, &mut f)?;
+                if let Some(rb) = &self.robust {
+                    let (mut re, mut rf) = (
+                        StepSchedule::Record(Vec::new()),
+                        StepSchedule::Record(Vec::new()),
+                    );
+                    v.dispersed_responses(
+                        x,
+                        &rb.dispersion,
+                        &rb.means,
+                        &self.cache,
+                        &flight,
+                        &mut re,
+                        &mut rf,
+                    )?;
+                    let take = |s: StepSchedule| match s {
+                        StepSchedule::Record(v) => v,
+                        _ => Vec::new(),
+                    };
+                    if let Ok(mut a) = self.robust_anchor.lock() {
+                        a.insert(
+                            std::thread::current().id(),
+                            ((take(re), take(rf)), flight),
+                        );
+                    }
+                }
             }
             None => {
                 let p = self.paper()?.0;
@@ -475,9 +512,59 @@ impl StudyModel {
         Ok(())
     }
 
+    /// A vehicle problem's chance constraints and dispersion, if it has chance constraints.
+    pub fn robust(&self) -> Option<&super::chance::Robust> {
+        self.robust.as_ref()
+    }
+
+    /// Replace the chance constraints' k (the refiner's Monte Carlo correction).
+    pub fn set_chance_k(&mut self, k: &[f64]) {
+        if let Some(rb) = self.robust.as_mut() {
+            for (c, &kc) in rb.chance.iter_mut().zip(k) {
+                c.k = kc;
+            }
+        }
+    }
+
+    /// The first-order statistics of every chance-constrained quantity at design `x`
+    /// (docs/optimisation.md, "Chance constraints"; adaptive steps, or this thread's anchor).
+    pub fn chance_values(
+        &self,
+        x: &[f64],
+    ) -> Result<Vec<super::chance::ChanceValue>, EvalError> {
+        match (&self.robust, self.vehicle_base()) {
+            (Some(rb), Some(v)) => {
+                check_vector(&self.study, x)?;
+                let (steps, options) = self.robust_steps(v);
+                rb.values(&self.study, v, &self.cache, &options, x, &steps)
+            }
+            _ => Ok(Vec::new()),
+        }
+    }
+
+    /// This thread's anchored schedules of the dispersed flight and their flight options, or
+    /// adaptive steps with the vehicle's options.
+    fn robust_steps(
+        &self,
+        v: &VehicleBase,
+    ) -> ((Option<Vec<f64>>, Option<Vec<f64>>), FlightOptions) {
+        let a = self
+            .robust_anchor
+            .lock()
+            .ok()
+            .and_then(|a| a.get(&std::thread::current().id()).cloned());
+        match a {
+            Some(((e, f), o)) => ((Some(e), Some(f)), o),
+            None => ((None, None), v.flight),
+        }
+    }
+
     /// Back to adaptive steps on this thread.
     pub fn clear_anchor(&self) {
         if let Ok(mut a) = self.anchors() {
+            a.remove(&std::thread::current().id());
+        }
+        if let Ok(mut a) = self.robust_anchor.lock() {
             a.remove(&std::thread::current().id());
         }
     }
@@ -769,7 +856,16 @@ impl Model for StudyModel {
     }
     fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
         let r = StudyModel::responses(self, x)?;
-        self.select(x, &r)
+        let mut out = self.select(x, &r)?;
+        if let (Some(rb), Some(v)) = (&self.robust, self.vehicle_base()) {
+            let (steps, options) = self.robust_steps(v);
+            let g = rb.constraints(&self.study, v, &self.cache, &options, x, &steps)?;
+            let no = self.study.objectives.len();
+            for (c, gc) in rb.chance.iter().zip(g) {
+                out[no + c.constraint] = gc;
+            }
+        }
+        Ok(out)
     }
     fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
         self.anchor_at(x)

@@ -4,6 +4,7 @@
 
 pub mod activity;
 pub mod batch;
+pub mod chance;
 pub mod compare;
 pub mod design;
 pub mod export;

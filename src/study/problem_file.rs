@@ -140,6 +140,9 @@ pub(crate) struct ConstraintSpec {
     upper: Option<f64>,
     scale: Option<f64>,
     name: Option<String>,
+    /// A chance constraint: the bound holds with this probability under the problem's
+    /// `[dispersion]` (docs/optimisation.md, "Chance constraints").
+    probability: Option<f64>,
 }
 
 /// Default NSGA-II and refinement settings of a study (command-line flags override them).
@@ -274,6 +277,10 @@ pub struct StudyConstraint {
     pub bound: Bound,
     /// Scale of the violation.
     pub scale: f64,
+    /// A chance constraint's probability p in (0, 1): the first-order reliability form
+    /// mean -+ Phi^-1(p) sigma is bounded instead of the nominal value (docs/optimisation.md,
+    /// "Chance constraints"); `None` for a deterministic constraint.
+    pub probability: Option<f64>,
 }
 
 /// A loaded design study: what is varied, optimised and constrained (the same for every kind
@@ -564,6 +571,15 @@ impl Goals<'_> {
             if !(scale > 0.0 && scale.is_finite()) {
                 return Err(at.error(pos, key, format!("scale {scale} must be finite and > 0")));
             }
+            if let Some(p) = s.probability
+                && !(p > 0.0 && p < 1.0)
+            {
+                return Err(at.error(
+                    pos,
+                    key,
+                    format!("probability {p} outside (0, 1)"),
+                ));
+            }
             match (s.lower, s.upper) {
                 (None, None) => return Err(at.error(pos, key, "give lower and/or upper".into())),
                 (Some(l), Some(u)) if !(l < u) => {
@@ -594,6 +610,7 @@ impl Goals<'_> {
                             quantity: base.clone(),
                             bound: Bound::Lower(l),
                             scale,
+                            probability: s.probability,
                         });
                     }
                     if let Some(u) = u {
@@ -603,6 +620,7 @@ impl Goals<'_> {
                             quantity: base.clone(),
                             bound: Bound::Upper(u),
                             scale,
+                            probability: s.probability,
                         });
                     }
                 }
@@ -777,6 +795,13 @@ impl Study {
             designs: &f.designs,
         };
         let parsed = goals.parse(&at, &src, &variables, RESPONSES)?;
+        if let Some(c) = parsed.constraints.iter().find(|c| c.probability.is_some()) {
+            return Err(src.error(
+                &format!("constraints.{}", c.quantity),
+                "a chance constraint (`probability`) needs a `karman/problem/v1` file with a \
+                 [dispersion] table (docs/optimisation.md, \"Chance constraints\")",
+            ));
+        }
 
         let fx = &f.fixed;
         src.check_all(

@@ -12,6 +12,7 @@ use super::problem_file::{
     At, ConstraintSpec, Goals, OptimiserSettings, VariableSpec, fnv1a, variable_of,
 };
 use super::{Base, Study};
+use crate::dispersion::Dispersion;
 use crate::error::{Error, EvalError};
 use crate::scalar::Scalar;
 use crate::trajectory::{FlightOptions, FlightResult, Launch, StepSchedule, StopAt};
@@ -48,6 +49,10 @@ struct File {
     /// Where the designs' flights end (the vehicle file's `options.stop_at` when absent).
     #[serde(default)]
     stop_at: Option<StopAt>,
+    /// The dispersion every design flies under (docs/montecarlo.md section 1; replaces the
+    /// vehicle file's own `[dispersion]`).
+    #[serde(default)]
+    dispersion: Option<toml::Value>,
 }
 
 /// The base of a `karman/problem/v1` study: the vehicle file and where the design variables go.
@@ -67,6 +72,9 @@ pub struct VehicleBase {
     pub flight: FlightOptions,
     /// The vehicle file's launch rail and site.
     pub launch: Launch,
+    /// The dispersion of the designs: the problem file's `[dispersion]`, else the vehicle
+    /// file's own (docs/study.md section 1.3, "Dispersions and chance constraints").
+    pub dispersion: Option<Dispersion>,
 }
 
 macro_rules! vehicle_responses {
@@ -190,7 +198,10 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
             ..base_load.spec.options
         },
         launch: base_load.spec.launch,
+        dispersion: None,
     };
+    let mut base = base;
+    base.dispersion = problem_dispersion(&fname, text, &f, &base, &base_load)?;
     // the vehicle at the middle of the bounds, then with each variable at each of its bounds
     // (the others at the middle), each in dual numbers: a key path the vehicle cannot take in
     // D, a bound outside its key's range or a derived value the file refuses is named here
@@ -275,7 +286,136 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         .spec()
         .validate()
         .map_err(|e| src.error("", e.to_string()))?;
+    check_chance_constraints(&src, &study, &cache)?;
     Ok(study)
+}
+
+/// The problem's `[dispersion]` (errors located in the problem file), or the vehicle file's
+/// own when the problem has none. A dispersed key path that a design variable or a `[derived]`
+/// expression sets is an error (its nominal would move with the design); so is a set of wind
+/// profile files in a problem file (they are read relative to a vehicle file: give them in
+/// the vehicle's `[dispersion]`).
+fn problem_dispersion(
+    fname: &str,
+    text: &str,
+    f: &File,
+    base: &VehicleBase,
+    base_load: &LoadedVehicle,
+) -> Result<Option<Dispersion>, Error> {
+    let Some(table) = &f.dispersion else {
+        return Ok(base_load.dispersion.clone());
+    };
+    let loc = crate::dispersion::spec::Located { file: fname, text };
+    let nominal = crate::dispersion::spec::Nominals {
+        launch: base_load.spec.launch,
+        recovery: base_load.spec.recovery,
+    };
+    let src = crate::config::Source::new(fname, text);
+    if table
+        .get("wind")
+        .and_then(|w| w.as_table())
+        .is_some_and(|w| w.contains_key("files"))
+    {
+        return Err(src.error(
+            "dispersion.wind.files",
+            "a set of wind profiles is read relative to a vehicle file: give it in the vehicle \
+             file's [dispersion.wind], and leave [dispersion] out of the problem file",
+        ));
+    }
+    let d = crate::dispersion::spec::parse(&loc, table, &base.doc, &nominal)?;
+    if d.wind.is_some() && !matches!(base_load.wind, crate::trajectory::Wind::Calm) {
+        return Err(src.error(
+            "dispersion.wind",
+            "the vehicle has its own wind ([wind] or a profile's): give the wind either there \
+             or dispersed in [dispersion.wind], not both",
+        ));
+    }
+    for i in &d.inputs {
+        if let crate::dispersion::Target::KeyPath(_) = i.target {
+            let set = base.keys.iter().flatten().any(|k| *k == i.name)
+                || base.derived.iter().any(|(k, _)| *k == i.name);
+            if set {
+                return Err(src.error(
+                    format!("dispersion.{}", i.name),
+                    "a design variable or a [derived] expression sets this key path: disperse \
+                     another number (its nominal would move with the design)",
+                ));
+            }
+        }
+    }
+    Ok(Some(d))
+}
+
+/// A problem with chance constraints needs a dispersion whose every input the flight carries
+/// in dual numbers (docs/optimisation.md, "Chance constraints"): an input that is not
+/// propagated (a launch or recovery setting, the wind, a key path the loader cannot seed) is
+/// an error naming it, not an input silently held at its mean.
+fn check_chance_constraints(
+    src: &crate::config::Source<'_>,
+    study: &Study,
+    cache: &LoadCache,
+) -> Result<(), Error> {
+    let Some(c) = study.constraints.iter().find(|c| c.probability.is_some()) else {
+        return Ok(());
+    };
+    let Base::Vehicle(base) = &study.base else {
+        return Ok(());
+    };
+    let key = format!("constraints.{}", c.quantity);
+    let Some(d) = &base.dispersion else {
+        return Err(src.error(
+            key,
+            "a chance constraint (`probability`) needs a [dispersion] table in the problem or \
+             its vehicle file",
+        ));
+    };
+    if d.inputs.is_empty() {
+        return Err(src.error("dispersion", "[dispersion] disperses nothing"));
+    }
+    let middle: Vec<f64> = study
+        .variables
+        .iter()
+        .map(|v| 0.5 * (v.lower + v.upper))
+        .collect();
+    for i in &d.inputs {
+        let ikey = format!("dispersion.{}", i.name);
+        if let Some(why) = crate::dispersion::uncertainty::not_propagated(&i.target) {
+            return Err(src.error(
+                ikey,
+                format!(
+                    "not propagated to first order ({why}), so a chance constraint cannot count \
+                     it: leave it out of the dispersion of a problem with `probability` \
+                     constraints (karman montecarlo --design still samples it)"
+                ),
+            ));
+        }
+        let (mean, _) = i.distribution.moments(i.nominal);
+        if let Err(m) = i.range.check(mean) {
+            return Err(src.error(ikey, format!("its mean {m}")));
+        }
+        if let crate::dispersion::Target::KeyPath(_) = i.target {
+            let x: Vec<num_dual::Dual64> = middle.iter().map(|&v| v.into()).collect();
+            let mut seeds = base.seeds(&x);
+            seeds.push((i.name.clone(), num_dual::Dual64::from(mean).derivative()));
+            if let Err(e) = load_table_scheduled(
+                &base.vehicle,
+                &base.text,
+                &base.doc,
+                Some(cache),
+                &seeds,
+                &mut StepSchedule::Adaptive,
+            ) {
+                return Err(src.error(
+                    ikey,
+                    format!("the loader cannot carry this key path in dual numbers: {e}"),
+                ));
+            }
+        }
+    }
+    if d.inputs.len() > 64 {
+        return Err(src.error("dispersion", "more than 64 dispersed inputs"));
+    }
+    Ok(())
 }
 
 impl VehicleBase {
@@ -361,6 +501,128 @@ impl VehicleBase {
         )?;
         let r = responses(&v, &flight, options.stop_at)?;
         Ok((r, flight))
+    }
+}
+
+impl VehicleBase {
+    /// Every response of [`VEHICLE_RESPONSES`] of design `x` flown under dispersion `d` with
+    /// its inputs at `values` (one per input of `d`, in `D`: key paths seeded through the
+    /// loader, named factors through `dispersion::apply::fly_factors`), with `options`, on
+    /// `engine_steps` and `steps`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn dispersed_responses<D: Scalar>(
+        &self,
+        x: &[D],
+        d: &Dispersion,
+        values: &[D],
+        cache: &LoadCache,
+        options: &FlightOptions,
+        engine_steps: &mut StepSchedule,
+        steps: &mut StepSchedule,
+    ) -> Result<Vec<D>, EvalError> {
+        Ok(self
+            .dispersed_flight_in(None, x, d, values, cache, options, engine_steps, steps)?
+            .0)
+    }
+
+    /// [`Self::dispersed_responses`], with the flight, on the vehicle file's table `patched` when given: a Monte
+    /// Carlo sample's, its key paths written into the table (any number of the file, not only
+    /// those the loader seeds), `values`' key paths then unused; `None`: the file's table, the
+    /// key paths seeded in `D`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn dispersed_flight_in<D: Scalar>(
+        &self,
+        patched: Option<&toml::Table>,
+        x: &[D],
+        d: &Dispersion,
+        values: &[D],
+        cache: &LoadCache,
+        options: &FlightOptions,
+        engine_steps: &mut StepSchedule,
+        steps: &mut StepSchedule,
+    ) -> Result<(Vec<D>, FlightResult<D>), EvalError> {
+        for (v, k) in x.iter().zip(&self.keys) {
+            if !v.is_finite_all() {
+                return Err(EvalError::non_finite(
+                    DISCIPLINE,
+                    k.clone().unwrap_or_default(),
+                ));
+            }
+        }
+        for (i, v) in d.inputs.iter().zip(values) {
+            if let Err(m) = i.range.check(v.val()) {
+                return Err(EvalError::unphysical(
+                    "dispersion",
+                    format!("{} = {m}", i.name),
+                ));
+            }
+        }
+        let mut seeds = self.seeds(x);
+        if patched.is_none() {
+            for (i, v) in d.inputs.iter().zip(values) {
+                if let crate::dispersion::Target::KeyPath(_) = i.target {
+                    seeds.push((i.name.clone(), *v));
+                }
+            }
+        }
+        let mut v = load_table_scheduled(
+            &self.vehicle,
+            &self.text,
+            patched.unwrap_or(&self.doc),
+            Some(cache),
+            &seeds,
+            engine_steps,
+        )
+        .map_err(|e| match e {
+            Error::Eval(e) => e,
+            e => EvalError::unphysical("vehicle", e.to_string()),
+        })?;
+        v.spec.options = *options;
+        let flight = crate::dispersion::apply::fly_factors(&v, d, values, options.stop_at, steps)
+            .map_err(|e| EvalError::unphysical("dispersion", format!("{}: {}", e.reason(), e.message())))?;
+        Ok((responses(&v, &flight, options.stop_at)?, flight))
+    }
+}
+
+impl VehicleBase {
+    /// The responses of one Monte Carlo sample of design `x` (f64, adaptive steps, the
+    /// vehicle's flight options): the drawn key paths written into the vehicle's table, the
+    /// named factors, launch and recovery settings and the wind applied to the flight.
+    pub fn sample_responses(
+        &self,
+        x: &[f64],
+        d: &Dispersion,
+        values: &[f64],
+        cache: &LoadCache,
+    ) -> Result<Vec<f64>, EvalError> {
+        Ok(self.sample_flight(x, d, values, cache)?.0)
+    }
+
+    /// [`Self::sample_responses`] with the flight.
+    pub fn sample_flight(
+        &self,
+        x: &[f64],
+        d: &Dispersion,
+        values: &[f64],
+        cache: &LoadCache,
+    ) -> Result<(Vec<f64>, FlightResult<f64>), EvalError> {
+        let mut doc = self.doc.clone();
+        for (i, v) in d.inputs.iter().zip(values) {
+            if let crate::dispersion::Target::KeyPath(p) = &i.target {
+                crate::dispersion::spec::patch(&mut doc, p, *v)
+                    .map_err(|m| EvalError::unphysical("dispersion", format!("{}: {m}", i.name)))?;
+            }
+        }
+        self.dispersed_flight_in(
+            Some(&doc),
+            x,
+            d,
+            values,
+            cache,
+            &self.flight,
+            &mut StepSchedule::Adaptive,
+            &mut StepSchedule::Adaptive,
+        )
     }
 }
 

@@ -1,0 +1,372 @@
+//! Chance constraints of a design problem over a vehicle file (docs/optimisation.md, "Chance
+//! constraints"): `apogee = { lower = 100e3, probability = 0.95 }` under the problem's
+//! `[dispersion]` is met in the first-order (mean-value) reliability form
+//!
+//! - (R1) g(x) = mu_R(x) - k sigma_R(x) >= b (a lower bound; mu_R + k sigma_R <= b an upper),
+//!   k = Phi^-1(p) ([`crate::dispersion::reliability::inverse_normal_cdf`]),
+//! - (R2) mu_R(x) = R(x, mu_p), the response at the dispersed inputs' means (Eq. 6a of
+//!   docs/montecarlo.md), sigma_R(x)^2 = sum_j (dR/dp_j)^2 sigma_j^2 (Eq. 6b),
+//! - (R3) dg/dx_i = dmu_R/dx_i -+ k / sigma_R sum_j sigma_j^2 (dR/dp_j) d2R/(dp_j dx_i),
+//!
+//! with exact derivatives: dR/dp from one pass of dual vectors over the dispersed inputs
+//! ([`crate::ad::SMALL_CHUNK`] lanes per pass), then the mixed second derivatives of (R3) from
+//! one pass of nested duals ([`crate::scalar::NestedDual`]) whose outer direction in the
+//! dispersed inputs is w_j = sigma_j^2 dR/dp_j (fixed from the first pass) and whose inner
+//! lanes are the design variables: d/dx_i (J w) = sum_j w_j d2R/(dp_j dx_i), the sum of (R3).
+
+use super::problem_file::{Study, StudyConstraint};
+use super::vehicle_problem::VehicleBase;
+use crate::dispersion::Dispersion;
+use crate::dispersion::reliability::inverse_normal_cdf;
+use crate::error::EvalError;
+use crate::optimize::Bound;
+use crate::scalar::{NestedDual, Scalar};
+use crate::trajectory::{FlightOptions, StepSchedule};
+use crate::vehicle::file::LoadCache;
+use nalgebra::{Const, U1};
+use num_dual::DualSVec64;
+
+/// Lanes of one pass (over the dispersed inputs, and over the design variables).
+const LANES: usize = crate::ad::SMALL_CHUNK;
+
+/// One chance constraint of a problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chance {
+    /// Index into the study's constraints.
+    pub constraint: usize,
+    /// Stated probability p.
+    pub probability: f64,
+    /// k = Phi^-1(p), plus a Monte Carlo shift when the refiner corrected the first order.
+    pub k: f64,
+    /// `true` for a lower bound (mu - k sigma >= b), `false` for an upper (mu + k sigma <= b).
+    pub lower: bool,
+}
+
+/// The first-order statistics of one chance-constrained quantity at a design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChanceValue {
+    /// mu_R (R2).
+    pub mean: f64,
+    /// sigma_R (R2).
+    pub sigma: f64,
+    /// dR/dp_j at the means, per dispersed input.
+    pub derivatives: Vec<f64>,
+    /// g = mu -+ k sigma (R1).
+    pub value: f64,
+}
+
+/// A problem's chance constraints and the moments of its dispersion.
+#[derive(Debug, Clone)]
+pub struct Robust {
+    /// The dispersion every design flies under.
+    pub dispersion: Dispersion,
+    /// Each input's mean (Eqs. 6d-6g of docs/montecarlo.md).
+    pub means: Vec<f64>,
+    /// Each input's standard deviation.
+    pub sigmas: Vec<f64>,
+    /// The chance constraints, in the study's constraint order.
+    pub chance: Vec<Chance>,
+}
+
+impl Robust {
+    /// The chance constraints of `study` (none: `None`); the study's loader has checked the
+    /// dispersion (every input propagated).
+    pub fn of(study: &Study, base: &VehicleBase) -> Option<Self> {
+        let chance: Vec<Chance> = study
+            .constraints
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| Some((i, c, c.probability?)))
+            .map(|(i, c, p)| Chance {
+                constraint: i,
+                probability: p,
+                k: inverse_normal_cdf(p).unwrap_or(0.0),
+                lower: matches!(c.bound, Bound::Lower(_)),
+            })
+            .collect();
+        if chance.is_empty() {
+            return None;
+        }
+        let dispersion = base.dispersion.clone()?;
+        let (means, sigmas) = dispersion
+            .inputs
+            .iter()
+            .map(|i| i.distribution.moments(i.nominal))
+            .unzip();
+        Some(Robust {
+            dispersion,
+            means,
+            sigmas,
+            chance,
+        })
+    }
+
+    /// The quantity of chance constraint `c` at design `x` from the dispersed flight's
+    /// responses `all`.
+    fn quantity<D: Scalar>(c: &StudyConstraint, x: &[D], all: &[D]) -> Result<D, EvalError> {
+        let v = match c.expr.response() {
+            Some(r) => all[r],
+            None => c.expr.eval(x, all),
+        };
+        if v.is_finite_all() {
+            Ok(v)
+        } else {
+            Err(EvalError::non_finite("chance", c.name.clone()))
+        }
+    }
+
+    /// First-order statistics of every chance-constrained quantity at design `x` (R1, R2), on
+    /// the dispersed flight's step schedules `steps` (engine, flight: replayed, or adaptive).
+    pub fn values(
+        &self,
+        study: &Study,
+        base: &VehicleBase,
+        cache: &LoadCache,
+        options: &FlightOptions,
+        x: &[f64],
+        steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+    ) -> Result<Vec<ChanceValue>, EvalError> {
+        let m = self.means.len();
+        let nc = self.chance.len();
+        let mut mean = vec![0.0; nc];
+        let mut jac = vec![vec![0.0; m]; nc];
+        let xs: Vec<DualSVec64<LANES>> = x.iter().map(|&v| DualSVec64::from(v)).collect();
+        for pass in 0..m.div_ceil(LANES).max(1) {
+            let first = pass * LANES;
+            let values: Vec<DualSVec64<LANES>> = self
+                .means
+                .iter()
+                .enumerate()
+                .map(|(j, &mu)| {
+                    let d = DualSVec64::<LANES>::from(mu);
+                    if j >= first && j < first + LANES {
+                        d.derivative(j - first)
+                    } else {
+                        d
+                    }
+                })
+                .collect();
+            let (mut e, mut f) = schedules(steps);
+            let all =
+                base.dispersed_responses(&xs, &self.dispersion, &values, cache, options, &mut e, &mut f)?;
+            for (c, ch) in self.chance.iter().enumerate() {
+                let q = Self::quantity(&study.constraints[ch.constraint], &xs, &all)?;
+                mean[c] = q.re;
+                let g = q.eps.unwrap_generic(Const::<LANES>, U1);
+                for l in 0..LANES.min(m.saturating_sub(first)) {
+                    jac[c][first + l] = g[l];
+                }
+            }
+        }
+        Ok(self
+            .chance
+            .iter()
+            .enumerate()
+            .map(|(c, ch)| {
+                let sigma = jac[c]
+                    .iter()
+                    .zip(&self.sigmas)
+                    .map(|(d, s)| (d * s).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let value = if ch.lower {
+                    mean[c] - ch.k * sigma
+                } else {
+                    mean[c] + ch.k * sigma
+                };
+                ChanceValue {
+                    mean: mean[c],
+                    sigma,
+                    derivatives: jac[c].clone(),
+                    value,
+                }
+            })
+            .collect())
+    }
+
+    /// The chance constraints' g (R1) at design `x` in `D`: values from [`Self::values`] and,
+    /// when `x` carries derivatives, their exact gradient (R3) lifted onto `x`'s derivative
+    /// directions (g + sum_i dg/dx_i (x_i - re x_i)).
+    pub fn constraints<D: Scalar>(
+        &self,
+        study: &Study,
+        base: &VehicleBase,
+        cache: &LoadCache,
+        options: &FlightOptions,
+        x: &[D],
+        steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+    ) -> Result<Vec<D>, EvalError> {
+        let x0: Vec<f64> = x.iter().map(|v| v.val()).collect();
+        let stats = self.values(study, base, cache, options, &x0, steps)?;
+        let seeded = x.iter().any(|v| !v.identical(&D::from(v.val())));
+        if !seeded {
+            return Ok(stats.iter().map(|s| D::from(s.value)).collect());
+        }
+        let grads = self.gradients(study, base, cache, options, &x0, &stats, steps)?;
+        Ok(stats
+            .iter()
+            .zip(&grads)
+            .map(|(s, g)| {
+                let mut v = D::from(s.value);
+                for (xi, (gi, x0i)) in x.iter().zip(g.iter().zip(&x0)) {
+                    v += (*xi - D::from(*x0i)) * *gi;
+                }
+                v
+            })
+            .collect())
+    }
+
+    /// dg/dx (R3) of every chance constraint at design `x0` with first-order statistics
+    /// `stats`: one nested-dual pass per constraint and per [`LANES`] design variables.
+    #[allow(clippy::too_many_arguments)]
+    pub fn gradients(
+        &self,
+        study: &Study,
+        base: &VehicleBase,
+        cache: &LoadCache,
+        options: &FlightOptions,
+        x0: &[f64],
+        stats: &[ChanceValue],
+        steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+    ) -> Result<Vec<Vec<f64>>, EvalError> {
+        let n = x0.len();
+        let mut out = Vec::with_capacity(self.chance.len());
+        for (ch, s) in self.chance.iter().zip(stats) {
+            let mut grad = vec![0.0; n];
+            for pass in 0..n.div_ceil(LANES).max(1) {
+                let first = pass * LANES;
+                let xs: Vec<NestedDual<LANES>> = x0
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| {
+                        let d = DualSVec64::<LANES>::from(v);
+                        let d = if i >= first && i < first + LANES {
+                            d.derivative(i - first)
+                        } else {
+                            d
+                        };
+                        NestedDual::from_re(d)
+                    })
+                    .collect();
+                let values: Vec<NestedDual<LANES>> = self
+                    .means
+                    .iter()
+                    .zip(self.sigmas.iter().zip(&s.derivatives))
+                    .map(|(&mu, (&sj, &dj))| {
+                        NestedDual::new(DualSVec64::from(mu), DualSVec64::from(sj * sj * dj))
+                    })
+                    .collect();
+                let (mut e, mut f) = schedules(steps);
+                let all = base.dispersed_responses(
+                    &xs,
+                    &self.dispersion,
+                    &values,
+                    cache,
+                    options,
+                    &mut e,
+                    &mut f,
+                )?;
+                let q = Self::quantity(&study.constraints[ch.constraint], &xs, &all)?;
+                let dmu = q.re.eps.unwrap_generic(Const::<LANES>, U1);
+                let djw = q.eps.eps.unwrap_generic(Const::<LANES>, U1);
+                let sign = if ch.lower { -1.0 } else { 1.0 };
+                for l in 0..LANES.min(n.saturating_sub(first)) {
+                    let dsigma = if s.sigma > 0.0 { djw[l] / s.sigma } else { 0.0 };
+                    grad[first + l] = dmu[l] + sign * ch.k * dsigma;
+                }
+            }
+            out.push(grad);
+        }
+        Ok(out)
+    }
+}
+
+/// Fresh engine and flight schedules: replay the recorded ones, else adaptive.
+fn schedules(steps: &(Option<Vec<f64>>, Option<Vec<f64>>)) -> (StepSchedule, StepSchedule) {
+    let one = |s: &Option<Vec<f64>>| match s {
+        Some(v) => StepSchedule::Replay {
+            steps: v.clone(),
+            next: 0,
+        },
+        None => StepSchedule::Adaptive,
+    };
+    (one(&steps.0), one(&steps.1))
+}
+
+/// A Monte Carlo check of the chance constraints at one design (docs/optimisation.md,
+/// "Chance constraints"): per constraint, the fraction of samples meeting its bound.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ChanceCheck {
+    /// Constraint name.
+    pub name: String,
+    /// Stated probability.
+    pub probability: f64,
+    /// Fraction of the flown samples meeting the bound.
+    pub p_mc: f64,
+    /// Its standard error sqrt(p (1 - p) / n).
+    pub standard_error: f64,
+    /// Samples flown (failed flights count as not meeting the bound).
+    pub samples: usize,
+    /// Samples whose flight failed (counted as violations).
+    pub failures: usize,
+    /// The Monte Carlo mean and standard deviation of the constrained quantity.
+    pub mean: f64,
+    /// Its sample standard deviation.
+    pub sigma: f64,
+}
+
+impl Robust {
+    /// Fly `samples` draws of the dispersion (stream i of ChaCha8 seeded by `seed`, as
+    /// `karman montecarlo`: `dispersion::montecarlo::draw`) at design `x`, in parallel, and
+    /// count for each chance constraint the samples that meet its bound. A key path is
+    /// written into the vehicle's table per sample (as a Monte Carlo run rebuilds).
+    pub fn monte_carlo(
+        &self,
+        study: &Study,
+        base: &VehicleBase,
+        cache: &LoadCache,
+        x: &[f64],
+        (samples, seed): (u64, u64),
+    ) -> Vec<ChanceCheck> {
+        use rayon::prelude::*;
+        let quantities: Vec<Option<Vec<f64>>> = (0..samples)
+            .into_par_iter()
+            .map(|i| {
+                let values = crate::dispersion::montecarlo::draw(&self.dispersion, seed, i);
+                let all = base
+                    .sample_responses(x, &self.dispersion, &values, cache)
+                    .ok()?;
+                self.chance
+                    .iter()
+                    .map(|ch| Self::quantity(&study.constraints[ch.constraint], x, &all).ok())
+                    .collect()
+            })
+            .collect();
+        self.chance
+            .iter()
+            .enumerate()
+            .map(|(c, ch)| {
+                let con = &study.constraints[ch.constraint];
+                let b = con.bound.value();
+                let flown: Vec<f64> = quantities.iter().flatten().map(|q| q[c]).collect();
+                let n = samples as usize;
+                let met = flown
+                    .iter()
+                    .filter(|&&q| if ch.lower { q >= b } else { q <= b })
+                    .count();
+                let p = met as f64 / n.max(1) as f64;
+                let st = crate::dispersion::montecarlo::stats(flown.iter().copied());
+                ChanceCheck {
+                    name: con.name.clone(),
+                    probability: ch.probability,
+                    p_mc: p,
+                    standard_error: (p * (1.0 - p) / n.max(1) as f64).sqrt(),
+                    samples: n,
+                    failures: n - flown.len(),
+                    mean: st.map_or(f64::NAN, |s| s.mean),
+                    sigma: st.map_or(f64::NAN, |s| s.sigma),
+                }
+            })
+            .collect()
+    }
+}
