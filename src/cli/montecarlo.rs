@@ -23,8 +23,14 @@ pub enum To {
 /// Arguments of `karman montecarlo`.
 #[derive(Debug, clap::Args)]
 pub struct MonteCarloArgs {
-    /// Vehicle file with a `[dispersion]` table (docs/montecarlo.md).
+    /// Vehicle file with a `[dispersion]` table (docs/montecarlo.md), or with --design a
+    /// vehicle problem file (`karman/problem/v1`) whose `[dispersion]` (or its vehicle's) is
+    /// sampled.
     pub file: PathBuf,
+    /// A design of the problem FILE: a `[designs]` name, every (or every free) variable's
+    /// value comma-separated, or `RUN_DIR:N`, the refined design N (0-based) of a run folder.
+    #[arg(long)]
+    pub design: Option<String>,
     /// Number of samples.
     #[arg(long, default_value_t = 1000)]
     pub samples: u64,
@@ -64,6 +70,9 @@ pub const MC_FILES: [&str; 4] = [
 struct Manifest<'a> {
     version: &'a str,
     vehicle_file: String,
+    /// `--design` of a vehicle problem file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    design: Option<String>,
     samples: u64,
     seed: u64,
     to: StopAt,
@@ -222,10 +231,151 @@ impl Prepared {
     }
 }
 
+/// A design of a vehicle problem ready for its Monte Carlo (`karman montecarlo FILE --design
+/// D`): the problem's base vehicle with the design's key paths, its dispersion.
+pub struct DesignPrepared {
+    base: crate::study::vehicle_problem::VehicleBase,
+    x: Vec<f64>,
+    dispersion: Dispersion,
+    cache: crate::vehicle::file::LoadCache,
+    name: String,
+}
+
+/// Design `text` of `study`: `RUN_DIR:N` (the refined design N of a run folder's
+/// `refined.json`), else as `karman evaluate --design` takes it.
+pub fn problem_design(study: &crate::study::Study, text: &str) -> anyhow::Result<Vec<f64>> {
+    if let Some((run, n)) = text.rsplit_once(':')
+        && let Ok(n) = n.parse::<usize>()
+        && Path::new(run).is_dir()
+    {
+        let path = Path::new(run).join("refined.json");
+        let v: serde_json::Value = serde_json::from_str(&crate::config::read_text(&path)?)?;
+        let designs = v["designs"].as_array().cloned().unwrap_or_default();
+        let d = designs.get(n).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--design {text}: {} holds {} refined designs",
+                path.display(),
+                designs.len()
+            )
+        })?;
+        let x: Option<Vec<f64>> = d["x"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|v| v.as_f64()).collect());
+        return match x {
+            Some(x) if x.len() == study.variables.len() => Ok(x),
+            _ => anyhow::bail!(
+                "--design {text}: refined design {n} of {} has no design vector of {} variables",
+                path.display(),
+                study.variables.len()
+            ),
+        };
+    }
+    super::study::parse_design(study, text)
+}
+
+impl DesignPrepared {
+    /// Load the problem `file`, its design `design`, and check that it can be sampled to `to`.
+    pub fn load(file: &Path, design: &str, to: To) -> anyhow::Result<Self> {
+        let study = crate::study::Study::load(file)?;
+        let crate::study::Base::Vehicle(base) = &study.base else {
+            anyhow::bail!(
+                "{}: --design takes a vehicle problem file (karman/problem/v1)",
+                file.display()
+            );
+        };
+        let mut base = (**base).clone();
+        let Some(d) = base.dispersion.clone() else {
+            anyhow::bail!(
+                "{}: no [dispersion] table in the problem or its vehicle file to sample \
+                 (docs/montecarlo.md)",
+                file.display()
+            );
+        };
+        if d.inputs.is_empty() {
+            anyhow::bail!("{}: [dispersion] disperses nothing", file.display());
+        }
+        let x = problem_design(&study, design)?;
+        let cache = crate::vehicle::file::LoadCache::default();
+        let v = base.load::<f64>(&x, &cache).map_err(crate::Error::from)?;
+        base.flight.stop_at = match to {
+            To::Apogee => StopAt::Apogee,
+            To::Landing => {
+                if v.spec.recovery.is_none() {
+                    anyhow::bail!(
+                        "{}: --to landing needs a [recovery] section in the vehicle file",
+                        file.display()
+                    );
+                }
+                StopAt::Landing
+            }
+        };
+        Ok(Self {
+            base,
+            x,
+            dispersion: d,
+            cache,
+            name: format!("{} (design {design})", study.name),
+        })
+    }
+
+    /// Fly samples `0..samples` seeded by `seed` and summarise them, with the design's
+    /// undispersed flight.
+    pub fn run(&self, samples: u64, seed: u64, progress: &(dyn Fn() + Sync)) -> MonteCarloRun {
+        use rayon::prelude::*;
+        let (d, stop) = (&self.dispersion, self.base.flight.stop_at);
+        let fly = |inputs: &[f64]| {
+            self.base
+                .sample_flight(&self.x, d, inputs, &self.cache)
+                .and_then(|(_, f)| responses(&f, stop))
+        };
+        let records: Vec<SampleRecord> = (0..samples)
+            .into_par_iter()
+            .map(|index| {
+                let inputs = crate::dispersion::montecarlo::draw(d, seed, index);
+                let result = fly(&inputs);
+                progress();
+                SampleRecord {
+                    index,
+                    inputs,
+                    result,
+                }
+            })
+            .collect();
+        let zero: Vec<f64> = d.inputs.iter().map(|i| i.nominal).collect();
+        let nominal = fly(&zero).ok();
+        let summary = summarise(d, &records, (samples, seed, stop), nominal.as_ref());
+        MonteCarloRun { records, summary }
+    }
+}
+
 /// Run `karman montecarlo`.
 pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
+    if let Some(design) = &a.design {
+        let p = DesignPrepared::load(&a.file, design, a.to)?;
+        let (d, stop) = (&p.dispersion, p.base.flight.stop_at);
+        return write_run(a, d, stop, &p.name, &|n: u64, s: u64, bar: &(dyn Fn() + Sync)| {
+            p.run(n, s, bar)
+        });
+    }
     let prepared = Prepared::load(&a.file, a.to)?;
     let (d, stop) = (&prepared.dispersion, prepared.stop);
+    write_run(
+        a,
+        d,
+        stop,
+        &prepared.vehicle.spec.name,
+        &|n: u64, s: u64, bar: &(dyn Fn() + Sync)| prepared.run(n, s, bar),
+    )
+}
+
+/// The run of `karman montecarlo` by `go` (samples, seed, progress) and its folder.
+fn write_run(
+    a: &MonteCarloArgs,
+    d: &Dispersion,
+    stop: StopAt,
+    name: &str,
+    go: &(dyn Fn(u64, u64, &(dyn Fn() + Sync)) -> MonteCarloRun + Sync),
+) -> anyhow::Result<ExitCode> {
     if a.samples == 0 {
         anyhow::bail!("invalid --samples = 0: at least 1");
     }
@@ -243,6 +393,7 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     let manifest = Manifest {
         version: env!("CARGO_PKG_VERSION"),
         vehicle_file: a.file.display().to_string(),
+        design: a.design.clone(),
         samples: a.samples,
         seed: a.seed,
         to: stop,
@@ -264,7 +415,7 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let t0 = std::time::Instant::now();
-    let go = || prepared.run(a.samples, a.seed, &|| bar.inc(1));
+    let go = || go(a.samples, a.seed, &|| bar.inc(1));
     let MonteCarloRun { records, summary } = match a.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -286,7 +437,7 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     figures(&out, &records, &summary)?;
     match a.format {
         Format::Json => crate::say!("{}", serde_json::to_string_pretty(&summary)?),
-        Format::Table => print_table(&prepared.vehicle.spec.name, &summary, &out, seconds),
+        Format::Table => print_table(name, &summary, &out, seconds),
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -15,8 +15,14 @@ use std::process::ExitCode;
 /// Arguments of `karman uncertainty`.
 #[derive(Debug, clap::Args)]
 pub struct UncertaintyArgs {
-    /// Vehicle file with a `[dispersion]` table (docs/montecarlo.md).
+    /// Vehicle file with a `[dispersion]` table (docs/montecarlo.md), or with --design a
+    /// vehicle problem file (`karman/problem/v1`) whose `[dispersion]` (or its vehicle's) is
+    /// propagated.
     pub file: PathBuf,
+    /// A design of the problem FILE: a `[designs]` name, every (or every free) variable's
+    /// value comma-separated, or `RUN_DIR:N`, the refined design N (0-based) of a run folder.
+    #[arg(long)]
+    pub design: Option<String>,
     /// Where the flight stops.
     #[arg(long, value_enum, default_value_t = To::Apogee)]
     pub to: To,
@@ -36,9 +42,35 @@ pub fn run(a: &UncertaintyArgs) -> anyhow::Result<ExitCode> {
         To::Landing => StopAt::Landing,
     };
     let t0 = std::time::Instant::now();
-    let p = Propagation::new(&a.file, &text, stop)?;
-    let t1 = std::time::Instant::now();
-    let u = p.run()?;
+    let (u, t1) = match &a.design {
+        Some(design) => {
+            let study = crate::study::Study::load(&a.file)?;
+            let crate::study::Base::Vehicle(base) = &study.base else {
+                anyhow::bail!(
+                    "{}: --design takes a vehicle problem file (karman/problem/v1)",
+                    a.file.display()
+                );
+            };
+            let Some(d) = &base.dispersion else {
+                anyhow::bail!(
+                    "{}: no [dispersion] table in the problem or its vehicle file to propagate \
+                     (docs/montecarlo.md)",
+                    a.file.display()
+                );
+            };
+            let x = super::montecarlo::problem_design(&study, design)?;
+            let t1 = std::time::Instant::now();
+            (
+                crate::study::chance::design_uncertainty(base, &x, d, stop)?,
+                t1,
+            )
+        }
+        None => {
+            let p = Propagation::new(&a.file, &text, stop)?;
+            let t1 = std::time::Instant::now();
+            (p.run()?, t1)
+        }
+    };
     let ms = t1.elapsed().as_secs_f64() * 1e3;
     let load_ms = (t1 - t0).as_secs_f64() * 1e3;
     let stem = a

@@ -333,8 +333,8 @@ impl Robust {
             .into_par_iter()
             .map(|i| {
                 let values = crate::dispersion::montecarlo::draw(&self.dispersion, seed, i);
-                let all = base
-                    .sample_responses(x, &self.dispersion, &values, cache)
+                let (all, _) = base
+                    .sample_flight(x, &self.dispersion, &values, cache)
                     .ok()?;
                 self.chance
                     .iter()
@@ -369,4 +369,140 @@ impl Robust {
             })
             .collect()
     }
+}
+
+/// The first-order propagation (docs/montecarlo.md section 7, Eqs. 6a-6c) of dispersion `d`
+/// at design `x` of a vehicle problem (`karman uncertainty FILE --design D`), flown to `stop`:
+/// the same `karman/uncertainty/v1` result as for a vehicle file. An input the flight does not
+/// carry in dual numbers (a launch or recovery setting, the wind, a key path the loader cannot
+/// seed) is named not propagated and flown at its mean.
+pub fn design_uncertainty(
+    base: &VehicleBase,
+    x: &[f64],
+    d: &Dispersion,
+    stop: crate::trajectory::StopAt,
+) -> Result<crate::dispersion::uncertainty::Uncertainty, crate::error::Error> {
+    use crate::dispersion::Target;
+    use crate::dispersion::montecarlo::RESPONSES;
+    use crate::dispersion::uncertainty::{
+        Contribution, InputMoments, ResponseUncertainty, Uncertainty, flight_responses,
+        not_propagated,
+    };
+    let cache = LoadCache::default();
+    let mut doc = base.doc.clone();
+    let mut inputs = Vec::new();
+    let mut seeded = Vec::new();
+    for i in &d.inputs {
+        let (mean, sigma) = i.distribution.moments(i.nominal);
+        let mut why = not_propagated(&i.target).map(String::from);
+        if let Target::KeyPath(p) = &i.target {
+            let xs: Vec<num_dual::Dual64> = x.iter().map(|&v| v.into()).collect();
+            let mut seeds = base.seeds(&xs);
+            seeds.push((i.name.clone(), num_dual::Dual64::from(mean).derivative()));
+            if let Err(e) = crate::vehicle::file::load_table_scheduled(
+                &base.vehicle,
+                &base.text,
+                &base.doc,
+                Some(&cache),
+                &seeds,
+                &mut StepSchedule::Adaptive,
+            ) {
+                why = Some(format!("the loader cannot seed it: {e}"));
+                crate::dispersion::spec::patch(&mut doc, p, mean).map_err(|m| {
+                    crate::error::Error::invalid("dispersion", i.name.clone(), m)
+                })?;
+            }
+        }
+        seeded.push(why.is_none());
+        inputs.push(InputMoments {
+            name: i.name.clone(),
+            distribution: match i.distribution {
+                crate::dispersion::Distribution::Normal { .. } => "normal",
+                crate::dispersion::Distribution::TruncatedNormal { .. } => "truncated-normal",
+                crate::dispersion::Distribution::Uniform { .. } => "uniform",
+                crate::dispersion::Distribution::Values(_) => "values",
+            },
+            mean,
+            sigma,
+            propagated: why.is_none(),
+            not_propagated: why,
+        });
+    }
+    let prop: Vec<usize> = (0..inputs.len()).filter(|&k| seeded[k]).collect();
+    let n_resp = if stop == crate::trajectory::StopAt::Landing { 9 } else { 6 };
+    let options = FlightOptions {
+        stop_at: stop,
+        ..base.flight
+    };
+    let m = prop.len();
+    let mut value = vec![0.0; n_resp];
+    let mut jac = vec![vec![0.0; m]; n_resp];
+    let xs: Vec<DualSVec64<LANES>> = x.iter().map(|&v| DualSVec64::from(v)).collect();
+    let passes = m.div_ceil(LANES).max(1);
+    for pass in 0..passes {
+        let first = pass * LANES;
+        let mut values: Vec<DualSVec64<LANES>> =
+            inputs.iter().map(|i| DualSVec64::from(i.mean)).collect();
+        for (l, &k) in prop.iter().enumerate().skip(first).take(LANES) {
+            values[k] = values[k].derivative(l - first);
+        }
+        let (_, flight) = base
+            .dispersed_flight_in(
+                (&doc, &seeded),
+                &xs,
+                d,
+                &values,
+                &cache,
+                &options,
+                &mut StepSchedule::Adaptive,
+                &mut StepSchedule::Adaptive,
+            )
+            .map_err(crate::error::Error::Eval)?;
+        let r = flight_responses(&flight, stop, n_resp).map_err(|e| {
+            crate::error::Error::Eval(EvalError::unphysical(
+                "uncertainty",
+                format!("the flight at the inputs' means: {} ({})", e.message(), e.reason()),
+            ))
+        })?;
+        for (i, ri) in r.iter().enumerate() {
+            value[i] = ri.re;
+            let g = ri.eps.unwrap_generic(Const::<LANES>, U1);
+            for l in 0..LANES.min(m.saturating_sub(first)) {
+                jac[i][first + l] = g[l];
+            }
+        }
+    }
+    let responses = (0..n_resp)
+        .map(|i| {
+            let var: f64 = (0..m)
+                .map(|j| (jac[i][j] * inputs[prop[j]].sigma).powi(2))
+                .sum();
+            let mut contributions: Vec<Contribution> = (0..m)
+                .map(|j| Contribution {
+                    input: inputs[prop[j]].name.clone(),
+                    derivative: jac[i][j],
+                    share: if var > 0.0 {
+                        (jac[i][j] * inputs[prop[j]].sigma).powi(2) / var
+                    } else {
+                        0.0
+                    },
+                })
+                .collect();
+            contributions.sort_by(|a, b| b.share.total_cmp(&a.share));
+            ResponseUncertainty {
+                name: RESPONSES[i].to_string(),
+                mean: value[i],
+                sigma: var.sqrt(),
+                contributions,
+            }
+        })
+        .collect();
+    Ok(Uncertainty {
+        schema: "karman/uncertainty/v1",
+        to: stop,
+        inputs,
+        responses,
+        lanes: LANES,
+        passes,
+    })
 }

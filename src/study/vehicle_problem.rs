@@ -13,6 +13,7 @@ use super::problem_file::{
 };
 use super::{Base, Study};
 use crate::dispersion::Dispersion;
+use crate::dispersion::apply::Failure;
 use crate::error::{Error, EvalError};
 use crate::scalar::Scalar;
 use crate::trajectory::{FlightOptions, FlightResult, Launch, StepSchedule, StopAt};
@@ -520,19 +521,28 @@ impl VehicleBase {
         engine_steps: &mut StepSchedule,
         steps: &mut StepSchedule,
     ) -> Result<Vec<D>, EvalError> {
+        let seeded = vec![true; d.inputs.len()];
         Ok(self
-            .dispersed_flight_in(None, x, d, values, cache, options, engine_steps, steps)?
+            .dispersed_flight_in(
+                (&self.doc, &seeded),
+                x,
+                d,
+                values,
+                cache,
+                options,
+                engine_steps,
+                steps,
+            )?
             .0)
     }
 
-    /// [`Self::dispersed_responses`], with the flight, on the vehicle file's table `patched` when given: a Monte
-    /// Carlo sample's, its key paths written into the table (any number of the file, not only
-    /// those the loader seeds), `values`' key paths then unused; `None`: the file's table, the
-    /// key paths seeded in `D`.
+    /// [`Self::dispersed_responses`], with the flight, on the vehicle file's table `doc` (the
+    /// file's, or one with key paths written into it), the key-path inputs with `seeded[k]`
+    /// seeded through the loader in `D` (the others' values unused: `doc` holds them).
     #[allow(clippy::too_many_arguments)]
     pub fn dispersed_flight_in<D: Scalar>(
         &self,
-        patched: Option<&toml::Table>,
+        (doc, seeded): (&toml::Table, &[bool]),
         x: &[D],
         d: &Dispersion,
         values: &[D],
@@ -558,17 +568,15 @@ impl VehicleBase {
             }
         }
         let mut seeds = self.seeds(x);
-        if patched.is_none() {
-            for (i, v) in d.inputs.iter().zip(values) {
-                if let crate::dispersion::Target::KeyPath(_) = i.target {
-                    seeds.push((i.name.clone(), *v));
-                }
+        for ((i, v), s) in d.inputs.iter().zip(values).zip(seeded) {
+            if let (crate::dispersion::Target::KeyPath(_), true) = (&i.target, s) {
+                seeds.push((i.name.clone(), *v));
             }
         }
         let mut v = load_table_scheduled(
             &self.vehicle,
             &self.text,
-            patched.unwrap_or(&self.doc),
+            doc,
             Some(cache),
             &seeds,
             engine_steps,
@@ -586,43 +594,56 @@ impl VehicleBase {
 
 impl VehicleBase {
     /// The responses of one Monte Carlo sample of design `x` (f64, adaptive steps, the
-    /// vehicle's flight options): the drawn key paths written into the vehicle's table, the
-    /// named factors, launch and recovery settings and the wind applied to the flight.
-    pub fn sample_responses(
-        &self,
-        x: &[f64],
-        d: &Dispersion,
-        values: &[f64],
-        cache: &LoadCache,
-    ) -> Result<Vec<f64>, EvalError> {
-        Ok(self.sample_flight(x, d, values, cache)?.0)
-    }
-
-    /// [`Self::sample_responses`] with the flight.
+    /// vehicle's flight options), with the flight: the drawn key paths written into the
+    /// vehicle's table, the named factors, launch and recovery settings and the wind applied
+    /// to the flight. A flight that is not completed is a failed sample, as in
+    /// `karman montecarlo`.
     pub fn sample_flight(
         &self,
         x: &[f64],
         d: &Dispersion,
         values: &[f64],
         cache: &LoadCache,
-    ) -> Result<(Vec<f64>, FlightResult<f64>), EvalError> {
+    ) -> Result<(Vec<f64>, FlightResult<f64>), Failure> {
+        for (i, v) in d.inputs.iter().zip(values) {
+            if let Err(m) = i.range.check(*v) {
+                return Err(Failure::InputOutOfRange(format!("{} = {m}", i.name)));
+            }
+        }
         let mut doc = self.doc.clone();
         for (i, v) in d.inputs.iter().zip(values) {
             if let crate::dispersion::Target::KeyPath(p) = &i.target {
                 crate::dispersion::spec::patch(&mut doc, p, *v)
-                    .map_err(|m| EvalError::unphysical("dispersion", format!("{}: {m}", i.name)))?;
+                    .map_err(|m| Failure::Rebuild(format!("{}: {m}", i.name)))?;
             }
         }
-        self.dispersed_flight_in(
-            Some(&doc),
-            x,
-            d,
-            values,
-            cache,
-            &self.flight,
-            &mut StepSchedule::Adaptive,
+        let mut v = load_table_scheduled(
+            &self.vehicle,
+            &self.text,
+            &doc,
+            Some(cache),
+            &self.seeds(x),
             &mut StepSchedule::Adaptive,
         )
+        .map_err(|e| Failure::Rebuild(e.to_string()))?;
+        v.spec.options = self.flight;
+        let flight = crate::dispersion::apply::fly_factors(
+            &v,
+            d,
+            values,
+            self.flight.stop_at,
+            &mut StepSchedule::Adaptive,
+        )?;
+        if flight.outcome != crate::trajectory::FlightOutcome::Completed {
+            let name = serde_json::to_value(flight.outcome)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default();
+            return Err(Failure::Outcome(name));
+        }
+        let r = responses(&v, &flight, self.flight.stop_at)
+            .map_err(|e| Failure::Flight(e.to_string()))?;
+        Ok((r, flight))
     }
 }
 
