@@ -102,3 +102,164 @@ fn chance_constraint_gradients_match_central_differences() {
     model.clear_anchor();
     assert!(worst < 1e-5, "worst relative error {worst}");
 }
+
+/// Bad robust problems: each a named error at load with the problem file, its line and key.
+#[test]
+fn bad_robust_problems_are_located_errors() {
+    let cases: &[(&str, &str, &str, &str)] = &[
+        (
+            "probability-range",
+            "static_margin_min = { lower = 1.5, probability = 1.5 }",
+            DISPERSION,
+            "probability 1.5 outside (0, 1)",
+        ),
+        (
+            "no-dispersion",
+            "static_margin_min = { lower = 1.5, probability = 0.99 }",
+            "",
+            "needs a [dispersion] table",
+        ),
+        (
+            "not-propagated",
+            "static_margin_min = { lower = 1.5, probability = 0.99 }",
+            "[dispersion]\nelevation_deg = { distribution = \"normal\", sigma = 0.3 }\n",
+            "not propagated to first order",
+        ),
+        (
+            "derived-key-path",
+            "static_margin_min = { lower = 1.5 }",
+            "[dispersion]\n\"mass.dry_mass\" = { distribution = \"normal\", sigma = 0.3 }\n",
+            "a design variable or a [derived] expression sets this key path",
+        ),
+        (
+            "negative-sigma",
+            "static_margin_min = { lower = 1.5 }",
+            "[dispersion]\nthrust_scale = { distribution = \"normal\", sigma = -0.01 }\n",
+            "dispersion.thrust_scale.sigma",
+        ),
+    ];
+    for (name, constraints, dispersion, wanted) in cases {
+        let p = robust_min_diameter(name, constraints, dispersion);
+        let e = Study::load(&p).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains(wanted), "{name}: {e}");
+        let file = format!("{}:", p.display());
+        let line = e
+            .split_once(&file)
+            .and_then(|(_, rest)| rest.split(':').next()?.parse::<usize>().ok());
+        assert!(line.is_some_and(|l| l >= 10), "{name}: no line in {e}");
+    }
+}
+
+/// The robust optimum of the minimum-diameter problem (its apogee maximised with the static
+/// margin >= 1.5 cal at probability 0.99 and the rail exit >= 30 m/s at 0.9) meets each
+/// stated probability in a Monte Carlo of its dispersion (1000 samples, every input sampled
+/// from its distribution and flown): within three standard errors, the first order being
+/// exact only for a linear response. The deterministic optimum of the same problem (no
+/// `probability`) climbs higher and misses the margin's probability.
+#[test]
+fn a_robust_optimum_meets_its_probabilities_in_a_monte_carlo() {
+    use karman::optimize::{ModelProblem, Sqp, SqpOptions};
+    let solve = |p: &std::path::Path| {
+        let model = StudyModel::new(Study::load(p).unwrap()).unwrap();
+        let x0 = model.study.design("file").unwrap().to_vec();
+        let problem = ModelProblem::new(model).unwrap();
+        let t0 = std::time::Instant::now();
+        let r = Sqp::new(SqpOptions::default()).solve(&problem, &x0);
+        eprintln!(
+            "{}: {:?} in {} iterations, {:.1} s, apogee {:.1} m",
+            p.display(),
+            r.status,
+            r.iterations,
+            t0.elapsed().as_secs_f64(),
+            r.responses[0]
+        );
+        assert!(r.kkt.max() < 1e-5, "{:?}", r.kkt);
+        (problem, r)
+    };
+    let (robust, r) = solve(&robust_min_diameter("robust-optimum", CHANCE, DISPERSION));
+    let det_constraints = CHANCE.replace(", probability = 0.99", "").replace(", probability = 0.9", "");
+    let (_, d) = solve(&robust_min_diameter("deterministic-optimum", &det_constraints, DISPERSION));
+    // the price of robustness: a lower apogee
+    assert!(r.responses[0] < d.responses[0] - 1.0, "{} vs {}", r.responses[0], d.responses[0]);
+    let model = robust.model();
+    let checks = model.chance_monte_carlo(&r.x, 1000, 1);
+    for c in &checks {
+        eprintln!(
+            "{}: P = {:.4} +- {:.4} (stated {}), {} failures; MC mean {:.4}, sigma {:.4}",
+            c.name, c.p_mc, c.standard_error, c.probability, c.failures, c.mean, c.sigma
+        );
+        assert!(c.failures == 0, "{c:?}");
+        assert!(c.p_mc >= c.probability - 3.0 * c.standard_error, "{c:?}");
+    }
+    let det = model.chance_monte_carlo(&d.x, 1000, 1);
+    assert!(det[0].p_mc < 0.9, "{:?}", det[0]);
+}
+
+/// `karman montecarlo PROBLEM --design D` and `karman uncertainty PROBLEM --design D` fly the
+/// design under the problem's `[dispersion]`: at the problem's design `file` (the vehicle
+/// file's own numbers) they give what the same commands give for the vehicle file with that
+/// `[dispersion]` appended (the same draws, flights and first-order sigmas, to the rounding of
+/// the [derived] dry mass, 1e-5 of it).
+#[test]
+fn montecarlo_and_uncertainty_fly_a_design_of_a_problem() {
+    use crate::common::karman_bin;
+    use std::process::Command;
+    let p = robust_min_diameter("design-commands", CHANCE, DISPERSION);
+    let dir = p.parent().unwrap().to_path_buf();
+    // the vehicle file with the dispersion, its data file by absolute path
+    let vehicle = repo("problems/vehicles/min-diameter-shape.toml");
+    let text = std::fs::read_to_string(&vehicle).unwrap().replace(
+        "thrust_curve = \"../../",
+        &format!("thrust_curve = \"{}/", repo("").display()),
+    );
+    let own = dir.join("vehicle.toml");
+    std::fs::write(&own, format!("{text}\n{DISPERSION}")).unwrap();
+    let run = |args: &[&str]| {
+        let o = Command::new(karman_bin()).args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let mc = |file: &std::path::Path, design: Option<&str>, out: &str| {
+        let out = s(&dir.join(out));
+        let mut a = vec!["montecarlo", file.to_str().unwrap(), "--samples", "40", "--seed", "3"];
+        a.extend(["--out", &out, "--format", "json", "--quiet"]);
+        if let Some(d) = design {
+            a.extend(["--design", d]);
+        }
+        run(&a)
+    };
+    let by_design = mc(&p, Some("file"), "mc-design");
+    let by_vehicle = mc(&own, None, "mc-vehicle");
+    assert!(dir.join("mc-design/samples.csv").exists());
+    let apogee = |v: &serde_json::Value, k: &str| v["responses"]["apogee_m"][k].as_f64().unwrap();
+    for k in ["mean", "sigma", "p5", "p95"] {
+        let (a, b) = (apogee(&by_design, k), apogee(&by_vehicle, k));
+        assert!((a - b).abs() <= 1e-4 * b.abs(), "{k}: {a} vs {b}");
+    }
+    assert_eq!(by_design["completed"], by_vehicle["completed"]);
+    let unc = |file: &std::path::Path, design: Option<&str>, out: &str| {
+        let out = s(&dir.join(out));
+        let mut a = vec!["uncertainty", file.to_str().unwrap(), "--out", &out, "--format", "json"];
+        if let Some(d) = design {
+            a.extend(["--design", d]);
+        }
+        run(&a)
+    };
+    let ud = unc(&p, Some("file"), "u-design");
+    let uv = unc(&own, None, "u-vehicle");
+    for (a, b) in ud["responses"].as_array().unwrap().iter().zip(uv["responses"].as_array().unwrap()) {
+        assert_eq!(a["name"], b["name"]);
+        for k in ["mean", "sigma"] {
+            let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-4 * y.abs().max(1e-9), "{} {k}: {x} vs {y}", a["name"]);
+        }
+    }
+    assert!(ud["inputs"].as_array().unwrap().iter().all(|i| i["propagated"] == true));
+    // a design that is not one
+    let o = Command::new(karman_bin())
+        .args(["montecarlo", p.to_str().unwrap(), "--design", "nosuch", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+}

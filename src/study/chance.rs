@@ -36,7 +36,7 @@ pub struct Chance {
     pub constraint: usize,
     /// Stated probability p.
     pub probability: f64,
-    /// k = Phi^-1(p), plus a Monte Carlo shift when the refiner corrected the first order.
+    /// k = Phi^-1(p) (the model adds the Monte Carlo shift of a corrected refinement).
     pub k: f64,
     /// `true` for a lower bound (mu - k sigma >= b), `false` for an upper (mu + k sigma <= b).
     pub lower: bool,
@@ -116,7 +116,9 @@ impl Robust {
     }
 
     /// First-order statistics of every chance-constrained quantity at design `x` (R1, R2), on
-    /// the dispersed flight's step schedules `steps` (engine, flight: replayed, or adaptive).
+    /// the dispersed flight's step schedules `steps` (engine, flight: replayed, or adaptive),
+    /// with k per constraint `ks`.
+    #[allow(clippy::too_many_arguments)]
     pub fn values(
         &self,
         study: &Study,
@@ -125,6 +127,7 @@ impl Robust {
         options: &FlightOptions,
         x: &[f64],
         steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+        ks: &[f64],
     ) -> Result<Vec<ChanceValue>, EvalError> {
         let m = self.means.len();
         let nc = self.chance.len();
@@ -163,6 +166,7 @@ impl Robust {
             .iter()
             .enumerate()
             .map(|(c, ch)| {
+                let k = ks[c];
                 let sigma = jac[c]
                     .iter()
                     .zip(&self.sigmas)
@@ -170,9 +174,9 @@ impl Robust {
                     .sum::<f64>()
                     .sqrt();
                 let value = if ch.lower {
-                    mean[c] - ch.k * sigma
+                    mean[c] - k * sigma
                 } else {
-                    mean[c] + ch.k * sigma
+                    mean[c] + k * sigma
                 };
                 ChanceValue {
                     mean: mean[c],
@@ -186,7 +190,8 @@ impl Robust {
 
     /// The chance constraints' g (R1) at design `x` in `D`: values from [`Self::values`] and,
     /// when `x` carries derivatives, their exact gradient (R3) lifted onto `x`'s derivative
-    /// directions (g + sum_i dg/dx_i (x_i - re x_i)).
+    /// directions (g + sum_i dg/dx_i (x_i - re x_i)), with k per constraint `ks`.
+    #[allow(clippy::too_many_arguments)]
     pub fn constraints<D: Scalar>(
         &self,
         study: &Study,
@@ -195,14 +200,15 @@ impl Robust {
         options: &FlightOptions,
         x: &[D],
         steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+        ks: &[f64],
     ) -> Result<Vec<D>, EvalError> {
         let x0: Vec<f64> = x.iter().map(|v| v.val()).collect();
-        let stats = self.values(study, base, cache, options, &x0, steps)?;
+        let stats = self.values(study, base, cache, options, &x0, steps, ks)?;
         let seeded = x.iter().any(|v| !v.identical(&D::from(v.val())));
         if !seeded {
             return Ok(stats.iter().map(|s| D::from(s.value)).collect());
         }
-        let grads = self.gradients(study, base, cache, options, &x0, &stats, steps)?;
+        let grads = self.gradients(study, base, cache, options, &x0, &stats, steps, ks)?;
         Ok(stats
             .iter()
             .zip(&grads)
@@ -217,7 +223,8 @@ impl Robust {
     }
 
     /// dg/dx (R3) of every chance constraint at design `x0` with first-order statistics
-    /// `stats`: one nested-dual pass per constraint and per [`LANES`] design variables.
+    /// `stats`, k per constraint `ks`: one nested-dual pass per constraint and per [`LANES`]
+    /// design variables.
     #[allow(clippy::too_many_arguments)]
     pub fn gradients(
         &self,
@@ -228,10 +235,11 @@ impl Robust {
         x0: &[f64],
         stats: &[ChanceValue],
         steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+        ks: &[f64],
     ) -> Result<Vec<Vec<f64>>, EvalError> {
         let n = x0.len();
         let mut out = Vec::with_capacity(self.chance.len());
-        for (ch, s) in self.chance.iter().zip(stats) {
+        for ((ch, s), &k) in self.chance.iter().zip(stats).zip(ks) {
             let mut grad = vec![0.0; n];
             for pass in 0..n.div_ceil(LANES).max(1) {
                 let first = pass * LANES;
@@ -272,7 +280,7 @@ impl Robust {
                 let sign = if ch.lower { -1.0 } else { 1.0 };
                 for l in 0..LANES.min(n.saturating_sub(first)) {
                     let dsigma = if s.sigma > 0.0 { djw[l] / s.sigma } else { 0.0 };
-                    grad[first + l] = dmu[l] + sign * ch.k * dsigma;
+                    grad[first + l] = dmu[l] + sign * k * dsigma;
                 }
             }
             out.push(grad);
@@ -505,4 +513,343 @@ pub fn design_uncertainty(
         lanes: LANES,
         passes,
     })
+}
+
+/// A chance constraint's first-order statistics at a design (`robust.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FirstOrder {
+    /// Constraint name.
+    pub name: String,
+    /// Stated probability.
+    pub probability: f64,
+    /// k used (Phi^-1(p) plus the Monte Carlo shift).
+    pub k: f64,
+    /// First-order mean (R2).
+    pub mean: f64,
+    /// First-order standard deviation (R2).
+    pub sigma: f64,
+    /// The bound.
+    pub bound: f64,
+}
+
+/// What dispersing one input costs at the robust optimum (`robust.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InputCost {
+    /// Dispersed input.
+    pub input: String,
+    /// Its share of each chance-constrained quantity's first-order variance (Eq. 6c), in the
+    /// order of `first_order`.
+    pub shares: Vec<f64>,
+    /// The objective (as declared) that leaving it out would gain, first order: the sum over
+    /// the chance constraints of |shadow price| x k sigma (1 - sqrt(1 - share)).
+    pub cost: f64,
+}
+
+/// A Monte Carlo check of a chance constraint, as `robust.json` keeps it.
+pub type Check = ChanceCheck;
+
+/// One design of a refined run under its chance constraints (`robust.json`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RobustDesign {
+    /// Index into `refined.json` `designs`.
+    pub design: usize,
+    /// The refined objective's name and value at the refined (first-order robust) design.
+    pub objective: String,
+    /// Its value (as declared).
+    pub robust_objective: f64,
+    /// First-order statistics of each chance constraint at the refined design.
+    pub first_order: Vec<FirstOrder>,
+    /// The Monte Carlo check at the refined design.
+    pub monte_carlo: Vec<Check>,
+    /// When a probability was missed by more than its standard error: the design re-refined
+    /// with k shifted by Phi^-1(p) - Phi^-1(p_MC), per round.
+    pub corrections: Vec<Correction>,
+    /// The deterministic twin's optimum (the chance constraints bounded on the nominal flight)
+    /// refined from the robust design, and its Monte Carlo.
+    pub deterministic: Option<Deterministic>,
+    /// Each dispersed input's cost at the robust optimum, largest first.
+    pub costs: Vec<InputCost>,
+}
+
+/// One round of the Monte Carlo correction of k (`robust.json`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Correction {
+    /// k per chance constraint in this round.
+    pub k: Vec<f64>,
+    /// The re-refined design.
+    pub x: Vec<f64>,
+    /// Its objective (as declared).
+    pub objective: f64,
+    /// The refinement's status.
+    pub status: String,
+    /// Its Monte Carlo check.
+    pub monte_carlo: Vec<Check>,
+}
+
+/// The deterministic twin's optimum (`robust.json`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Deterministic {
+    /// Its design.
+    pub x: Vec<f64>,
+    /// Its objective (as declared).
+    pub objective: f64,
+    /// The refinement's status.
+    pub status: String,
+    /// The probability each chance constraint's bound holds with there (Monte Carlo).
+    pub monte_carlo: Vec<Check>,
+}
+
+/// `robust.json`: the chance constraints of a refined run checked by Monte Carlo, corrected
+/// where the first order falls short, and their price.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RobustSet {
+    /// `karman/robust/v1`.
+    pub schema: &'static str,
+    /// Monte Carlo samples per check.
+    pub samples: u64,
+    /// Their seed.
+    pub seed: u64,
+    /// Per refined design.
+    pub designs: Vec<RobustDesign>,
+}
+
+/// Largest number of Monte Carlo corrections of k per design.
+pub const CORRECTION_ROUNDS: usize = 2;
+
+/// Check every refined design of `set` by a Monte Carlo of `samples` (seed `seed`); where a
+/// stated probability is missed by more than the standard error, re-refine with each short
+/// constraint's k shifted by Phi^-1(p) - Phi^-1(p_MC) (at most [`CORRECTION_ROUNDS`] rounds);
+/// and refine the deterministic twin from the robust design for the price of robustness.
+/// `None` for a problem without chance constraints.
+pub fn robust_check(
+    problem: &super::run::StudyProblem,
+    set: &super::run::RefinedSet,
+    sqp: &crate::optimize::SqpOptions,
+    (samples, seed): (u64, u64),
+) -> Option<RobustSet> {
+    let model = problem.model();
+    let rb = model.robust()?;
+    let nc = rb.chance.len();
+    let ks0: Vec<f64> = rb.chance.iter().map(|c| c.k).collect();
+    let short = |mc: &[Check]| {
+        mc.iter()
+            .any(|c| c.p_mc < c.probability - c.standard_error.max(0.5 / c.samples as f64))
+    };
+    let mut designs = Vec::new();
+    for (i, d) in set.designs.iter().enumerate() {
+        let refiner = crate::optimize::Refiner {
+            sqp: sqp.clone(),
+            objective: d.refined,
+        };
+        model.set_chance_shift(&vec![0.0; nc]);
+        let stats = model.chance_values(&d.x).unwrap_or_default();
+        let first_order: Vec<FirstOrder> = rb
+            .chance
+            .iter()
+            .zip(&stats)
+            .map(|(ch, s)| FirstOrder {
+                name: model.study.constraints[ch.constraint].name.clone(),
+                probability: ch.probability,
+                k: ch.k,
+                mean: s.mean,
+                sigma: s.sigma,
+                bound: model.study.constraints[ch.constraint].bound.value(),
+            })
+            .collect();
+        let monte_carlo = model.chance_monte_carlo(&d.x, samples, seed);
+        let mut corrections = Vec::new();
+        let (mut x, mut mc, mut shift) = (d.x.clone(), monte_carlo.clone(), vec![0.0; nc]);
+        for _ in 0..CORRECTION_ROUNDS {
+            if !short(&mc) {
+                break;
+            }
+            for (c, check) in mc.iter().enumerate() {
+                let n = check.samples.max(1) as f64;
+                let p = check.p_mc.clamp(0.5 / n, 1.0 - 0.5 / n);
+                if check.p_mc < check.probability - check.standard_error {
+                    shift[c] += inverse_normal_cdf(check.probability).unwrap_or(0.0)
+                        - inverse_normal_cdf(p).unwrap_or(0.0);
+                }
+            }
+            model.set_chance_shift(&shift);
+            let r = refiner.refine_one(problem, &x);
+            x = r.x.clone();
+            mc = model.chance_monte_carlo(&x, samples, seed);
+            corrections.push(Correction {
+                k: ks0.iter().zip(&shift).map(|(k, s)| k + s).collect(),
+                x: x.clone(),
+                objective: r.objectives.get(d.refined).copied().unwrap_or(f64::NAN),
+                status: r.status.to_string(),
+                monte_carlo: mc.clone(),
+            });
+        }
+        model.set_chance_shift(&vec![0.0; nc]);
+        model.set_chance_off(true);
+        let r = refiner.refine_one(problem, &d.x);
+        model.set_chance_off(false);
+        let deterministic = Some(Deterministic {
+            monte_carlo: model.chance_monte_carlo(&r.x, samples, seed),
+            objective: r.objectives.get(d.refined).copied().unwrap_or(f64::NAN),
+            status: r.status.to_string(),
+            x: r.x,
+        });
+        // what each input costs: the shadow price of each chance constraint times the gain in
+        // its g were the input's variance share removed
+        let m = rb.means.len();
+        let mut costs: Vec<InputCost> = (0..m)
+            .map(|j| {
+                let shares: Vec<f64> = stats
+                    .iter()
+                    .map(|s| {
+                        if s.sigma > 0.0 {
+                            (s.derivatives[j] * rb.sigmas[j] / s.sigma).powi(2)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                let cost = rb
+                    .chance
+                    .iter()
+                    .zip(&stats)
+                    .zip(&shares)
+                    .map(|((ch, s), share)| {
+                        let name = &model.study.constraints[ch.constraint].name;
+                        let price = d
+                            .constraints
+                            .iter()
+                            .find(|a| &a.name == name)
+                            .map_or(0.0, |a| a.shadow_price.abs());
+                        price * ch.k * s.sigma * (1.0 - (1.0 - share.min(1.0)).sqrt())
+                    })
+                    .sum();
+                InputCost {
+                    input: rb.dispersion.inputs[j].name.clone(),
+                    shares,
+                    cost,
+                }
+            })
+            .collect();
+        costs.sort_by(|a, b| b.cost.total_cmp(&a.cost));
+        designs.push(RobustDesign {
+            design: i,
+            objective: model.study.objectives[d.refined].name.clone(),
+            robust_objective: d.objectives.get(d.refined).copied().unwrap_or(f64::NAN),
+            first_order,
+            monte_carlo,
+            corrections,
+            deterministic,
+            costs,
+        });
+    }
+    Some(RobustSet {
+        schema: "karman/robust/v1",
+        samples,
+        seed,
+        designs,
+    })
+}
+
+/// The `report.md` section of `robust.json`: per refined design, the chance constraints'
+/// first-order statistics against the Monte Carlo, any correction of k, the price of
+/// robustness and what each dispersed input costs.
+pub fn markdown(r: &serde_json::Value) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\n## Robustness: chance constraints by Monte Carlo and the price of robustness\n\nEach refined design's chance constraints (first-order reliability form mu -+ k sigma, docs/optimisation.md \"Chance constraints\") checked by a Monte Carlo of {} samples (seed {}) of the problem's `[dispersion]`; a probability missed by more than its standard error is corrected by re-refining with k shifted by Phi^-1(p) - Phi^-1(p_MC). The deterministic twin bounds the same quantities on the nominal flight.\n",
+        r["samples"], r["seed"]
+    );
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    for d in r["designs"].as_array().into_iter().flatten() {
+        let _ = writeln!(
+            s,
+            "\n### Refined design {}\n\n| chance constraint | p | k | first-order mean | sigma | bound | P (Monte Carlo) | standard error |\n|---|---:|---:|---:|---:|---:|---:|---:|",
+            d["design"]
+        );
+        let fo = d["first_order"].as_array().cloned().unwrap_or_default();
+        let mc = d["monte_carlo"].as_array().cloned().unwrap_or_default();
+        for (a, b) in fo.iter().zip(&mc) {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.4} | {:.6} | {:.6} | {} | {:.4} | {:.4} |",
+                a["name"].as_str().unwrap_or(""),
+                f(&a["probability"]),
+                f(&a["k"]),
+                f(&a["mean"]),
+                f(&a["sigma"]),
+                f(&a["bound"]),
+                f(&b["p_mc"]),
+                f(&b["standard_error"])
+            );
+        }
+        let corr = d["corrections"].as_array().cloned().unwrap_or_default();
+        if corr.is_empty() {
+            let _ = writeln!(
+                s,
+                "\nThe first order meets every stated probability within its standard error: no correction."
+            );
+        }
+        for (k, c) in corr.iter().enumerate() {
+            let ps: Vec<String> = c["monte_carlo"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|m| format!("{} P = {:.4} +- {:.4}", m["name"].as_str().unwrap_or(""), f(&m["p_mc"]), f(&m["standard_error"])))
+                .collect();
+            let _ = writeln!(
+                s,
+                "\nCorrection {}: the first order fell short; re-refined with k = {:?} ({}): {} = {:.6}, {}.",
+                k + 1,
+                c["k"].as_array().map(|a| a.iter().map(f).map(|v| (v * 1e4).round() / 1e4).collect::<Vec<_>>()).unwrap_or_default(),
+                c["status"].as_str().unwrap_or(""),
+                d["objective"].as_str().unwrap_or(""),
+                f(&c["objective"]),
+                ps.join(", ")
+            );
+        }
+        if let Some(det) = d["deterministic"].as_object() {
+            let robust = corr.last().map_or(f(&d["robust_objective"]), |c| f(&c["objective"]));
+            let det_obj = f(&det["objective"]);
+            let ps: Vec<String> = det["monte_carlo"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|m| format!("{} P = {:.4}", m["name"].as_str().unwrap_or(""), f(&m["p_mc"])))
+                .collect();
+            let _ = writeln!(
+                s,
+                "\nPrice of robustness: {} = {:.6} robust against {:.6} for the deterministic twin ({}), a difference of {:+.6} ({:+.2} %); at the deterministic optimum {}.",
+                d["objective"].as_str().unwrap_or(""),
+                robust,
+                det_obj,
+                det["status"].as_str().unwrap_or(""),
+                robust - det_obj,
+                100.0 * (robust - det_obj) / det_obj.abs(),
+                ps.join(", ")
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\n| dispersed input | shares of the chance constraints' variances | first-order cost in {} |\n|---|---|---:|",
+            d["objective"].as_str().unwrap_or("")
+        );
+        for c in d["costs"].as_array().into_iter().flatten() {
+            let shares: Vec<String> = c["shares"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|v| format!("{:.1} %", 100.0 * f(v)))
+                .collect();
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.6} |",
+                c["input"].as_str().unwrap_or(""),
+                shares.join(", "),
+                f(&c["cost"])
+            );
+        }
+    }
+    s
 }

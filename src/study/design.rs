@@ -232,6 +232,12 @@ pub struct StudyModel {
     /// The dispersed flight's engine and flight step schedules at this thread's anchor (the
     /// chance constraints' flights at the inputs' means), with the anchor's flight options.
     robust_anchor: Mutex<HashMap<ThreadId, (Schedules, FlightOptions)>>,
+    /// The Monte Carlo shift of each chance constraint's k (docs/optimisation.md, "Chance
+    /// constraints"; zero unless the refiner corrected the first order).
+    chance_shift: Mutex<Vec<f64>>,
+    /// While set, the chance constraints are bounded on the nominal flight (the problem's
+    /// deterministic twin, for the price of robustness).
+    chance_off: std::sync::atomic::AtomicBool,
 }
 
 /// Recorded engine and flight step schedules.
@@ -329,6 +335,8 @@ impl StudyModel {
             Base::Paper(_) => None,
         };
         Ok(StudyModel {
+            chance_shift: Mutex::new(vec![0.0; robust.as_ref().map_or(0, |r| r.chance.len())]),
+            chance_off: std::sync::atomic::AtomicBool::new(false),
             robust,
             robust_anchor: Mutex::new(HashMap::new()),
             study,
@@ -517,13 +525,32 @@ impl StudyModel {
         self.robust.as_ref()
     }
 
-    /// Replace the chance constraints' k (the refiner's Monte Carlo correction).
-    pub fn set_chance_k(&mut self, k: &[f64]) {
-        if let Some(rb) = self.robust.as_mut() {
-            for (c, &kc) in rb.chance.iter_mut().zip(k) {
-                c.k = kc;
-            }
+    /// Each chance constraint's k: Phi^-1(p) plus its Monte Carlo shift.
+    pub fn chance_k(&self) -> Vec<f64> {
+        let shift = self.chance_shift.lock().map(|s| s.clone()).unwrap_or_default();
+        self.robust.as_ref().map_or(Vec::new(), |rb| {
+            rb.chance
+                .iter()
+                .enumerate()
+                .map(|(c, ch)| ch.k + shift.get(c).copied().unwrap_or(0.0))
+                .collect()
+        })
+    }
+
+    /// Set the Monte Carlo shift of each chance constraint's k (the refiner's correction of
+    /// the first order; zeros: none).
+    pub fn set_chance_shift(&self, shift: &[f64]) {
+        if let Ok(mut s) = self.chance_shift.lock() {
+            s.clear();
+            s.extend_from_slice(shift);
         }
+    }
+
+    /// Bound the chance constraints on the nominal flight while `off` (the deterministic twin
+    /// of the problem: the price of robustness).
+    pub fn set_chance_off(&self, off: bool) {
+        self.chance_off
+            .store(off, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// The first-order statistics of every chance-constrained quantity at design `x`
@@ -536,9 +563,24 @@ impl StudyModel {
             (Some(rb), Some(v)) => {
                 check_vector(&self.study, x)?;
                 let (steps, options) = self.robust_steps(v);
-                rb.values(&self.study, v, &self.cache, &options, x, &steps)
+                rb.values(&self.study, v, &self.cache, &options, x, &steps, &self.chance_k())
             }
             _ => Ok(Vec::new()),
+        }
+    }
+
+    /// A Monte Carlo check of the chance constraints at design `x`: `samples` draws of the
+    /// dispersion seeded by `seed` (`karman montecarlo`'s streams), each flown (docs/
+    /// optimisation.md, "Chance constraints").
+    pub fn chance_monte_carlo(
+        &self,
+        x: &[f64],
+        samples: u64,
+        seed: u64,
+    ) -> Vec<super::chance::ChanceCheck> {
+        match (&self.robust, self.vehicle_base()) {
+            (Some(rb), Some(v)) => rb.monte_carlo(&self.study, v, &self.cache, x, (samples, seed)),
+            _ => Vec::new(),
         }
     }
 
@@ -857,9 +899,14 @@ impl Model for StudyModel {
     fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
         let r = StudyModel::responses(self, x)?;
         let mut out = self.select(x, &r)?;
-        if let (Some(rb), Some(v)) = (&self.robust, self.vehicle_base()) {
+        if let (Some(rb), Some(v), false) = (
+            &self.robust,
+            self.vehicle_base(),
+            self.chance_off.load(std::sync::atomic::Ordering::Relaxed),
+        ) {
             let (steps, options) = self.robust_steps(v);
-            let g = rb.constraints(&self.study, v, &self.cache, &options, x, &steps)?;
+            let ks = self.chance_k();
+            let g = rb.constraints(&self.study, v, &self.cache, &options, x, &steps, &ks)?;
             let no = self.study.objectives.len();
             for (c, gc) in rb.chance.iter().zip(g) {
                 out[no + c.constraint] = gc;

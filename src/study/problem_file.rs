@@ -170,6 +170,9 @@ pub struct OptimiserSettings {
     /// Named designs (`[designs.NAME]`) placed in NSGA-II's initial population before the
     /// random ones (docs/study.md, section 2). `None`: all of them.
     pub seed_designs: Option<Vec<String>>,
+    /// Monte Carlo samples of the check of each refined design's chance constraints
+    /// (docs/optimisation.md, "Chance constraints").
+    pub chance_samples: u64,
 }
 
 impl Default for OptimiserSettings {
@@ -182,6 +185,7 @@ impl Default for OptimiserSettings {
             refine_payloads: Vec::new(),
             refine_flight_max_step: None,
             seed_designs: None,
+            chance_samples: 2000,
         }
     }
 }

@@ -839,6 +839,11 @@ fn write_problem_report(problem: &StudyProblem, run: &Path) -> Result<String, Er
             }
             s.push_str(&super::activity::margins_markdown(&act));
         }
+        let robust = run.join("robust.json");
+        if robust.exists() {
+            let v: serde_json::Value = read_json(&robust)?;
+            s.push_str(&super::chance::markdown(&v));
+        }
     }
     let mut figures: Vec<(String, String, String)> = Vec::new();
     if spec.objectives.len() == 2 {

@@ -189,7 +189,7 @@ pub struct OptimiseOptions {
 /// Files karman writes into a run folder (docs/study.md section 4); `--force` removes these,
 /// the refined designs' figures ([`is_design_figure`]) and their temporary `.tmp` siblings of
 /// an interrupted atomic write, and nothing else.
-pub const RUN_FILES: [&str; 16] = [
+pub const RUN_FILES: [&str; 17] = [
     "manifest.json",
     "checkpoint.json",
     "population.json",
@@ -206,6 +206,7 @@ pub const RUN_FILES: [&str; 16] = [
     "report.html",
     "tornado.svg",
     "schema.json",
+    "robust.json",
 ];
 
 /// Whether a file name is a refined design's figure (`refined-<n>.svg`,
@@ -1946,6 +1947,14 @@ pub fn refine_run_with(
         designs: set.designs.len(),
     });
     super::activity::write(run, &super::activity::activity(problem, &set, &options))?;
+    // chance constraints: the Monte Carlo check, its correction and the price of robustness
+    let o = &problem.model().study.optimiser;
+    match super::chance::robust_check(problem, &set, &options, (o.chance_samples, o.seed)) {
+        Some(r) => json(&run.join("robust.json"), &r)?,
+        None => {
+            let _ = std::fs::remove_file(run.join("robust.json"));
+        }
+    }
     Ok(set)
 }
 
