@@ -263,3 +263,94 @@ fn montecarlo_and_uncertainty_fly_a_design_of_a_problem() {
         .unwrap();
     assert!(!o.status.success());
 }
+
+const ROBUST_EXAMPLE: &str = "problems/examples/sounding-100km-robust.toml";
+const DETERMINISTIC_EXAMPLE: &str = "problems/examples/sounding-100km-deterministic.toml";
+
+/// The worked example (the 100-km-class hybrid, thrust, dry-mass and drag dispersions, apogee
+/// >= 60 km at probability 0.95) at the vehicle files' own design: its one chance constraint's
+/// k is Phi^-1(0.95), its first-order apogee sigma agrees with a 400-sample Monte Carlo of the
+/// same dispersion within four standard errors of a sample sigma (the apogee is close to
+/// linear in these inputs; docs/montecarlo.md section 7), and its deterministic twin has no
+/// chance constraint.
+#[test]
+fn the_robust_example_first_order_sigma_agrees_with_its_monte_carlo() {
+    let model = StudyModel::new(Study::load(repo(ROBUST_EXAMPLE)).unwrap()).unwrap();
+    let rb = model.robust().unwrap();
+    assert_eq!(rb.chance.len(), 1);
+    assert!((rb.chance[0].k - 1.644_853_626_951_472_2).abs() < 1e-14);
+    let x = model.study.design("table4").unwrap().to_vec();
+    let s = &model.chance_values(&x).unwrap()[0];
+    let n = 400;
+    let mc = &model.chance_monte_carlo(&x, n, 1)[0];
+    eprintln!(
+        "first order {:.1} +- {:.1} m; Monte Carlo ({n}) {:.1} +- {:.1} m, P(>= 60 km) = {:.3}",
+        s.mean, s.sigma, mc.mean, mc.sigma, mc.p_mc
+    );
+    assert_eq!(mc.failures, 0);
+    let se = s.sigma / (2.0 * n as f64).sqrt();
+    assert!((mc.sigma - s.sigma).abs() < 4.0 * se, "{} vs {}", mc.sigma, s.sigma);
+    assert!((mc.mean - s.mean).abs() < 4.0 * s.sigma / (n as f64).sqrt());
+    let det = StudyModel::new(Study::load(repo(DETERMINISTIC_EXAMPLE)).unwrap()).unwrap();
+    assert!(det.robust().is_none());
+    assert_eq!(det.study.constraints.len(), model.study.constraints.len());
+}
+
+/// `karman study` on the worked example and its deterministic twin: the robust optimum meets
+/// P(apogee >= 60 km) >= 0.95 in a Monte Carlo of 10 000 samples within its standard error (at
+/// the corrected design when robust.json records a correction), needs more propellant than the
+/// deterministic optimum, whose own probability is near one half; robust.json and the report
+/// give the price and the input costs. Slow (two studies and 12 000 flights with the engine).
+#[test]
+#[ignore]
+fn the_robust_example_meets_its_probability_in_10000_samples() {
+    use crate::common::karman_bin;
+    use std::process::Command;
+    let dir = temp("example");
+    let study = |file: &str, out: &str| {
+        let out = dir.join(out);
+        let t0 = std::time::Instant::now();
+        let o = Command::new(karman_bin())
+            .args(["study", repo(file).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        eprintln!("{file}: karman study {:.1} s", t0.elapsed().as_secs_f64());
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("refined.json")).unwrap()).unwrap();
+        (out, v)
+    };
+    let (run, refined) = study(ROBUST_EXAMPLE, "robust");
+    let (_, det) = study(DETERMINISTIC_EXAMPLE, "deterministic");
+    let robust: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("robust.json")).unwrap()).unwrap();
+    let d = &robust["designs"][0];
+    let (x, objective) = match d["corrections"].as_array().and_then(|c| c.last()) {
+        Some(c) => (c["x"].clone(), c["objective"].as_f64().unwrap()),
+        None => (refined["designs"][0]["x"].clone(), refined["designs"][0]["objectives"][0].as_f64().unwrap()),
+    };
+    let x: Vec<f64> = x.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let model = StudyModel::new(Study::load(repo(ROBUST_EXAMPLE)).unwrap()).unwrap();
+    let t0 = std::time::Instant::now();
+    let mc = &model.chance_monte_carlo(&x, 10_000, 7)[0];
+    eprintln!(
+        "robust optimum {objective:.3} kg: P = {:.4} +- {:.4} ({:.1} s); deterministic {:.3} kg; robust.json {d}",
+        mc.p_mc,
+        mc.standard_error,
+        t0.elapsed().as_secs_f64(),
+        det["designs"][0]["objectives"][0]
+    );
+    assert!(mc.p_mc >= 0.95 - mc.standard_error, "{mc:?}");
+    let det_objective = det["designs"][0]["objectives"][0].as_f64().unwrap();
+    assert!(objective > det_objective, "{objective} vs {det_objective}");
+    let det_x: Vec<f64> = det["designs"][0]["x"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let p_det = model.chance_monte_carlo(&det_x, 2000, 7)[0].p_mc;
+    assert!(p_det < 0.75, "{p_det}");
+    let report = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(report.contains("Price of robustness"), "{report}");
+}
