@@ -57,7 +57,10 @@ fn chance_constraint_gradients_match_central_differences() {
     let model = StudyModel::new(Study::load(&p).unwrap()).unwrap();
     let rb = model.robust().expect("chance constraints");
     assert_eq!(rb.chance.len(), 2);
-    let x0 = model.study.design("file").unwrap().to_vec();
+    // the file's design with the root chord off its upper bound (a step beyond it puts the
+    // trailing edge behind the base)
+    let mut x0 = model.study.design("file").unwrap().to_vec();
+    x0[model.study.variable_index("fins.root_chord").unwrap()] = 0.22;
     let n = x0.len();
     model.anchor_at(&x0).unwrap();
     let no = model.study.objectives.len();
@@ -177,10 +180,21 @@ fn a_robust_optimum_meets_its_probabilities_in_a_monte_carlo() {
         (problem, r)
     };
     let (robust, r) = solve(&robust_min_diameter("robust-optimum", CHANCE, DISPERSION));
-    let det_constraints = CHANCE.replace(", probability = 0.99", "").replace(", probability = 0.9", "");
-    let (_, d) = solve(&robust_min_diameter("deterministic-optimum", &det_constraints, DISPERSION));
+    let det_constraints = CHANCE
+        .replace(", probability = 0.99", "")
+        .replace(", probability = 0.9", "");
+    let (_, d) = solve(&robust_min_diameter(
+        "deterministic-optimum",
+        &det_constraints,
+        DISPERSION,
+    ));
     // the price of robustness: a lower apogee
-    assert!(r.responses[0] < d.responses[0] - 1.0, "{} vs {}", r.responses[0], d.responses[0]);
+    assert!(
+        r.responses[0] < d.responses[0] - 1.0,
+        "{} vs {}",
+        r.responses[0],
+        d.responses[0]
+    );
     let model = robust.model();
     let checks = model.chance_monte_carlo(&r.x, 1000, 1);
     for c in &checks {
@@ -216,13 +230,24 @@ fn montecarlo_and_uncertainty_fly_a_design_of_a_problem() {
     std::fs::write(&own, format!("{text}\n{DISPERSION}")).unwrap();
     let run = |args: &[&str]| {
         let o = Command::new(karman_bin()).args(args).output().unwrap();
-        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
     };
     let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
     let mc = |file: &std::path::Path, design: Option<&str>, out: &str| {
         let out = s(&dir.join(out));
-        let mut a = vec!["montecarlo", file.to_str().unwrap(), "--samples", "40", "--seed", "3"];
+        let mut a = vec![
+            "montecarlo",
+            file.to_str().unwrap(),
+            "--samples",
+            "40",
+            "--seed",
+            "3",
+        ];
         a.extend(["--out", &out, "--format", "json", "--quiet"]);
         if let Some(d) = design {
             a.extend(["--design", d]);
@@ -240,7 +265,14 @@ fn montecarlo_and_uncertainty_fly_a_design_of_a_problem() {
     assert_eq!(by_design["completed"], by_vehicle["completed"]);
     let unc = |file: &std::path::Path, design: Option<&str>, out: &str| {
         let out = s(&dir.join(out));
-        let mut a = vec!["uncertainty", file.to_str().unwrap(), "--out", &out, "--format", "json"];
+        let mut a = vec![
+            "uncertainty",
+            file.to_str().unwrap(),
+            "--out",
+            &out,
+            "--format",
+            "json",
+        ];
         if let Some(d) = design {
             a.extend(["--design", d]);
         }
@@ -248,17 +280,38 @@ fn montecarlo_and_uncertainty_fly_a_design_of_a_problem() {
     };
     let ud = unc(&p, Some("file"), "u-design");
     let uv = unc(&own, None, "u-vehicle");
-    for (a, b) in ud["responses"].as_array().unwrap().iter().zip(uv["responses"].as_array().unwrap()) {
+    for (a, b) in ud["responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(uv["responses"].as_array().unwrap())
+    {
         assert_eq!(a["name"], b["name"]);
         for k in ["mean", "sigma"] {
             let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
-            assert!((x - y).abs() <= 1e-4 * y.abs().max(1e-9), "{} {k}: {x} vs {y}", a["name"]);
+            assert!(
+                (x - y).abs() <= 1e-4 * y.abs().max(1e-9),
+                "{} {k}: {x} vs {y}",
+                a["name"]
+            );
         }
     }
-    assert!(ud["inputs"].as_array().unwrap().iter().all(|i| i["propagated"] == true));
+    assert!(
+        ud["inputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|i| i["propagated"] == true)
+    );
     // a design that is not one
     let o = Command::new(karman_bin())
-        .args(["montecarlo", p.to_str().unwrap(), "--design", "nosuch", "--quiet"])
+        .args([
+            "montecarlo",
+            p.to_str().unwrap(),
+            "--design",
+            "nosuch",
+            "--quiet",
+        ])
         .output()
         .unwrap();
     assert!(!o.status.success());
@@ -289,7 +342,12 @@ fn the_robust_example_first_order_sigma_agrees_with_its_monte_carlo() {
     );
     assert_eq!(mc.failures, 0);
     let se = s.sigma / (2.0 * n as f64).sqrt();
-    assert!((mc.sigma - s.sigma).abs() < 4.0 * se, "{} vs {}", mc.sigma, s.sigma);
+    assert!(
+        (mc.sigma - s.sigma).abs() < 4.0 * se,
+        "{} vs {}",
+        mc.sigma,
+        s.sigma
+    );
     assert!((mc.mean - s.mean).abs() < 4.0 * s.sigma / (n as f64).sqrt());
     let det = StudyModel::new(Study::load(repo(DETERMINISTIC_EXAMPLE)).unwrap()).unwrap();
     assert!(det.robust().is_none());
@@ -311,13 +369,20 @@ fn the_robust_example_meets_its_probability_in_10000_samples() {
         let out = dir.join(out);
         let t0 = std::time::Instant::now();
         let o = Command::new(karman_bin())
-            .args(["study", repo(file).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+            .args([
+                "study",
+                repo(file).to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         eprintln!("{file}: karman study {:.1} s", t0.elapsed().as_secs_f64());
         let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("refined.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(out.join("refined.json")).unwrap())
+                .unwrap();
         (out, v)
     };
     let (run, refined) = study(ROBUST_EXAMPLE, "robust");
@@ -327,9 +392,17 @@ fn the_robust_example_meets_its_probability_in_10000_samples() {
     let d = &robust["designs"][0];
     let (x, objective) = match d["corrections"].as_array().and_then(|c| c.last()) {
         Some(c) => (c["x"].clone(), c["objective"].as_f64().unwrap()),
-        None => (refined["designs"][0]["x"].clone(), refined["designs"][0]["objectives"][0].as_f64().unwrap()),
+        None => (
+            refined["designs"][0]["x"].clone(),
+            refined["designs"][0]["objectives"][0].as_f64().unwrap(),
+        ),
     };
-    let x: Vec<f64> = x.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let x: Vec<f64> = x
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     let model = StudyModel::new(Study::load(repo(ROBUST_EXAMPLE)).unwrap()).unwrap();
     let t0 = std::time::Instant::now();
     let mc = &model.chance_monte_carlo(&x, 10_000, 7)[0];

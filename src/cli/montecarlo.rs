@@ -353,9 +353,13 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     if let Some(design) = &a.design {
         let p = DesignPrepared::load(&a.file, design, a.to)?;
         let (d, stop) = (&p.dispersion, p.base.flight.stop_at);
-        return write_run(a, d, stop, &p.name, &|n: u64, s: u64, bar: &(dyn Fn() + Sync)| {
-            p.run(n, s, bar)
-        });
+        return write_run(
+            a,
+            d,
+            stop,
+            &p.name,
+            &|n: u64, s: u64, bar: &(dyn Fn() + Sync)| p.run(n, s, bar),
+        );
     }
     let prepared = Prepared::load(&a.file, a.to)?;
     let (d, stop) = (&prepared.dispersion, prepared.stop);

@@ -172,7 +172,10 @@ mod tests {
             (1e-10, -6.361_340_902_404_056),
         ] {
             let k = inverse_normal_cdf(p).unwrap();
-            assert!((k - z).abs() <= 1e-14 * z.abs().max(1.0), "p = {p}: {k} against {z}");
+            assert!(
+                (k - z).abs() <= 1e-14 * z.abs().max(1.0),
+                "p = {p}: {k} against {z}"
+            );
             assert!((inverse_normal_cdf(1.0 - p).unwrap() + z).abs() <= 1e-13 * z.abs().max(1.0));
         }
         for p in [0.0, 1.0, -0.1, f64::NAN] {
@@ -189,7 +192,10 @@ mod tests {
         assert!((normal_cdf(-3.0) - 0.001_349_898_031_630_094_6).abs() < 1e-16);
         for p in [1e-12, 1e-6, 0.01, 0.3, 0.5, 0.7, 0.95, 0.999] {
             let z = inverse_normal_cdf(p).unwrap();
-            assert!((normal_cdf(z) - p).abs() < 1e-11 * p.min(1.0 - p), "p = {p}");
+            assert!(
+                (normal_cdf(z) - p).abs() < 1e-11 * p.min(1.0 - p),
+                "p = {p}"
+            );
         }
     }
 }

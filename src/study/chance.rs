@@ -150,8 +150,15 @@ impl Robust {
                 })
                 .collect();
             let (mut e, mut f) = schedules(steps);
-            let all =
-                base.dispersed_responses(&xs, &self.dispersion, &values, cache, options, &mut e, &mut f)?;
+            let all = base.dispersed_responses(
+                &xs,
+                &self.dispersion,
+                &values,
+                cache,
+                options,
+                &mut e,
+                &mut f,
+            )?;
             for (c, ch) in self.chance.iter().enumerate() {
                 let q = Self::quantity(&study.constraints[ch.constraint], &xs, &all)?;
                 mean[c] = q.re;
@@ -416,9 +423,8 @@ pub fn design_uncertainty(
                 &mut StepSchedule::Adaptive,
             ) {
                 why = Some(format!("the loader cannot seed it: {e}"));
-                crate::dispersion::spec::patch(&mut doc, p, mean).map_err(|m| {
-                    crate::error::Error::invalid("dispersion", i.name.clone(), m)
-                })?;
+                crate::dispersion::spec::patch(&mut doc, p, mean)
+                    .map_err(|m| crate::error::Error::invalid("dispersion", i.name.clone(), m))?;
             }
         }
         seeded.push(why.is_none());
@@ -437,7 +443,11 @@ pub fn design_uncertainty(
         });
     }
     let prop: Vec<usize> = (0..inputs.len()).filter(|&k| seeded[k]).collect();
-    let n_resp = if stop == crate::trajectory::StopAt::Landing { 9 } else { 6 };
+    let n_resp = if stop == crate::trajectory::StopAt::Landing {
+        9
+    } else {
+        6
+    };
     let options = FlightOptions {
         stop_at: stop,
         ..base.flight
@@ -469,7 +479,11 @@ pub fn design_uncertainty(
         let r = flight_responses(&flight, stop, n_resp).map_err(|e| {
             crate::error::Error::Eval(EvalError::unphysical(
                 "uncertainty",
-                format!("the flight at the inputs' means: {} ({})", e.message(), e.reason()),
+                format!(
+                    "the flight at the inputs' means: {} ({})",
+                    e.message(),
+                    e.reason()
+                ),
             ))
         })?;
         for (i, ri) in r.iter().enumerate() {
@@ -796,13 +810,27 @@ pub fn markdown(r: &serde_json::Value) -> String {
                 .as_array()
                 .into_iter()
                 .flatten()
-                .map(|m| format!("{} P = {:.4} +- {:.4}", m["name"].as_str().unwrap_or(""), f(&m["p_mc"]), f(&m["standard_error"])))
+                .map(|m| {
+                    format!(
+                        "{} P = {:.4} +- {:.4}",
+                        m["name"].as_str().unwrap_or(""),
+                        f(&m["p_mc"]),
+                        f(&m["standard_error"])
+                    )
+                })
                 .collect();
             let _ = writeln!(
                 s,
                 "\nCorrection {}: the first order fell short; re-refined with k = {:?} ({}): {} = {:.6}, {}.",
                 k + 1,
-                c["k"].as_array().map(|a| a.iter().map(f).map(|v| (v * 1e4).round() / 1e4).collect::<Vec<_>>()).unwrap_or_default(),
+                c["k"]
+                    .as_array()
+                    .map(|a| a
+                        .iter()
+                        .map(f)
+                        .map(|v| (v * 1e4).round() / 1e4)
+                        .collect::<Vec<_>>())
+                    .unwrap_or_default(),
                 c["status"].as_str().unwrap_or(""),
                 d["objective"].as_str().unwrap_or(""),
                 f(&c["objective"]),
@@ -810,13 +838,21 @@ pub fn markdown(r: &serde_json::Value) -> String {
             );
         }
         if let Some(det) = d["deterministic"].as_object() {
-            let robust = corr.last().map_or(f(&d["robust_objective"]), |c| f(&c["objective"]));
+            let robust = corr
+                .last()
+                .map_or(f(&d["robust_objective"]), |c| f(&c["objective"]));
             let det_obj = f(&det["objective"]);
             let ps: Vec<String> = det["monte_carlo"]
                 .as_array()
                 .into_iter()
                 .flatten()
-                .map(|m| format!("{} P = {:.4}", m["name"].as_str().unwrap_or(""), f(&m["p_mc"])))
+                .map(|m| {
+                    format!(
+                        "{} P = {:.4}",
+                        m["name"].as_str().unwrap_or(""),
+                        f(&m["p_mc"])
+                    )
+                })
                 .collect();
             let _ = writeln!(
                 s,

@@ -496,10 +496,7 @@ impl StudyModel {
                         _ => Vec::new(),
                     };
                     if let Ok(mut a) = self.robust_anchor.lock() {
-                        a.insert(
-                            std::thread::current().id(),
-                            ((take(re), take(rf)), flight),
-                        );
+                        a.insert(std::thread::current().id(), ((take(re), take(rf)), flight));
                     }
                 }
             }
@@ -527,7 +524,11 @@ impl StudyModel {
 
     /// Each chance constraint's k: Phi^-1(p) plus its Monte Carlo shift.
     pub fn chance_k(&self) -> Vec<f64> {
-        let shift = self.chance_shift.lock().map(|s| s.clone()).unwrap_or_default();
+        let shift = self
+            .chance_shift
+            .lock()
+            .map(|s| s.clone())
+            .unwrap_or_default();
         self.robust.as_ref().map_or(Vec::new(), |rb| {
             rb.chance
                 .iter()
@@ -555,15 +556,20 @@ impl StudyModel {
 
     /// The first-order statistics of every chance-constrained quantity at design `x`
     /// (docs/optimisation.md, "Chance constraints"; adaptive steps, or this thread's anchor).
-    pub fn chance_values(
-        &self,
-        x: &[f64],
-    ) -> Result<Vec<super::chance::ChanceValue>, EvalError> {
+    pub fn chance_values(&self, x: &[f64]) -> Result<Vec<super::chance::ChanceValue>, EvalError> {
         match (&self.robust, self.vehicle_base()) {
             (Some(rb), Some(v)) => {
                 check_vector(&self.study, x)?;
                 let (steps, options) = self.robust_steps(v);
-                rb.values(&self.study, v, &self.cache, &options, x, &steps, &self.chance_k())
+                rb.values(
+                    &self.study,
+                    v,
+                    &self.cache,
+                    &options,
+                    x,
+                    &steps,
+                    &self.chance_k(),
+                )
             }
             _ => Ok(Vec::new()),
         }

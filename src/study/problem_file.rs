@@ -578,11 +578,7 @@ impl Goals<'_> {
             if let Some(p) = s.probability
                 && !(p > 0.0 && p < 1.0)
             {
-                return Err(at.error(
-                    pos,
-                    key,
-                    format!("probability {p} outside (0, 1)"),
-                ));
+                return Err(at.error(pos, key, format!("probability {p} outside (0, 1)")));
             }
             match (s.lower, s.upper) {
                 (None, None) => return Err(at.error(pos, key, "give lower and/or upper".into())),

@@ -587,7 +587,9 @@ impl VehicleBase {
         })?;
         v.spec.options = *options;
         let flight = crate::dispersion::apply::fly_factors(&v, d, values, options.stop_at, steps)
-            .map_err(|e| EvalError::unphysical("dispersion", format!("{}: {}", e.reason(), e.message())))?;
+            .map_err(|e| {
+            EvalError::unphysical("dispersion", format!("{}: {}", e.reason(), e.message()))
+        })?;
         Ok((responses(&v, &flight, options.stop_at)?, flight))
     }
 }
