@@ -321,7 +321,7 @@ const ROBUST_EXAMPLE: &str = "problems/examples/sounding-100km-robust.toml";
 const DETERMINISTIC_EXAMPLE: &str = "problems/examples/sounding-100km-deterministic.toml";
 
 /// The worked example (the 100-km-class hybrid, thrust, dry-mass and drag dispersions, apogee
-/// >= 60 km at probability 0.95) at the vehicle files' own design: its one chance constraint's
+/// of at least 60 km at probability 0.95) at the vehicle files' own design: its one chance constraint's
 /// k is Phi^-1(0.95), its first-order apogee sigma agrees with a 400-sample Monte Carlo of the
 /// same dispersion within four standard errors of a sample sigma (the apogee is close to
 /// linear in these inputs; docs/montecarlo.md section 7), and its deterministic twin has no

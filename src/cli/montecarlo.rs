@@ -372,13 +372,16 @@ pub fn run_command(a: &MonteCarloArgs) -> anyhow::Result<ExitCode> {
     )
 }
 
+/// A Monte Carlo run by (samples, seed, progress).
+type Runner<'a> = dyn Fn(u64, u64, &(dyn Fn() + Sync)) -> MonteCarloRun + Sync + 'a;
+
 /// The run of `karman montecarlo` by `go` (samples, seed, progress) and its folder.
 fn write_run(
     a: &MonteCarloArgs,
     d: &Dispersion,
     stop: StopAt,
     name: &str,
-    go: &(dyn Fn(u64, u64, &(dyn Fn() + Sync)) -> MonteCarloRun + Sync),
+    go: &Runner<'_>,
 ) -> anyhow::Result<ExitCode> {
     if a.samples == 0 {
         anyhow::bail!("invalid --samples = 0: at least 1");

@@ -5,7 +5,9 @@
 /// The standard normal quantile Phi^-1(p) for p in (0, 1): M. J. Wichura, "Algorithm AS 241:
 /// The percentage points of the normal distribution", Applied Statistics 37 (1988) 477-484,
 /// PPND16 (rational approximations in three regions, relative accuracy about 1e-16). `None`
-/// outside (0, 1).
+/// outside (0, 1). (The coefficients as the paper prints them, some with more digits than an
+/// f64 holds.)
+#[allow(clippy::excessive_precision)]
 pub fn inverse_normal_cdf(p: f64) -> Option<f64> {
     if !(p > 0.0 && p < 1.0) {
         return None;
@@ -13,25 +15,25 @@ pub fn inverse_normal_cdf(p: f64) -> Option<f64> {
     let q = p - 0.5;
     if q.abs() <= 0.425 {
         let r = 0.180625 - q * q;
-        let num = (((((((2509.080_928_730_122_7 * r + 33430.575_583_588_128) * r
-            + 67265.770_927_008_7)
+        let num = (((((((2_509.080_928_730_122_7 * r + 33_430.575_583_588_128) * r
+            + 67_265.770_927_008_7)
             * r
-            + 45921.953_931_549_87)
+            + 45_921.953_931_549_87)
             * r
-            + 13731.693_765_509_461)
+            + 13_731.693_765_509_461)
             * r
-            + 1971.590_950_306_551_4)
+            + 1_971.590_950_306_551_4)
             * r
             + 133.141_667_891_784_38)
             * r
             + 3.387_132_872_796_366_6)
             * q;
-        let den = ((((((5226.495_278_852_546 * r + 28729.085_735_721_943) * r
-            + 39307.895_800_092_71)
+        let den = ((((((5_226.495_278_852_546 * r + 28_729.085_735_721_943) * r
+            + 39_307.895_800_092_71)
             * r
-            + 21213.794_301_586_596)
+            + 21_213.794_301_586_596)
             * r
-            + 5394.196_021_424_751)
+            + 5_394.196_021_424_751)
             * r
             + 687.187_007_492_057_9)
             * r

@@ -26,6 +26,9 @@ use crate::vehicle::file::LoadCache;
 use nalgebra::{Const, U1};
 use num_dual::DualSVec64;
 
+/// Recorded engine and flight step schedules of the dispersed flight (`None`: adaptive).
+pub type Steps = (Option<Vec<f64>>, Option<Vec<f64>>);
+
 /// Lanes of one pass (over the dispersed inputs, and over the design variables).
 const LANES: usize = crate::ad::SMALL_CHUNK;
 
@@ -126,7 +129,7 @@ impl Robust {
         cache: &LoadCache,
         options: &FlightOptions,
         x: &[f64],
-        steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+        steps: &Steps,
         ks: &[f64],
     ) -> Result<Vec<ChanceValue>, EvalError> {
         let m = self.means.len();
@@ -206,7 +209,7 @@ impl Robust {
         cache: &LoadCache,
         options: &FlightOptions,
         x: &[D],
-        steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+        steps: &Steps,
         ks: &[f64],
     ) -> Result<Vec<D>, EvalError> {
         let x0: Vec<f64> = x.iter().map(|v| v.val()).collect();
@@ -241,7 +244,7 @@ impl Robust {
         options: &FlightOptions,
         x0: &[f64],
         stats: &[ChanceValue],
-        steps: &(Option<Vec<f64>>, Option<Vec<f64>>),
+        steps: &Steps,
         ks: &[f64],
     ) -> Result<Vec<Vec<f64>>, EvalError> {
         let n = x0.len();
@@ -297,7 +300,7 @@ impl Robust {
 }
 
 /// Fresh engine and flight schedules: replay the recorded ones, else adaptive.
-fn schedules(steps: &(Option<Vec<f64>>, Option<Vec<f64>>)) -> (StepSchedule, StepSchedule) {
+fn schedules(steps: &Steps) -> (StepSchedule, StepSchedule) {
     let one = |s: &Option<Vec<f64>>| match s {
         Some(v) => StepSchedule::Replay {
             steps: v.clone(),

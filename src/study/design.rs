@@ -592,10 +592,7 @@ impl StudyModel {
 
     /// This thread's anchored schedules of the dispersed flight and their flight options, or
     /// adaptive steps with the vehicle's options.
-    fn robust_steps(
-        &self,
-        v: &VehicleBase,
-    ) -> ((Option<Vec<f64>>, Option<Vec<f64>>), FlightOptions) {
+    fn robust_steps(&self, v: &VehicleBase) -> (super::chance::Steps, FlightOptions) {
         let a = self
             .robust_anchor
             .lock()

@@ -797,7 +797,7 @@ impl Study {
         let parsed = goals.parse(&at, &src, &variables, RESPONSES)?;
         if let Some(c) = parsed.constraints.iter().find(|c| c.probability.is_some()) {
             return Err(src.error(
-                &format!("constraints.{}", c.quantity),
+                format!("constraints.{}", c.quantity),
                 "a chance constraint (`probability`) needs a `karman/problem/v1` file with a \
                  [dispersion] table (docs/optimisation.md, \"Chance constraints\")",
             ));
