@@ -638,8 +638,9 @@ impl<D: Scalar> Dopri5<D> {
     }
 
     /// Event time and state in `D` (Eq. 5): one Newton step on `g(t, y(t)) = 0` along the dense
-    /// output from the f64 root, then the state carried to the dual event time along the dense
-    /// output's own rate, so both are exact derivatives of the discrete map.
+    /// output from the f64 root, the state carried to the dual event time along the dense
+    /// output's own rate and curvature, then a second chord step, so both are exact first
+    /// derivatives of the discrete map and, for nested duals, exact mixed second derivatives.
     fn lift_event<S: OdeSystem<D>>(
         &mut self,
         sys: &S,
@@ -686,10 +687,28 @@ impl<D: Scalar> Dopri5<D> {
             ));
         }
         let dt = -g[kk] / gdot;
+        // Second-order exactness (nested duals: the mixed derivatives d2/dp dx of chance
+        // constraints, docs/optimisation.md section 8): the state carried to te + dt to second
+        // order along the dense output (its curvature's real part: the product of two
+        // derivative parts of dt), then a second chord step on g. For f64 and first-order
+        // duals both terms vanish to rounding (dt's real part is the f64 root's rounding).
+        let dth = 1e-6;
+        let (tp, tm) = ((theta + dth).min(1.0), (theta - dth).max(0.0));
+        let (mut rp, mut rm) = (vec![D::zero(); n], vec![D::zero(); n]);
+        step.rate_at(tp, &mut rp);
+        step.rate_at(tm, &mut rm);
+        let span = h.val() * (tp - tm);
         for i in 0..n {
-            ye[i] += rate[i] * dt;
+            let curvature = (rp[i].val() - rm[i].val()) / span;
+            ye[i] += rate[i] * dt + dt * dt * (0.5 * curvature);
         }
-        Ok((te + dt, ye))
+        let t1 = te + dt;
+        sys.events(t1, &ye, &mut g);
+        let dt2 = -g[kk] / gdot;
+        for i in 0..n {
+            ye[i] += rate[i] * dt2;
+        }
+        Ok((t1 + dt2, ye))
     }
 }
 
