@@ -170,7 +170,7 @@ mod tests {
             (0.99, 2.326_347_874_040_840_8),
             (0.995, 2.575_829_303_548_900_4),
             (0.999, 3.090_232_306_167_813_5),
-            (0.999_999, 4.753_424_308_822_899),
+            (1e-6, -4.753_424_308_822_899),
             (1e-10, -6.361_340_902_404_056),
         ] {
             let k = inverse_normal_cdf(p).unwrap();
@@ -178,7 +178,10 @@ mod tests {
                 (k - z).abs() <= 1e-14 * z.abs().max(1.0),
                 "p = {p}: {k} against {z}"
             );
-            assert!((inverse_normal_cdf(1.0 - p).unwrap() + z).abs() <= 1e-13 * z.abs().max(1.0));
+            // (1 - p is rounded to 1e-16, which moves a tail quantile by 1e-16 / phi(z))
+            let density = (-0.5 * z * z).exp() / std::f64::consts::TAU.sqrt();
+            let tol = 1e-13 * z.abs().max(1.0) + 2e-16 / density;
+            assert!((inverse_normal_cdf(1.0 - p).unwrap() + z).abs() <= tol);
         }
         for p in [0.0, 1.0, -0.1, f64::NAN] {
             assert!(inverse_normal_cdf(p).is_none());

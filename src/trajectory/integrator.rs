@@ -687,11 +687,17 @@ impl<D: Scalar> Dopri5<D> {
             ));
         }
         let dt = -g[kk] / gdot;
-        // Second-order exactness (nested duals: the mixed derivatives d2/dp dx of chance
+        if D::NDERIV < 2 {
+            for i in 0..n {
+                ye[i] += rate[i] * dt;
+            }
+            return Ok((te + dt, ye));
+        }
+        // Second-order exactness for nested duals (the mixed derivatives d2/dp dx of chance
         // constraints, docs/optimisation.md section 8): the state carried to te + dt to second
         // order along the dense output (its curvature's real part: the product of two
-        // derivative parts of dt), then a second chord step on g. For f64 and first-order
-        // duals both terms vanish to rounding (dt's real part is the f64 root's rounding).
+        // derivative parts of dt), then a second chord step on g. (f64 and first-order duals
+        // keep the one step above, bit for bit.)
         let dth = 1e-6;
         let (tp, tm) = ((theta + dth).min(1.0), (theta - dth).max(0.0));
         let (mut rp, mut rm) = (vec![D::zero(); n], vec![D::zero(); n]);
