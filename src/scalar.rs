@@ -10,7 +10,8 @@ use num_dual::{Dual64, DualNum, DualSVec64};
 /// Comparisons (`<`, `>`) look at real parts only; every branch on a `Scalar` is a possible
 /// kink and is reviewed as such.
 pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync + 'static {
-    /// Derivative directions carried (0 for `f64`).
+    /// Derivative directions of a first-order dual: 0 for `f64`, and for a nested dual, which
+    /// carries second derivatives that a first-order lift ([`lift2`]) would lose.
     const LANES: usize;
     /// Real part (the value without derivatives).
     #[inline]
@@ -114,6 +115,26 @@ pub fn lift2<D: Scalar, const M: usize, E>(
         let (fx, fy) = q.eps.0.as_ref().map_or((0.0, 0.0), |e| (e[0], e[1]));
         D::cst(q.re) + dx * fx + dy * fy
     }))
+}
+
+/// A dual number over design-variable dual vectors: its real part carries a value and its
+/// derivatives with respect to `N` design variables, its `eps` part a directional derivative
+/// in another space (the dispersed inputs) and that derivative's derivatives with respect to
+/// the design variables, i.e. exact mixed second derivatives (the chance constraints'
+/// gradients, docs/optimisation.md "Chance constraints").
+pub type NestedDual<const N: usize> = num_dual::Dual<DualSVec64<N>>;
+
+impl<const N: usize> Scalar for NestedDual<N> {
+    // (second derivatives: a first-order lift would lose them)
+    const LANES: usize = 0;
+    #[inline]
+    fn is_finite_all(&self) -> bool {
+        self.re.is_finite_all() && self.eps.is_finite_all()
+    }
+    #[inline]
+    fn identical(&self, other: &Self) -> bool {
+        self.re.identical(&other.re) && self.eps.identical(&other.eps)
+    }
 }
 
 /// Larger of two values by real part (a kink where they cross; prefer [`smooth_max`] in

@@ -226,6 +226,18 @@ pub struct StudyModel {
     fine: Mutex<HashSet<ThreadId>>,
     /// The engine simulations of a vehicle problem's loads.
     cache: LoadCache,
+    /// A vehicle problem's chance constraints and dispersion (docs/optimisation.md, "Chance
+    /// constraints").
+    robust: Option<super::chance::Robust>,
+    /// The dispersed flight's engine and flight step schedules at this thread's anchor (the
+    /// chance constraints' flights at the inputs' means), with the anchor's flight options.
+    robust_anchor: Mutex<HashMap<ThreadId, (Schedules, FlightOptions)>>,
+    /// The Monte Carlo shift of each chance constraint's k (docs/optimisation.md, "Chance
+    /// constraints"; zero unless the refiner corrected the first order).
+    chance_shift: Mutex<Vec<f64>>,
+    /// While set, the chance constraints are bounded on the nominal flight (the problem's
+    /// deterministic twin, for the price of robustness).
+    chance_off: std::sync::atomic::AtomicBool,
 }
 
 /// Recorded engine and flight step schedules.
@@ -318,7 +330,15 @@ impl StudyModel {
         }
         let spec = study.spec();
         let graded = Graded::of(&study);
+        let robust = match &study.base {
+            Base::Vehicle(v) => super::chance::Robust::of(&study, v),
+            Base::Paper(_) => None,
+        };
         Ok(StudyModel {
+            chance_shift: Mutex::new(vec![0.0; robust.as_ref().map_or(0, |r| r.chance.len())]),
+            chance_off: std::sync::atomic::AtomicBool::new(false),
+            robust,
+            robust_anchor: Mutex::new(HashMap::new()),
             study,
             thermo,
             materials,
@@ -457,6 +477,28 @@ impl StudyModel {
             Some(v) => {
                 check_vector(&self.study, x)?;
                 v.evaluate(x, &self.cache, &flight, &mut e, &mut f)?;
+                if let Some(rb) = &self.robust {
+                    let (mut re, mut rf) = (
+                        StepSchedule::Record(Vec::new()),
+                        StepSchedule::Record(Vec::new()),
+                    );
+                    v.dispersed_responses(
+                        x,
+                        &rb.dispersion,
+                        &rb.means,
+                        &self.cache,
+                        &flight,
+                        &mut re,
+                        &mut rf,
+                    )?;
+                    let take = |s: StepSchedule| match s {
+                        StepSchedule::Record(v) => v,
+                        _ => Vec::new(),
+                    };
+                    if let Ok(mut a) = self.robust_anchor.lock() {
+                        a.insert(std::thread::current().id(), ((take(re), take(rf)), flight));
+                    }
+                }
             }
             None => {
                 let p = self.paper()?.0;
@@ -475,9 +517,99 @@ impl StudyModel {
         Ok(())
     }
 
+    /// A vehicle problem's chance constraints and dispersion, if it has chance constraints.
+    pub fn robust(&self) -> Option<&super::chance::Robust> {
+        self.robust.as_ref()
+    }
+
+    /// Each chance constraint's k: Phi^-1(p) plus its Monte Carlo shift.
+    pub fn chance_k(&self) -> Vec<f64> {
+        let shift = self
+            .chance_shift
+            .lock()
+            .map(|s| s.clone())
+            .unwrap_or_default();
+        self.robust.as_ref().map_or(Vec::new(), |rb| {
+            rb.chance
+                .iter()
+                .enumerate()
+                .map(|(c, ch)| ch.k + shift.get(c).copied().unwrap_or(0.0))
+                .collect()
+        })
+    }
+
+    /// Set the Monte Carlo shift of each chance constraint's k (the refiner's correction of
+    /// the first order; zeros: none).
+    pub fn set_chance_shift(&self, shift: &[f64]) {
+        if let Ok(mut s) = self.chance_shift.lock() {
+            s.clear();
+            s.extend_from_slice(shift);
+        }
+    }
+
+    /// Bound the chance constraints on the nominal flight while `off` (the deterministic twin
+    /// of the problem: the price of robustness).
+    pub fn set_chance_off(&self, off: bool) {
+        self.chance_off
+            .store(off, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The first-order statistics of every chance-constrained quantity at design `x`
+    /// (docs/optimisation.md, "Chance constraints"; adaptive steps, or this thread's anchor).
+    pub fn chance_values(&self, x: &[f64]) -> Result<Vec<super::chance::ChanceValue>, EvalError> {
+        match (&self.robust, self.vehicle_base()) {
+            (Some(rb), Some(v)) => {
+                check_vector(&self.study, x)?;
+                let (steps, options) = self.robust_steps(v);
+                rb.values(
+                    &self.study,
+                    v,
+                    &self.cache,
+                    &options,
+                    x,
+                    &steps,
+                    &self.chance_k(),
+                )
+            }
+            _ => Ok(Vec::new()),
+        }
+    }
+
+    /// A Monte Carlo check of the chance constraints at design `x`: `samples` draws of the
+    /// dispersion seeded by `seed` (`karman montecarlo`'s streams), each flown (docs/
+    /// optimisation.md, "Chance constraints").
+    pub fn chance_monte_carlo(
+        &self,
+        x: &[f64],
+        samples: u64,
+        seed: u64,
+    ) -> Vec<super::chance::ChanceCheck> {
+        match (&self.robust, self.vehicle_base()) {
+            (Some(rb), Some(v)) => rb.monte_carlo(&self.study, v, &self.cache, x, (samples, seed)),
+            _ => Vec::new(),
+        }
+    }
+
+    /// This thread's anchored schedules of the dispersed flight and their flight options, or
+    /// adaptive steps with the vehicle's options.
+    fn robust_steps(&self, v: &VehicleBase) -> (super::chance::Steps, FlightOptions) {
+        let a = self
+            .robust_anchor
+            .lock()
+            .ok()
+            .and_then(|a| a.get(&std::thread::current().id()).cloned());
+        match a {
+            Some(((e, f), o)) => ((Some(e), Some(f)), o),
+            None => ((None, None), v.flight),
+        }
+    }
+
     /// Back to adaptive steps on this thread.
     pub fn clear_anchor(&self) {
         if let Ok(mut a) = self.anchors() {
+            a.remove(&std::thread::current().id());
+        }
+        if let Ok(mut a) = self.robust_anchor.lock() {
             a.remove(&std::thread::current().id());
         }
     }
@@ -769,7 +901,21 @@ impl Model for StudyModel {
     }
     fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
         let r = StudyModel::responses(self, x)?;
-        self.select(x, &r)
+        let mut out = self.select(x, &r)?;
+        if let (Some(rb), Some(v), false) = (
+            &self.robust,
+            self.vehicle_base(),
+            self.chance_off.load(std::sync::atomic::Ordering::Relaxed),
+        ) {
+            let (steps, options) = self.robust_steps(v);
+            let ks = self.chance_k();
+            let g = rb.constraints(&self.study, v, &self.cache, &options, x, &steps, &ks)?;
+            let no = self.study.objectives.len();
+            for (c, gc) in rb.chance.iter().zip(g) {
+                out[no + c.constraint] = gc;
+            }
+        }
+        Ok(out)
     }
     fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
         self.anchor_at(x)

@@ -1,0 +1,429 @@
+//! Robust design (issue 24 section 3, docs/optimisation.md "Chance constraints"): a
+//! `[dispersion]` in a vehicle problem file, chance constraints in the first-order reliability
+//! form with exact gradients (nested dual numbers) against central differences, and bad
+//! robust problems refused at load with the file, line and key.
+
+use crate::common::repo;
+use karman::optimize::Model;
+use karman::study::{Study, StudyModel};
+use num_dual::DualSVec64;
+use std::path::PathBuf;
+
+/// A fresh temporary folder of this name.
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("karman-robust-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The minimum-diameter fins example (problems/examples/min-diameter-fins.toml) with its
+/// constraints `constraints` and a `[dispersion]` table `dispersion`, written to a fresh
+/// folder with its vehicle by absolute path.
+fn robust_min_diameter(name: &str, constraints: &str, dispersion: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo("problems/examples/min-diameter-fins.toml")).unwrap();
+    let vehicle = repo("problems/vehicles/min-diameter-shape.toml");
+    let text = text.replace(
+        "vehicle = \"../vehicles/min-diameter-shape.toml\"",
+        &format!("vehicle = {:?}", vehicle.display().to_string()),
+    );
+    let (head, rest) = text.split_once("[constraints]\n").unwrap();
+    let (_, tail) = rest.split_once("\n\n").unwrap();
+    let text = format!("{head}[constraints]\n{constraints}\n\n{tail}\n{dispersion}");
+    let p = temp(name).join("problem.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const DISPERSION: &str = "[dispersion]
+thrust_scale = { distribution = \"normal\", sigma = 0.01 }
+drag_power_off_scale = { distribution = \"normal\", sigma = 0.033 }
+cn_alpha_scale = { distribution = \"normal\", sigma = 0.033 }
+cp_offset = { distribution = \"normal\", mean = 0.005, sigma = 0.01 }
+dry_mass_offset = { distribution = \"normal\", sigma = 0.3 }
+\"fins.thickness\" = { distribution = \"uniform\", lower = -0.0005, upper = 0.0005 }
+";
+
+const CHANCE: &str = "static_margin_min = { lower = 1.5, probability = 0.99 }
+rail_exit_speed = { lower = 30.0, probability = 0.9 }
+\"length / body_diameter\" = { upper = 30.0, name = \"slenderness\" }";
+
+/// The chance constraints' exact gradient (first-order reliability form, mixed second
+/// derivatives by nested duals) against central differences of their f64 values, both on the
+/// step sizes recorded at the design (the anchor: one fixed discrete map), 1e-5 relative.
+#[test]
+fn chance_constraint_gradients_match_central_differences() {
+    let p = robust_min_diameter("gradient", CHANCE, DISPERSION);
+    let model = StudyModel::new(Study::load(&p).unwrap()).unwrap();
+    let rb = model.robust().expect("chance constraints");
+    assert_eq!(rb.chance.len(), 2);
+    // the file's design with the root chord off its upper bound (a step beyond it puts the
+    // trailing edge behind the base)
+    let mut x0 = model.study.design("file").unwrap().to_vec();
+    x0[model.study.variable_index("fins.root_chord").unwrap()] = 0.22;
+    let n = x0.len();
+    model.anchor_at(&x0).unwrap();
+    let no = model.study.objectives.len();
+    let f = |x: &[f64]| Model::responses::<f64>(&model, x, &[]).unwrap();
+    let base = f(&x0);
+    let xd: Vec<DualSVec64<8>> = x0
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| DualSVec64::<8>::from(v).derivative(i))
+        .collect();
+    let dual = Model::responses(&model, &xd, &[]).unwrap();
+    let stats = model.chance_values(&x0).unwrap();
+    let mut worst = 0.0f64;
+    for (c, ch) in rb.chance.iter().enumerate() {
+        let i = no + ch.constraint;
+        let name = &model.study.constraints[ch.constraint].name;
+        // the value: mu - k sigma with k = Phi^-1(p)
+        let s = &stats[c];
+        assert!((base[i] - (s.mean - ch.k * s.sigma)).abs() < 1e-12 * s.mean.abs());
+        assert!(s.sigma > 0.0 && (dual[i].re - base[i]).abs() < 1e-9 * base[i].abs());
+        let g = dual[i]
+            .eps
+            .unwrap_generic(nalgebra::Const::<8>, nalgebra::Const::<1>);
+        let scale: f64 = (0..n)
+            .map(|j| (g[j] * model.study.variables[j].scale).abs())
+            .fold(0.0, f64::max);
+        for j in 0..n {
+            let v = &model.study.variables[j];
+            let h = 1e-5 * v.scale;
+            let (mut up, mut down) = (x0.clone(), x0.clone());
+            up[j] += h;
+            down[j] -= h;
+            let fd = (f(&up)[i] - f(&down)[i]) / (2.0 * h);
+            let e = (g[j] - fd).abs() * v.scale / scale;
+            eprintln!(
+                "d {name} / d {}: dual {:+.9e}  central {fd:+.9e}  rel {e:.1e}",
+                v.name, g[j]
+            );
+            worst = worst.max(e);
+        }
+    }
+    model.clear_anchor();
+    assert!(worst < 1e-5, "worst relative error {worst}");
+}
+
+/// Bad robust problems: each a named error at load with the problem file, its line and key.
+#[test]
+fn bad_robust_problems_are_located_errors() {
+    let cases: &[(&str, &str, &str, &str)] = &[
+        (
+            "probability-range",
+            "static_margin_min = { lower = 1.5, probability = 1.5 }",
+            DISPERSION,
+            "probability 1.5 outside (0, 1)",
+        ),
+        (
+            "no-dispersion",
+            "static_margin_min = { lower = 1.5, probability = 0.99 }",
+            "",
+            "needs a [dispersion] table",
+        ),
+        (
+            "not-propagated",
+            "static_margin_min = { lower = 1.5, probability = 0.99 }",
+            "[dispersion]\nelevation_deg = { distribution = \"normal\", sigma = 0.3 }\n",
+            "not propagated to first order",
+        ),
+        (
+            "derived-key-path",
+            "static_margin_min = { lower = 1.5 }",
+            "[dispersion]\n\"mass.dry_mass\" = { distribution = \"normal\", sigma = 0.3 }\n",
+            "a design variable or a [derived] expression sets this key path",
+        ),
+        (
+            "negative-sigma",
+            "static_margin_min = { lower = 1.5 }",
+            "[dispersion]\nthrust_scale = { distribution = \"normal\", sigma = -0.01 }\n",
+            "dispersion.thrust_scale.sigma",
+        ),
+    ];
+    for (name, constraints, dispersion, wanted) in cases {
+        let p = robust_min_diameter(name, constraints, dispersion);
+        let e = Study::load(&p).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains(wanted), "{name}: {e}");
+        let file = format!("{}:", p.display());
+        let line = e
+            .split_once(&file)
+            .and_then(|(_, rest)| rest.split(':').next()?.parse::<usize>().ok());
+        assert!(line.is_some_and(|l| l >= 10), "{name}: no line in {e}");
+    }
+}
+
+/// The robust optimum of the minimum-diameter problem (its apogee maximised with the static
+/// margin >= 1.5 cal at probability 0.99 and the rail exit >= 30 m/s at 0.9) meets each
+/// stated probability in a Monte Carlo of its dispersion (1000 samples, every input sampled
+/// from its distribution and flown): within three standard errors, the first order being
+/// exact only for a linear response. The deterministic optimum of the same problem (no
+/// `probability`) climbs higher and misses the margin's probability.
+#[test]
+fn a_robust_optimum_meets_its_probabilities_in_a_monte_carlo() {
+    use karman::optimize::{ModelProblem, Sqp, SqpOptions};
+    let solve = |p: &std::path::Path| {
+        let model = StudyModel::new(Study::load(p).unwrap()).unwrap();
+        let x0 = model.study.design("file").unwrap().to_vec();
+        let problem = ModelProblem::new(model).unwrap();
+        let t0 = std::time::Instant::now();
+        let r = Sqp::new(SqpOptions::default()).solve(&problem, &x0);
+        eprintln!(
+            "{}: {:?} in {} iterations, {:.1} s, apogee {:.1} m",
+            p.display(),
+            r.status,
+            r.iterations,
+            t0.elapsed().as_secs_f64(),
+            r.responses[0]
+        );
+        assert!(r.kkt.max() < 1e-5, "{:?}", r.kkt);
+        (problem, r)
+    };
+    let (robust, r) = solve(&robust_min_diameter("robust-optimum", CHANCE, DISPERSION));
+    let det_constraints = CHANCE
+        .replace(", probability = 0.99", "")
+        .replace(", probability = 0.9", "");
+    let (_, d) = solve(&robust_min_diameter(
+        "deterministic-optimum",
+        &det_constraints,
+        DISPERSION,
+    ));
+    // the price of robustness: a lower apogee
+    assert!(
+        r.responses[0] < d.responses[0] - 1.0,
+        "{} vs {}",
+        r.responses[0],
+        d.responses[0]
+    );
+    let model = robust.model();
+    let checks = model.chance_monte_carlo(&r.x, 1000, 1);
+    for c in &checks {
+        eprintln!(
+            "{}: P = {:.4} +- {:.4} (stated {}), {} failures; MC mean {:.4}, sigma {:.4}",
+            c.name, c.p_mc, c.standard_error, c.probability, c.failures, c.mean, c.sigma
+        );
+        assert!(c.failures == 0, "{c:?}");
+        assert!(c.p_mc >= c.probability - 3.0 * c.standard_error, "{c:?}");
+    }
+    let det = model.chance_monte_carlo(&d.x, 1000, 1);
+    assert!(det[0].p_mc < 0.9, "{:?}", det[0]);
+}
+
+/// `karman montecarlo PROBLEM --design D` and `karman uncertainty PROBLEM --design D` fly the
+/// design under the problem's `[dispersion]`: at the problem's design `file` (the vehicle
+/// file's own numbers) they give what the same commands give for the vehicle file with that
+/// `[dispersion]` appended (the same draws, flights and first-order sigmas, to the rounding of
+/// the [derived] dry mass, 1e-5 of it).
+#[test]
+fn montecarlo_and_uncertainty_fly_a_design_of_a_problem() {
+    use crate::common::karman_bin;
+    use std::process::Command;
+    let p = robust_min_diameter("design-commands", CHANCE, DISPERSION);
+    let dir = p.parent().unwrap().to_path_buf();
+    // the vehicle file with the dispersion, its data file by absolute path
+    let vehicle = repo("problems/vehicles/min-diameter-shape.toml");
+    let text = std::fs::read_to_string(&vehicle).unwrap().replace(
+        "thrust_curve = \"../../",
+        &format!("thrust_curve = \"{}/", repo("").display()),
+    );
+    let own = dir.join("vehicle.toml");
+    std::fs::write(&own, format!("{text}\n{DISPERSION}")).unwrap();
+    let run = |args: &[&str]| {
+        let o = Command::new(karman_bin()).args(args).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let mc = |file: &std::path::Path, design: Option<&str>, out: &str| {
+        let out = s(&dir.join(out));
+        let mut a = vec![
+            "montecarlo",
+            file.to_str().unwrap(),
+            "--samples",
+            "40",
+            "--seed",
+            "3",
+        ];
+        a.extend(["--out", &out, "--format", "json", "--quiet"]);
+        if let Some(d) = design {
+            a.extend(["--design", d]);
+        }
+        run(&a)
+    };
+    let by_design = mc(&p, Some("file"), "mc-design");
+    let by_vehicle = mc(&own, None, "mc-vehicle");
+    assert!(dir.join("mc-design/samples.csv").exists());
+    let apogee = |v: &serde_json::Value, k: &str| v["responses"]["apogee_m"][k].as_f64().unwrap();
+    for k in ["mean", "sigma", "p5", "p95"] {
+        let (a, b) = (apogee(&by_design, k), apogee(&by_vehicle, k));
+        assert!((a - b).abs() <= 1e-4 * b.abs(), "{k}: {a} vs {b}");
+    }
+    assert_eq!(by_design["completed"], by_vehicle["completed"]);
+    let unc = |file: &std::path::Path, design: Option<&str>, out: &str| {
+        let out = s(&dir.join(out));
+        let mut a = vec![
+            "uncertainty",
+            file.to_str().unwrap(),
+            "--out",
+            &out,
+            "--format",
+            "json",
+        ];
+        if let Some(d) = design {
+            a.extend(["--design", d]);
+        }
+        run(&a)
+    };
+    let ud = unc(&p, Some("file"), "u-design");
+    let uv = unc(&own, None, "u-vehicle");
+    for (a, b) in ud["responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(uv["responses"].as_array().unwrap())
+    {
+        assert_eq!(a["name"], b["name"]);
+        for k in ["mean", "sigma"] {
+            let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-4 * y.abs().max(1e-9),
+                "{} {k}: {x} vs {y}",
+                a["name"]
+            );
+        }
+    }
+    assert!(
+        ud["inputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|i| i["propagated"] == true)
+    );
+    // a design that is not one
+    let o = Command::new(karman_bin())
+        .args([
+            "montecarlo",
+            p.to_str().unwrap(),
+            "--design",
+            "nosuch",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+}
+
+const ROBUST_EXAMPLE: &str = "problems/examples/sounding-100km-robust.toml";
+const DETERMINISTIC_EXAMPLE: &str = "problems/examples/sounding-100km-deterministic.toml";
+
+/// The worked example (the 100-km-class hybrid, thrust, dry-mass and drag dispersions, apogee
+/// of at least 60 km at probability 0.95) at the vehicle files' own design: its one chance constraint's
+/// k is Phi^-1(0.95), its first-order apogee sigma agrees with a 400-sample Monte Carlo of the
+/// same dispersion within four standard errors of a sample sigma (the apogee is close to
+/// linear in these inputs; docs/montecarlo.md section 7), and its deterministic twin has no
+/// chance constraint.
+#[test]
+fn the_robust_example_first_order_sigma_agrees_with_its_monte_carlo() {
+    let model = StudyModel::new(Study::load(repo(ROBUST_EXAMPLE)).unwrap()).unwrap();
+    let rb = model.robust().unwrap();
+    assert_eq!(rb.chance.len(), 1);
+    assert!((rb.chance[0].k - 1.644_853_626_951_472_2).abs() < 1e-14);
+    let x = model.study.design("table4").unwrap().to_vec();
+    let s = &model.chance_values(&x).unwrap()[0];
+    let n = 400;
+    let mc = &model.chance_monte_carlo(&x, n, 1)[0];
+    eprintln!(
+        "first order {:.1} +- {:.1} m; Monte Carlo ({n}) {:.1} +- {:.1} m, P(>= 60 km) = {:.3}",
+        s.mean, s.sigma, mc.mean, mc.sigma, mc.p_mc
+    );
+    assert_eq!(mc.failures, 0);
+    let se = s.sigma / (2.0 * n as f64).sqrt();
+    assert!(
+        (mc.sigma - s.sigma).abs() < 4.0 * se,
+        "{} vs {}",
+        mc.sigma,
+        s.sigma
+    );
+    assert!((mc.mean - s.mean).abs() < 4.0 * s.sigma / (n as f64).sqrt());
+    let det = StudyModel::new(Study::load(repo(DETERMINISTIC_EXAMPLE)).unwrap()).unwrap();
+    assert!(det.robust().is_none());
+    assert_eq!(det.study.constraints.len(), model.study.constraints.len());
+}
+
+/// `karman study` on the worked example and its deterministic twin: the robust optimum meets
+/// P(apogee >= 60 km) >= 0.95 in a Monte Carlo of 10 000 samples within its standard error (at
+/// the corrected design when robust.json records a correction), needs more propellant than the
+/// deterministic optimum, whose own probability is near one half; robust.json and the report
+/// give the price and the input costs. Slow (two studies and 12 000 flights with the engine).
+#[test]
+#[ignore]
+fn the_robust_example_meets_its_probability_in_10000_samples() {
+    use crate::common::karman_bin;
+    use std::process::Command;
+    let dir = temp("example");
+    let study = |file: &str, out: &str| {
+        let out = dir.join(out);
+        let t0 = std::time::Instant::now();
+        let o = Command::new(karman_bin())
+            .args([
+                "study",
+                repo(file).to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        eprintln!("{file}: karman study {:.1} s", t0.elapsed().as_secs_f64());
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("refined.json")).unwrap())
+                .unwrap();
+        (out, v)
+    };
+    let (run, refined) = study(ROBUST_EXAMPLE, "robust");
+    let (_, det) = study(DETERMINISTIC_EXAMPLE, "deterministic");
+    let robust: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("robust.json")).unwrap()).unwrap();
+    let d = &robust["designs"][0];
+    let (x, objective) = match d["corrections"].as_array().and_then(|c| c.last()) {
+        Some(c) => (c["x"].clone(), c["objective"].as_f64().unwrap()),
+        None => (
+            refined["designs"][0]["x"].clone(),
+            refined["designs"][0]["objectives"][0].as_f64().unwrap(),
+        ),
+    };
+    let x: Vec<f64> = x
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let model = StudyModel::new(Study::load(repo(ROBUST_EXAMPLE)).unwrap()).unwrap();
+    let t0 = std::time::Instant::now();
+    let mc = &model.chance_monte_carlo(&x, 10_000, 7)[0];
+    eprintln!(
+        "robust optimum {objective:.3} kg: P = {:.4} +- {:.4} ({:.1} s); deterministic {:.3} kg; robust.json {d}",
+        mc.p_mc,
+        mc.standard_error,
+        t0.elapsed().as_secs_f64(),
+        det["designs"][0]["objectives"][0]
+    );
+    assert!(mc.p_mc >= 0.95 - mc.standard_error, "{mc:?}");
+    let det_objective = det["designs"][0]["objectives"][0].as_f64().unwrap();
+    assert!(objective > det_objective, "{objective} vs {det_objective}");
+    let det_x: Vec<f64> = det["designs"][0]["x"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let p_det = model.chance_monte_carlo(&det_x, 2000, 7)[0].p_mc;
+    assert!(p_det < 0.75, "{p_det}");
+    let report = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(report.contains("Price of robustness"), "{report}");
+}
