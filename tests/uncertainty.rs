@@ -9,6 +9,7 @@ use karman::dispersion::Distribution;
 use karman::dispersion::montecarlo::{RESPONSES, run, stats};
 use karman::dispersion::uncertainty::{Propagation, moments};
 use karman::trajectory::{StepSchedule, StopAt};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
@@ -90,8 +91,9 @@ fn propagation(p: &Path, stop: StopAt) -> Propagation {
 
 /// The dual Jacobian of every response against central differences of the f64 flight, both
 /// flown with the f64 flight's recorded step sizes (replayed): the largest error of a
-/// contribution J_ij sigma_j, relative to max(|J_ij sigma_j|, 1e-3 sigma_i).
-fn jacobian_error(p: &Propagation) -> f64 {
+/// contribution J_ij sigma_j, relative to max(|J_ij sigma_j|, 1e-3 sigma_i), and the dual
+/// derivatives by (response, input) name.
+fn jacobian_error(p: &Propagation) -> (f64, HashMap<(String, String), f64>) {
     let x = p.means();
     let n = x.len();
     assert!(n <= karman::ad::CHUNK);
@@ -140,6 +142,7 @@ fn jacobian_error(p: &Propagation) -> f64 {
         .collect();
     let names = p.propagated_names();
     let mut worst = 0.0f64;
+    let mut derivatives = HashMap::new();
     for j in 0..n {
         let h = 1e-3 * sig[j];
         let (mut up, mut down) = (x.clone(), x.clone());
@@ -156,23 +159,32 @@ fn jacobian_error(p: &Propagation) -> f64 {
                 RESPONSES[i], names[j]
             );
             worst = worst.max(e);
+            derivatives.insert(
+                (RESPONSES[i].to_string(), names[j].to_string()),
+                grads[i][j],
+            );
         }
     }
-    worst
+    (worst, derivatives)
 }
 
 #[test]
 fn uncertainty_jacobian_matches_central_differences_of_the_f64_flight() {
     // the 100-km hybrid (engine simulated in f64, its vehicle lifted to dual numbers) to apogee,
-    // every propagated named factor at once
+    // every propagated named factor at once, the launch angles and a wind of normal direction
     let p = hybrid(
         "fd-hybrid",
         &format!(
             "{HYBRID_PROPAGATED}cg_offset = {{ distribution = \"normal\", sigma = 0.01 }}\n\
-             propellant_mass_offset = {{ distribution = \"normal\", sigma = 0.2 }}\n"
+             propellant_mass_offset = {{ distribution = \"normal\", sigma = 0.2 }}\n\
+             elevation_deg = {{ distribution = \"normal\", mean = -2.0, sigma = 0.33 }}\n\
+             heading_deg = {{ distribution = \"normal\", mean = 30.0, sigma = 1.0 }}\n\
+             {WIND}"
         ),
     );
-    let e = jacobian_error(&propagation(&p, StopAt::Apogee));
+    let prop = propagation(&p, StopAt::Apogee);
+    assert!(prop.inputs().iter().all(|i| i.propagated));
+    let (e, _) = jacobian_error(&prop);
     assert!(e < 1e-5, "worst relative error {e:.2e} (hybrid, apogee)");
     // a vehicle by components: key paths seeded through the loader, to landing
     let p = min_diameter(
@@ -189,9 +201,59 @@ dry_mass_offset = { distribution = "normal", sigma = 0.3 }
     );
     let prop = propagation(&p, StopAt::Landing);
     assert!(prop.inputs().iter().all(|i| i.propagated));
-    let e = jacobian_error(&prop);
+    let (e, _) = jacobian_error(&prop);
     assert!(e < 1e-5, "worst relative error {e:.2e} (shape, landing)");
+    // the same vehicle to landing with the launch angles, the wind and every recovery setting
+    let p = min_diameter(
+        "fd-recovery",
+        &format!(
+            r#"[dispersion]
+thrust_scale = {{ distribution = "normal", sigma = 0.02 }}
+elevation_deg = {{ distribution = "normal", mean = -3.0, sigma = 0.5 }}
+heading_deg = {{ distribution = "uniform", lower = 40.0, upper = 50.0 }}
+drogue_drag_area = {{ distribution = "normal", sigma = 0.05 }}
+main_drag_area = {{ distribution = "normal", sigma = 0.5 }}
+drogue_delay = {{ distribution = "normal", sigma = 0.15 }}
+main_altitude = {{ distribution = "normal", sigma = 30.0 }}
+{WIND_UNIFORM}"#
+        ),
+    );
+    let prop = propagation(&p, StopAt::Landing);
+    assert!(prop.inputs().iter().all(|i| i.propagated));
+    let (e, dr) = jacobian_error(&prop);
+    assert!(
+        e < 1e-5,
+        "worst relative error {e:.2e} (launch, wind, recovery)"
+    );
+    // the directions physics gives (the derivatives checked above): a higher rail raises the
+    // apogee and shortens the range (82 deg, heading 45 deg); the wind from the east drifts the
+    // vehicle west under its parachutes, longer the slower it descends: a larger drogue or
+    // main and a higher main deployment drift it farther west, a later drogue (a faster fall
+    // for longer) less
+    let d = |r: &str, i: &str| dr[&(r.to_string(), i.to_string())];
+    assert!(d("apogee_m", "elevation_deg") > 0.0);
+    assert!(d("landing_north_m", "elevation_deg") < 0.0);
+    assert!(d("landing_east_m", "drogue_drag_area") < 0.0);
+    assert!(d("landing_east_m", "main_drag_area") < 0.0);
+    assert!(d("landing_east_m", "main_altitude") < 0.0);
+    assert!(d("landing_east_m", "drogue_delay") > 0.0);
+    assert!(
+        d("landing_east_m", "wind.speed") < 0.0,
+        "a stronger east wind"
+    );
 }
+
+/// A wind of 5 m/s at 10 m from the east (+-20 deg, normal: a direction the linearisation
+/// describes), power law, its ceiling above the flight (no kink of Eq. 3c on the way).
+const WIND: &str = r#"
+[dispersion.wind]
+reference_height = 10.0
+profile = "power-law"
+exponent = 0.143
+ceiling = 1e5
+speed = { distribution = "uniform", lower = 4.0, upper = 6.0 }
+from_deg = { distribution = "normal", mean = 90.0, sigma = 20.0 }
+"#;
 
 #[test]
 fn input_moments_are_the_distributions_closed_form() {
@@ -350,3 +412,17 @@ fn uncertainty_command_writes_json_and_refuses_a_file_without_dispersion() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no [dispersion] table"), "{err}");
 }
+
+/// [`WIND`] the same at every height (exponent 0), for a flight to landing: the 1/7 power law's
+/// gradient grows without bound towards the ground and is held below 1e-3 z_ref (1 cm), a kink
+/// the landing step passes through, within a central difference's reach of its stages (the
+/// main's drag area and altitude move them by centimetres: 4e-5 to 8e-5 off; the dual
+/// derivative is that of the branch each stage lies on).
+const WIND_UNIFORM: &str = r#"
+[dispersion.wind]
+reference_height = 10.0
+profile = "power-law"
+exponent = 0.0
+speed = { distribution = "uniform", lower = 4.0, upper = 6.0 }
+from_deg = { distribution = "normal", mean = 90.0, sigma = 20.0 }
+"#;

@@ -8,6 +8,7 @@
 use super::spec::{Dispersion, Factor, PathPart, Target, WindProfile, patch};
 use crate::error::{Error, EvalError};
 use crate::scalar::Scalar;
+use crate::trajectory::flight::FlightInputs;
 use crate::trajectory::integrator::StepSchedule;
 use crate::trajectory::vehicle::{
     AeroCoefficients, Aerodynamics, Air, Flow, MassModel, MassState, Propulsion,
@@ -301,9 +302,9 @@ pub fn fly_dispersed(
 
 /// Fly the vehicle `v` (key paths already in it) with the named factors, launch and recovery
 /// settings and wind of `values` (one per input of `d`, in order; key paths' ignored) to `stop`,
-/// in `D`: the named factors of Eqs. 1a-1f carry their derivatives; launch and recovery
-/// settings and the wind enter the flight as f64 (their real parts; docs/montecarlo.md
-/// section 7, "not propagated").
+/// in `D`: the named factors of Eqs. 1a-1f, the launch angles, the recovery settings and the
+/// drawn wind's speed and direction carry their derivatives (`trajectory::FlightInputs`);
+/// a set of wind profiles enters as the drawn file (docs/montecarlo.md section 7).
 pub fn fly_factors<D: Scalar>(
     v: &LoadedVehicle<D>,
     d: &Dispersion,
@@ -315,7 +316,8 @@ pub fn fly_factors<D: Scalar>(
     let mut f = [one, one, one, one, one, zero, zero, zero, zero];
     let mut launch = v.spec.launch;
     let mut recovery: Option<Recovery> = v.spec.recovery;
-    let (mut speed, mut from) = (0.0, 0.0);
+    let mut inputs = FlightInputs::<D>::default();
+    let (mut speed, mut from) = (zero, zero);
     let mut file: Option<f64> = None;
     for (i, &x) in d.inputs.iter().zip(values) {
         match &i.target {
@@ -329,31 +331,42 @@ pub fn fly_factors<D: Scalar>(
                 Factor::DryMassOffset => f[6] = x,
                 Factor::CgOffset => f[7] = x,
                 Factor::PropellantMassOffset => f[8] = x,
-                Factor::ElevationDeg => launch.elevation_deg = x.val(),
-                Factor::HeadingDeg => launch.heading_deg = x.val(),
+                // (the f64 copies are what the flight checks the ranges of)
+                Factor::ElevationDeg => {
+                    launch.elevation_deg = x.val();
+                    inputs.elevation_deg = Some(x);
+                }
+                Factor::HeadingDeg => {
+                    launch.heading_deg = x.val();
+                    inputs.heading_deg = Some(x);
+                }
                 Factor::DrogueDragArea => {
                     if let Some(r) = recovery.as_mut() {
-                        r.drogue_drag_area = x.val()
+                        r.drogue_drag_area = x.val();
+                        inputs.drogue_drag_area = Some(x);
                     }
                 }
                 Factor::MainDragArea => {
                     if let Some(r) = recovery.as_mut() {
-                        r.main_drag_area = x.val()
+                        r.main_drag_area = x.val();
+                        inputs.main_drag_area = Some(x);
                     }
                 }
                 Factor::DrogueDelay => {
                     if let Some(r) = recovery.as_mut() {
-                        r.drogue_delay = x.val()
+                        r.drogue_delay = x.val();
+                        inputs.drogue_delay = Some(x);
                     }
                 }
                 Factor::MainAltitude => {
                     if let Some(r) = recovery.as_mut() {
-                        r.main_altitude = x.val()
+                        r.main_altitude = x.val();
+                        inputs.main_altitude = Some(x);
                     }
                 }
             },
-            Target::WindSpeed => speed = x.val(),
-            Target::WindFromDeg => from = x.val(),
+            Target::WindSpeed => speed = x,
+            Target::WindFromDeg => from = x,
             Target::WindFile => file = Some(x.val()),
             Target::KeyPath(_) => {}
         }
@@ -412,8 +425,11 @@ pub fn fly_factors<D: Scalar>(
         }
         (None, None) => &v.wind,
         (Some(w), _) => {
-            let b = from.to_radians();
-            let (east, north) = (-speed * b.sin(), -speed * b.cos());
+            // (`x * (pi / 180)` is f64::to_radians)
+            let b = from * (std::f64::consts::PI / 180.0);
+            let (e, n) = (-speed * b.sin(), -speed * b.cos());
+            inputs.wind_reference = Some([e, n]);
+            let (east, north) = (e.val(), n.val());
             wind_owned = match w.profile {
                 WindProfile::PowerLaw { exponent } => Wind::PowerLaw {
                     east,
@@ -441,7 +457,7 @@ pub fn fly_factors<D: Scalar>(
         mass: &mass,
         propulsion: &propulsion,
     };
-    crate::trajectory::fly_scheduled(
+    crate::trajectory::flight::fly_with(
         &vehicle,
         &v.earth,
         wind,
@@ -449,6 +465,7 @@ pub fn fly_factors<D: Scalar>(
         recovery.as_ref(),
         &options,
         schedule,
+        &inputs,
     )
     .map_err(|e| Failure::Flight(e.to_string()))
 }

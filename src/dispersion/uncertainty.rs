@@ -3,13 +3,14 @@
 //! (Eq. 6a) and its standard deviation from the exact Jacobian with respect to the dispersed
 //! inputs (Eq. 6b), with each input's share of each variance (Eq. 6c). The Jacobian comes from
 //! one forward pass of dual numbers through the whole flight (`ad::jacobian`: `ad::SMALL_CHUNK`
-//! lanes up to that many inputs, else `ad::CHUNK` per pass), not from finite differences. Inputs that enter the flight only as f64 (launch and
-//! recovery settings, the wind, key paths no builder carries in `D`) are named "not
+//! lanes up to that many inputs, else `ad::CHUNK` per pass), not from finite differences.
+//! Inputs without a meaningful derivative (a set of wind profile files, a wind direction
+//! uniform over the whole circle, key paths no builder carries in `D`) are named "not
 //! propagated", never dropped silently.
 
 use super::apply::{Failure, fly_factors};
 use super::montecarlo::RESPONSES;
-use super::spec::{Dispersion, Distribution, Factor, Target, patch};
+use super::spec::{Dispersion, Distribution, Target, patch};
 use crate::error::Error;
 use crate::scalar::Scalar;
 use crate::trajectory::integrator::StepSchedule;
@@ -95,23 +96,21 @@ fn distribution_name(d: &Distribution) -> &'static str {
     }
 }
 
-/// Why an input enters the flight only as an f64, or `None` when its derivative flows.
-fn f64_only(t: &Target) -> Option<&'static str> {
+/// `true` for a uniform distribution spanning 360 deg or more.
+fn whole_circle(d: &Distribution) -> bool {
+    matches!(d, Distribution::Uniform { lower, upper } if upper - lower >= 360.0)
+}
+
+/// Why an input is not propagated, or `None` when its derivative flows: a choice among wind
+/// profile files has no derivative, and a wind direction spread uniformly over the whole
+/// circle has no meaningful linearisation at its mean (docs/montecarlo.md section 7).
+fn not_propagated(t: &Target, d: &Distribution) -> Option<&'static str> {
     match t {
-        Target::Factor(
-            Factor::ElevationDeg
-            | Factor::HeadingDeg
-            | Factor::DrogueDragArea
-            | Factor::MainDragArea
-            | Factor::DrogueDelay
-            | Factor::MainAltitude,
-        ) => Some(
-            "a launch or recovery setting: the flight (trajectory::fly) takes [launch] and \
-             [recovery] as f64",
+        Target::WindFile => Some("a choice among wind profile files has no derivative"),
+        Target::WindFromDeg if whole_circle(d) => Some(
+            "a direction uniform over the whole circle: its linearisation at the mean \
+                 direction means nothing (flown from the mean direction)",
         ),
-        Target::WindSpeed | Target::WindFromDeg | Target::WindFile => {
-            Some("the wind: the flight's wind profile (trajectory::Wind) is f64")
-        }
         _ => None,
     }
 }
@@ -175,7 +174,7 @@ impl Propagation {
                 mean,
                 sigma,
                 propagated: true,
-                not_propagated: f64_only(&i.target).map(String::from),
+                not_propagated: not_propagated(&i.target, &i.distribution).map(String::from),
             });
         }
         // key paths: propagated when the loader carries them in `D` (each tried alone)

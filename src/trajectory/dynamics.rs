@@ -162,14 +162,63 @@ impl Wind {
             }
         }
     }
+
+    /// The wind at `altitude` above ground with the reference components `(east, north)` in
+    /// `D` in place of the profile's own: `f(z) (east, north)` for a power-law or logarithmic
+    /// profile (its shape factor f, Eqs. 3a-3c of docs/montecarlo.md), `(east, north)` for a
+    /// constant wind; the other winds ignore them. With the profile's own components as f64
+    /// values the result is [`Wind::at`]'s, bit for bit.
+    pub fn at_reference<D: Scalar>(&self, altitude: D, east: D, north: D) -> (D, D) {
+        match self {
+            Wind::Constant { .. } => (east, north),
+            Wind::PowerLaw {
+                reference_height: zr,
+                exponent,
+                ceiling,
+                ..
+            } => {
+                let floor = 1e-3 * zr;
+                let z = if altitude.val() >= *ceiling {
+                    D::from(*ceiling)
+                } else if altitude.val() > floor {
+                    altitude
+                } else {
+                    D::from(floor)
+                };
+                let f = (z / *zr).powf(*exponent);
+                (f * east, f * north)
+            }
+            Wind::Logarithmic {
+                reference_height: zr,
+                roughness_length: z0,
+                ceiling,
+                ..
+            } => {
+                if !(altitude.val() > *z0) {
+                    return (D::zero(), D::zero());
+                }
+                let z = if altitude.val() >= *ceiling {
+                    D::from(*ceiling)
+                } else {
+                    altitude
+                };
+                let f = (z / *z0).ln() / (zr / z0).ln();
+                (f * east, f * north)
+            }
+            Wind::Calm | Wind::Profile { .. } | Wind::Levels { .. } => self.at(altitude),
+        }
+    }
 }
 
 /// Where the vehicle flies: atmosphere, wind, site.
-pub struct Environment<'a, A> {
+pub struct Environment<'a, A, D> {
     /// Atmosphere and gravity.
     pub atmosphere: &'a A,
     /// Wind.
     pub wind: &'a Wind,
+    /// The wind's reference components (east, north) in `D`, replacing its own
+    /// ([`Wind::at_reference`]); `None`: the wind as it is.
+    pub wind_reference: Option<[D; 2]>,
     /// Launch site altitude above sea level, m.
     pub site_altitude: f64,
     /// Site latitude, rad (Coriolis).
@@ -178,8 +227,17 @@ pub struct Environment<'a, A> {
     pub earth_rotation: bool,
 }
 
-impl<A> Environment<'_, A> {
-    fn coriolis<D: Scalar>(&self, v: [D; 3]) -> [D; 3] {
+impl<A, D: Scalar> Environment<'_, A, D> {
+    /// Wind velocity (east, north) at `altitude` above ground, m/s.
+    #[inline]
+    pub fn wind_at(&self, altitude: D) -> (D, D) {
+        match self.wind_reference {
+            None => self.wind.at(altitude),
+            Some([e, n]) => self.wind.at_reference(altitude, e, n),
+        }
+    }
+
+    fn coriolis(&self, v: [D; 3]) -> [D; 3] {
         if !self.earth_rotation {
             return [D::zero(); 3];
         }
@@ -231,15 +289,23 @@ pub fn rotation<D: Scalar>(q: &[D]) -> [[D; 3]; 3] {
 }
 
 /// Quaternion whose body axis 3 points along `dir` (unit, ENU), with no roll about it.
-pub fn attitude_along(dir: [f64; 3]) -> [f64; 4] {
+/// (In `D`: smooth away from the vertical; a vertical `dir` gives the identity, whose
+/// derivatives are zero, where the heading is undefined.)
+pub fn attitude_along<D: Scalar>(dir: [D; 3]) -> [D; 4] {
     let (kx, ky) = (-dir[1], dir[0]); // z x dir
     let s = (kx * kx + ky * ky).sqrt();
-    if s < 1e-15 {
-        return [1.0, 0.0, 0.0, 0.0];
+    if s.val() < 1e-15 {
+        return [D::one(), D::zero(), D::zero(), D::zero()];
     }
-    let angle = dir[2].clamp(-1.0, 1.0).acos();
-    let (sh, ch) = (0.5 * angle).sin_cos();
-    [ch, sh * kx / s, sh * ky / s, 0.0]
+    let z = if dir[2].val() > 1.0 {
+        D::one()
+    } else if dir[2].val() < -1.0 {
+        -D::one()
+    } else {
+        dir[2]
+    };
+    let (sh, ch) = (z.acos() * 0.5).sin_cos();
+    [ch, sh * kx / s, sh * ky / s, D::zero()]
 }
 
 /// Everything the forces depend on at one state: shared by the right-hand side and the
@@ -294,7 +360,7 @@ pub struct FreeFlight<'a, D, A> {
     /// Vehicle.
     pub vehicle: &'a Vehicle<'a, D>,
     /// Environment.
-    pub env: &'a Environment<'a, A>,
+    pub env: &'a Environment<'a, A, D>,
     /// Engine burning (selects thrust and power-on drag; a phase flag, not a time test).
     pub powered: bool,
     /// End of the powered segment being integrated, s: a thrust discontinuity whose left limit
@@ -315,7 +381,7 @@ pub struct FreeFlight<'a, D, A> {
 
 impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
     /// Free flight of `vehicle` in `env`, powered or coasting.
-    pub fn new(vehicle: &'a Vehicle<'a, D>, env: &'a Environment<'a, A>, powered: bool) -> Self {
+    pub fn new(vehicle: &'a Vehicle<'a, D>, env: &'a Environment<'a, A, D>, powered: bool) -> Self {
         FreeFlight {
             vehicle,
             env,
@@ -359,7 +425,7 @@ impl<'a, D: Scalar, A: AtmosphereModel<D>> FreeFlight<'a, D, A> {
     pub fn flow_state(&self, y: &[D]) -> Result<FlowState<D>, EvalError> {
         let air = self.env.atmosphere.air(y[2] + self.env.site_altitude)?;
         let k = rotation(&y[6..10]);
-        let (we, wn) = self.env.wind.at(y[2]);
+        let (we, wn) = self.env.wind_at(y[2]);
         let vr = [y[3] - we, y[4] - wn, y[5]];
         let u: [D; 3] =
             std::array::from_fn(|j| k[0][j] * vr[0] + k[1][j] * vr[1] + k[2][j] * vr[2]);
@@ -556,8 +622,8 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for FreeF
 pub struct Rail<'a, D, A> {
     /// The free-flight model whose forces act along the rail.
     pub flight: FreeFlight<'a, D, A>,
-    /// Unit vector along the rail (ENU).
-    pub direction: [f64; 3],
+    /// Unit vector along the rail (ENU), in `D` (the launch angles' derivatives).
+    pub direction: [D; 3],
     /// Travel until the last rail button leaves, m.
     pub effective_length: f64,
 }
@@ -596,7 +662,7 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for Rail<
     }
     fn event_rate(&self, _k: usize, _t: D, _y: &[D], dy: &[D]) -> Option<f64> {
         let d = self.direction;
-        Some(dy[0].val() * d[0] + dy[1].val() * d[1] + dy[2].val() * d[2])
+        Some(dy[0].val() * d[0].val() + dy[1].val() * d[1].val() + dy[2].val() * d[2].val())
     }
 }
 
@@ -608,11 +674,12 @@ pub struct Descent<'a, D, A> {
     /// Vehicle (mass only).
     pub vehicle: &'a Vehicle<'a, D>,
     /// Environment.
-    pub env: &'a Environment<'a, A>,
+    pub env: &'a Environment<'a, A, D>,
     /// Drag area C_D S, m^2 (in `D`: the tumbling body's carries its drag's derivatives).
     pub drag_area: D,
-    /// Altitude above ground of the next deployment (event 0), m; negative for none.
-    pub next_deployment: f64,
+    /// Altitude above ground of the next deployment (event 0), m; negative for none (in `D`:
+    /// the deployment's time and state carry its derivatives).
+    pub next_deployment: D,
 }
 
 impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for Descent<'_, D, A> {
@@ -624,7 +691,7 @@ impl<D: Scalar, A: AtmosphereModel<D>> super::integrator::OdeSystem<D> for Desce
         let air = self.env.atmosphere.air(alt)?;
         let g = self.env.atmosphere.gravity(alt)?;
         let m = self.vehicle.mass.mass_state(t)?.mass;
-        let (we, wn) = self.env.wind.at(y[2]);
+        let (we, wn) = self.env.wind_at(y[2]);
         let vr = [y[3] - we, y[4] - wn, y[5]];
         let speed = (vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2] + 1e-12).sqrt();
         let k = air.density * speed * self.drag_area * 0.5 / m;

@@ -57,6 +57,54 @@ pub struct Recovery {
     pub main_altitude: f64,
 }
 
+/// Launch, wind and recovery settings carried in `D` (a dispersion's inputs with their
+/// derivatives, docs/montecarlo.md section 7). Each `None` leaves the f64 setting of
+/// [`Launch`], [`Recovery`] or the wind as it is; a setting given here replaces the f64 one
+/// (whose copy in [`Launch`] / [`Recovery`] should hold its real part: the ranges are checked
+/// there). With the f64 values themselves the flight is the same bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub struct FlightInputs<D> {
+    /// Rail elevation above the horizon, degrees.
+    pub elevation_deg: Option<D>,
+    /// Rail heading, degrees clockwise from north.
+    pub heading_deg: Option<D>,
+    /// The wind (east, north) at the reference height of a power-law or logarithmic profile
+    /// (`Wind::PowerLaw`, `Wind::Logarithmic`: their own reference components replaced, the
+    /// profile's shape kept), or of a constant wind, m/s; ignored by the other winds.
+    pub wind_reference: Option<[D; 2]>,
+    /// Drogue drag area, m^2.
+    pub drogue_drag_area: Option<D>,
+    /// Main parachute drag area, m^2.
+    pub main_drag_area: Option<D>,
+    /// Delay from apogee to drogue deployment, s.
+    pub drogue_delay: Option<D>,
+    /// Main deployment altitude above ground, m.
+    pub main_altitude: Option<D>,
+}
+
+impl<D> Default for FlightInputs<D> {
+    fn default() -> Self {
+        FlightInputs {
+            elevation_deg: None,
+            heading_deg: None,
+            wind_reference: None,
+            drogue_drag_area: None,
+            main_drag_area: None,
+            drogue_delay: None,
+            main_altitude: None,
+        }
+    }
+}
+
+/// The recovery settings a descent flies, in `D`.
+#[derive(Debug, Clone, Copy)]
+struct RecoveryD<D> {
+    drogue_drag_area: D,
+    main_drag_area: D,
+    drogue_delay: D,
+    main_altitude: D,
+}
+
 /// Where the flight stops.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -803,27 +851,74 @@ pub fn fly_scheduled<D: Scalar, A: AtmosphereModel<D>>(
     options: &FlightOptions,
     schedule: &mut StepSchedule,
 ) -> Result<FlightResult<D>, EvalError> {
+    fly_with(
+        vehicle,
+        atmosphere,
+        wind,
+        launch,
+        recovery,
+        options,
+        schedule,
+        &FlightInputs::default(),
+    )
+}
+
+/// [`fly_scheduled`] with launch angles, the wind's reference components and recovery
+/// settings in `D` ([`FlightInputs`]): the rail direction, the initial attitude, the rail
+/// phase, the wind and the descent carry their derivatives, and the events (rail exit,
+/// apogee, drogue and main deployment, landing) stay exact.
+// (the flight's context as `fly_scheduled`, plus the inputs in `D`)
+#[allow(clippy::too_many_arguments)]
+pub fn fly_with<D: Scalar, A: AtmosphereModel<D>>(
+    vehicle: &Vehicle<'_, D>,
+    atmosphere: &A,
+    wind: &super::dynamics::Wind,
+    launch: &Launch,
+    recovery: Option<&Recovery>,
+    options: &FlightOptions,
+    schedule: &mut StepSchedule,
+    inputs: &FlightInputs<D>,
+) -> Result<FlightResult<D>, EvalError> {
     validate(launch, recovery, options)?;
     let env = Environment {
         atmosphere,
         wind,
+        wind_reference: inputs.wind_reference,
         site_altitude: launch.site_altitude,
         latitude: launch.latitude_deg.to_radians(),
         earth_rotation: launch.earth_rotation,
     };
-    let (el, hd) = (
-        launch.elevation_deg.to_radians(),
-        launch.heading_deg.to_radians(),
-    );
+    // (`x * (pi / 180)` is f64::to_radians: the f64 angles give the same bits)
+    let rad = std::f64::consts::PI / 180.0;
+    let el = inputs
+        .elevation_deg
+        .unwrap_or(D::from(launch.elevation_deg))
+        * rad;
+    let hd = inputs.heading_deg.unwrap_or(D::from(launch.heading_deg)) * rad;
     let dir = [el.cos() * hd.sin(), el.cos() * hd.cos(), el.sin()];
     let q0 = attitude_along(dir);
     let mut y = vec![D::zero(); STATE_6DOF];
-    for i in 0..4 {
-        y[6 + i] = D::from(q0[i]);
-    }
+    y[6..10].copy_from_slice(&q0);
+    let rec = recovery.map(|r| RecoveryD {
+        drogue_drag_area: inputs
+            .drogue_drag_area
+            .unwrap_or(D::from(r.drogue_drag_area)),
+        main_drag_area: inputs.main_drag_area.unwrap_or(D::from(r.main_drag_area)),
+        drogue_delay: inputs.drogue_delay.unwrap_or(D::from(r.drogue_delay)),
+        main_altitude: inputs.main_altitude.unwrap_or(D::from(r.main_altitude)),
+    });
     let mut ig = Dopri5::<D>::new(options.integrator);
     ig.schedule = std::mem::take(schedule);
-    let result = fly_phases(vehicle, &env, launch, recovery, options, dir, y, &mut ig);
+    let result = fly_phases(
+        vehicle,
+        &env,
+        launch,
+        rec.as_ref(),
+        options,
+        dir,
+        y,
+        &mut ig,
+    );
     *schedule = std::mem::take(&mut ig.schedule);
     result
 }
@@ -833,11 +928,11 @@ pub fn fly_scheduled<D: Scalar, A: AtmosphereModel<D>>(
 #[allow(clippy::too_many_arguments)]
 fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
     vehicle: &Vehicle<'_, D>,
-    env: &Environment<'_, A>,
+    env: &Environment<'_, A, D>,
     launch: &Launch,
-    recovery: Option<&Recovery>,
+    recovery: Option<&RecoveryD<D>>,
     options: &FlightOptions,
-    dir: [f64; 3],
+    dir: [D; 3],
     mut y: Vec<D>,
     ig: &mut Dopri5<D>,
 ) -> Result<FlightResult<D>, EvalError> {
@@ -1117,8 +1212,8 @@ fn fly_phases<D: Scalar, A: AtmosphereModel<D>>(
 #[allow(clippy::too_many_arguments)]
 fn descend<D: Scalar, A: AtmosphereModel<D>>(
     vehicle: &Vehicle<'_, D>,
-    env: &Environment<'_, A>,
-    rec: &Recovery,
+    env: &Environment<'_, A, D>,
+    rec: &RecoveryD<D>,
     t_apogee: D,
     y6: &[D],
     options: &FlightOptions,
@@ -1142,17 +1237,23 @@ fn descend<D: Scalar, A: AtmosphereModel<D>>(
     let body_area = body_cd * vehicle.aero.reference_area();
     let mut y: Vec<D> = y6[..6].to_vec();
     let mut t = t_apogee;
-    let stages: [(D, f64, Phase); 3] = [
-        (body_area, rec.drogue_delay, Phase::Drogue),
-        (D::from(rec.drogue_drag_area), f64::INFINITY, Phase::Drogue),
-        (D::from(rec.main_drag_area), f64::INFINITY, Phase::Main),
+    // (the delay ends the tumble at apogee + delay, a dual end time; the main opens at the
+    // event on its altitude, whose time and state carry the altitude's derivatives)
+    let stages: [(D, Option<D>, Phase); 3] = [
+        (body_area, Some(rec.drogue_delay), Phase::Drogue),
+        (rec.drogue_drag_area, None, Phase::Drogue),
+        (rec.main_drag_area, None, Phase::Main),
     ];
     for (k, &(area, duration, phase)) in stages.iter().enumerate() {
-        if duration <= 0.0 {
+        if duration.is_some_and(|d| d.val() <= 0.0) {
             continue;
         }
-        let next = if k < 2 { rec.main_altitude } else { -1.0 };
-        if k < 2 && y[2].val() <= rec.main_altitude {
+        let next = if k < 2 {
+            rec.main_altitude
+        } else {
+            D::from(-1.0)
+        };
+        if k < 2 && y[2].val() <= rec.main_altitude.val() {
             continue; // already below the main deployment altitude
         }
         let sys = Descent {
@@ -1161,10 +1262,9 @@ fn descend<D: Scalar, A: AtmosphereModel<D>>(
             drag_area: area,
             next_deployment: next,
         };
-        let t_end = if t.val() + duration < options.max_time {
-            t + duration
-        } else {
-            D::from(options.max_time)
+        let t_end = match duration {
+            Some(d) if t.val() + d.val() < options.max_time => t + d,
+            _ => D::from(options.max_time),
         };
         let r = ig.integrate(&sys, t, &y, t_end, 0.0, |s| {
             if options.record {
