@@ -386,7 +386,8 @@ fn uncertainty_command_writes_json_and_refuses_a_file_without_dispersion() {
         .sum();
     assert!((shares - 1.0).abs() < 1e-12, "shares sum to {shares}");
     assert!(out.join("uncertainty.json").exists() && out.join("shares.svg").exists());
-    // the file's own wind and launch-angle dispersion: named, not propagated
+    // the file's own dispersion: the launch angles, parachutes and wind speed propagated, the
+    // direction drawn over the whole circle named and not
     let o = std::process::Command::new(karman_bin())
         .args(["uncertainty", "--out"])
         .arg(&out)
@@ -395,10 +396,14 @@ fn uncertainty_command_writes_json_and_refuses_a_file_without_dispersion() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
-    for name in ["wind.speed", "elevation_deg"] {
+    assert!(
+        text.contains("not propagated: wind.from_deg (a direction uniform over the whole circle"),
+        "wind.from_deg not named:\n{text}"
+    );
+    for name in ["wind.speed", "elevation_deg", "drogue_delay"] {
         assert!(
-            text.contains(&format!("not propagated: {name}")),
-            "{name} not named:\n{text}"
+            !text.contains(&format!("not propagated: {name}")),
+            "{name} named:\n{text}"
         );
     }
     // no [dispersion]: a named error, exit code 2
