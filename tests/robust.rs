@@ -125,7 +125,9 @@ fn bad_robust_problems_are_located_errors() {
         (
             "not-propagated",
             "static_margin_min = { lower = 1.5, probability = 0.99 }",
-            "[dispersion]\nelevation_deg = { distribution = \"normal\", sigma = 0.3 }\n",
+            "[dispersion.wind]\nreference_height = 10.0\nprofile = \"power-law\"\nexponent = 0.143\n\
+             speed = { distribution = \"uniform\", lower = 0.0, upper = 5.0 }\n\
+             from_deg = { distribution = \"uniform\", lower = 0.0, upper = 360.0 }\n",
             "not propagated to first order",
         ),
         (

@@ -412,7 +412,7 @@ pub fn design_uncertainty(
     let mut seeded = Vec::new();
     for i in &d.inputs {
         let (mean, sigma) = i.distribution.moments(i.nominal);
-        let mut why = not_propagated(&i.target).map(String::from);
+        let mut why = not_propagated(&i.target, &i.distribution).map(String::from);
         if let Target::KeyPath(p) = &i.target {
             let xs: Vec<num_dual::Dual64> = x.iter().map(|&v| v.into()).collect();
             let mut seeds = base.seeds(&xs);

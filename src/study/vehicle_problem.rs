@@ -380,7 +380,9 @@ fn check_chance_constraints(
         .collect();
     for i in &d.inputs {
         let ikey = format!("dispersion.{}", i.name);
-        if let Some(why) = crate::dispersion::uncertainty::not_propagated(&i.target) {
+        if let Some(why) =
+            crate::dispersion::uncertainty::not_propagated(&i.target, &i.distribution)
+        {
             return Err(src.error(
                 ikey,
                 format!(
