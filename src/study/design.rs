@@ -408,6 +408,12 @@ impl StudyModel {
     /// The flight of design `x` with adaptive steps and its trajectory recorded (where in the
     /// flight a path constraint binds; recording changes no step or value).
     pub fn flight_recorded(&self, x: &[f64]) -> Result<FlightResult<f64>, EvalError> {
+        Ok(self.recorded(x)?.1)
+    }
+
+    /// Every response of design `x` (the study's [`Study::responses`] order) and its flight,
+    /// with adaptive steps and the trajectory recorded, from one evaluation.
+    pub fn recorded(&self, x: &[f64]) -> Result<(Vec<f64>, FlightResult<f64>), EvalError> {
         match self.vehicle_base() {
             Some(v) => {
                 check_vector(&self.study, x)?;
@@ -415,16 +421,18 @@ impl StudyModel {
                     record: true,
                     ..v.flight
                 };
-                Ok(v.evaluate(
+                v.evaluate(
                     x,
                     &self.cache,
                     &options,
                     &mut StepSchedule::Adaptive,
                     &mut StepSchedule::Adaptive,
-                )?
-                .1)
+                )
             }
-            None => Ok(self.evaluate_recorded(x)?.flight),
+            None => {
+                let e = self.evaluate_recorded(x)?;
+                Ok((e.responses, e.flight))
+            }
         }
     }
 

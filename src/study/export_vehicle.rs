@@ -24,8 +24,7 @@ pub fn export_vehicle_design(
     x: &[f64],
     out: &Path,
 ) -> Result<Exported, Error> {
-    let responses = model.responses::<f64>(x).map_err(Error::Eval)?;
-    let flight = model.flight_recorded(x).map_err(Error::Eval)?;
+    let (responses, flight) = model.recorded(x).map_err(Error::Eval)?;
     let apogee = responses[V::ApogeeAsl as usize];
     staged(out, apogee, |dir| {
         write_set(
