@@ -106,6 +106,45 @@ fn chance_constraint_gradients_match_central_differences() {
     assert!(worst < 1e-5, "worst relative error {worst}");
 }
 
+/// `karman check-gradients` on a robust problem: a row per chance constraint (mean - k sigma,
+/// its gradient through the nested duals) beside the responses, each within the command's
+/// 1e-5 of central differences on the recorded step schedules.
+#[test]
+fn check_gradients_has_a_row_per_chance_constraint() {
+    use crate::common::karman_bin;
+    let p = robust_min_diameter("check-gradients", CHANCE, DISPERSION);
+    let o = std::process::Command::new(karman_bin())
+        .args(["check-gradients", p.to_str().unwrap(), "--format", "json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&o.stderr)));
+    let rows: Vec<&serde_json::Value> = v["responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["chance"] == true)
+        .collect();
+    let names: Vec<&str> = rows
+        .iter()
+        .map(|r| r["response"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "static_margin_min (chance, p = 0.99)",
+            "rail_exit_speed (chance, p = 0.9)"
+        ]
+    );
+    for r in &rows {
+        let e = r["max_relative_error"].as_f64().unwrap();
+        eprintln!("{}: {e:.2e} at {}", r["response"], r["at_variable"]);
+        assert!(e < 1e-5, "{r}");
+        assert!(r["dual"].as_f64().unwrap() != 0.0, "{r}");
+    }
+    assert!(o.status.success(), "worst {}", v["worst"]);
+}
+
 /// Bad robust problems: each a named error at load with the problem file, its line and key.
 #[test]
 fn bad_robust_problems_are_located_errors() {

@@ -668,6 +668,20 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
         .unzip();
     let (fd, stencils) = crate::ad::bounded_differences(&f, &x, a.step, &lower, &upper)
         .map_err(crate::Error::from)?;
+    // a vehicle problem's chance constraints, mean - k sigma (docs/optimisation.md section 8):
+    // their gradient needs the mixed second derivatives, by nested duals; differenced on the
+    // dispersed flights' schedules recorded at the design
+    let chance = ChanceRows::at(&model, &x).map_err(crate::Error::from)?;
+    let chance_check = match &chance {
+        Some(c) => {
+            let (g0, gd) = crate::ad::jacobian(c, &x).map_err(crate::Error::from)?;
+            let (gfd, _) = crate::ad::bounded_differences(c, &x, a.step, &lower, &upper)
+                .map_err(crate::Error::from)?;
+            model.clear_anchor();
+            Some((g0, gd, gfd))
+        }
+        None => None,
+    };
     let mut t = TextTable::new([
         "response",
         "max rel. error",
@@ -687,6 +701,10 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
     // (within 1e-4 cal: the differences' steps can cross from one to the other)
     let tie = (sub - sup).abs() < 1e-4;
     for (i, (row_name, row_scale)) in rows.iter().enumerate() {
+        // (a derivative below 1e-3 of the row's typical change over a variable's scale is
+        // judged absolutely: the row's scale, or its value where larger, whose round-off the
+        // differences carry)
+        let row_scale = row_scale.max(r0[i].abs());
         let (mut e, mut jw) = (0.0f64, 0);
         for j in 0..x.len() {
             let (d, fd) = (dual[(i, j)], fd[(i, j)]);
@@ -723,6 +741,41 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
             format!("{:.6e}", dual[(i, jw)]),
             format!("{:.6e}", fd[(i, jw)]),
         ]);
+    }
+    if let (Some(c), Some((g0, gd, gfd))) = (&chance, &chance_check) {
+        for (r, row_name) in c.names.iter().enumerate() {
+            let row_scale = c.scales[r].max(g0[r].abs());
+            let (mut e, mut jw) = (0.0f64, 0);
+            for j in 0..x.len() {
+                let (d, fd) = (gd[(r, j)], gfd[(r, j)]);
+                let scale = d
+                    .abs()
+                    .max(fd.abs())
+                    .max(1e-3 * row_scale / model.study.variables[j].scale);
+                let err = (d - fd).abs() / scale;
+                if err > e {
+                    e = err;
+                    jw = j;
+                }
+            }
+            worst = worst.max(e);
+            json_rows.push(serde_json::json!({
+                "response": row_name,
+                "max_relative_error": e,
+                "at_variable": model.study.variables[jw].name,
+                "dual": gd[(r, jw)],
+                "finite_difference": gfd[(r, jw)],
+                "kink": false,
+                "chance": true,
+            }));
+            t.row([
+                row_name.clone(),
+                format!("{e:.2e}"),
+                model.study.variables[jw].name.to_string(),
+                format!("{:.6e}", gd[(r, jw)]),
+                format!("{:.6e}", gfd[(r, jw)]),
+            ]);
+        }
     }
     let one_sided: Vec<String> = stencils
         .iter()
@@ -777,6 +830,54 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(code)
+}
+
+/// A vehicle problem's chance constraints (mean - k sigma) as a function of the design, on the
+/// nominal and dispersed flights' step schedules recorded at one design (the model's anchor,
+/// cleared by the caller): what `karman check-gradients` differences for them.
+struct ChanceRows<'a> {
+    model: &'a StudyModel,
+    /// Rows of the chance constraints in the optimiser's response vector.
+    rows: Vec<usize>,
+    /// `NAME (chance, p = P)`.
+    names: Vec<String>,
+    /// Each constraint's scale of violation.
+    scales: Vec<f64>,
+}
+
+impl<'a> ChanceRows<'a> {
+    /// The chance constraints of `model` anchored at `x`, or `None` without any.
+    fn at(model: &'a StudyModel, x: &[f64]) -> Result<Option<Self>, crate::error::EvalError> {
+        let Some(rb) = model.robust() else {
+            return Ok(None);
+        };
+        model.anchor_at(x)?;
+        let no = model.study.objectives.len();
+        let (mut rows, mut names, mut scales) = (Vec::new(), Vec::new(), Vec::new());
+        for ch in &rb.chance {
+            let c = &model.study.constraints[ch.constraint];
+            rows.push(no + ch.constraint);
+            names.push(format!("{} (chance, p = {})", c.name, ch.probability));
+            scales.push(c.scale);
+        }
+        Ok(Some(Self {
+            model,
+            rows,
+            names,
+            scales,
+        }))
+    }
+}
+
+impl crate::ad::Function for ChanceRows<'_> {
+    type Error = crate::error::EvalError;
+    fn n_inputs(&self) -> usize {
+        self.model.study.variables.len()
+    }
+    fn eval<D: crate::scalar::Scalar>(&self, x: &[D]) -> Result<Vec<D>, Self::Error> {
+        let r = crate::optimize::Model::responses(self.model, x, &[])?;
+        Ok(self.rows.iter().map(|&i| r[i].clone()).collect())
+    }
 }
 
 /// Run `karman report constraints RUN`: each refined design's raw activity table, then its

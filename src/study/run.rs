@@ -883,6 +883,17 @@ pub fn pick_spread(front: &[DesignRecord], count: usize) -> Vec<usize> {
     out
 }
 
+/// Indices of the `count` evaluated designs of `population` with the least constraint
+/// violation, least first (ties by index).
+pub fn least_violating_seeds(population: &[DesignRecord], count: usize) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..population.len())
+        .filter(|&i| population[i].failure.is_none() && !population[i].responses.is_empty())
+        .collect();
+    idx.sort_by(|&a, &b| population[a].violation.total_cmp(&population[b].violation));
+    idx.truncate(count);
+    idx
+}
+
 /// Which designs seed the refinement.
 #[derive(Debug, Clone)]
 pub enum Seeds {
@@ -1912,6 +1923,23 @@ pub fn refine_run_with(
             observer,
         )?,
         Seeds::Payloads(t) => refine_payloads_with(problem, &front.designs, t, sqp, observer)?,
+        // no feasible GA design (a tight chance constraint, a small budget): the spread's count
+        // of the final population's least violating designs seed the SQP, which restores
+        // feasibility from where the GA got closest
+        Seeds::Spread(count) if front.designs.is_empty() => {
+            let population = read_json::<DesignSet>(&run.join("population.json"))?.designs;
+            // (`--all` of an empty front: its one least violating design)
+            let count = if *count == usize::MAX { 1 } else { *count };
+            let least = least_violating_seeds(&population, count);
+            if least.is_empty() {
+                return Err(Error::invalid(
+                    "population",
+                    "no evaluated design",
+                    "at least one GA design that could be evaluated, to refine",
+                ));
+            }
+            refine_front_designs(problem, &population, &least, sqp, observer)
+        }
         _ => {
             if chosen.is_empty() {
                 return Err(Error::invalid(
