@@ -4,7 +4,7 @@
 use super::Format;
 use crate::dispersion::apply::{Rebuilder, fly_dispersed};
 use crate::dispersion::montecarlo::{RESPONSES, SampleRecord, Summary, responses, run, summarise};
-use crate::dispersion::{Dispersion, Target};
+use crate::dispersion::Dispersion;
 use crate::report::plot::{Series, line_plot};
 use crate::report::{TextTable, write_atomic};
 use crate::trajectory::StopAt;
@@ -171,11 +171,7 @@ impl Prepared {
                 StopAt::Landing
             }
         };
-        let rebuild = if d
-            .inputs
-            .iter()
-            .any(|i| matches!(i.target, Target::KeyPath(_)))
-        {
+        let rebuild = if d.rebuilds() {
             Some(Rebuilder::new(file, &text)?)
         } else {
             None

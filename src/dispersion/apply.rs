@@ -14,7 +14,7 @@ use crate::trajectory::vehicle::{
     AeroCoefficients, Aerodynamics, Air, Flow, MassModel, MassState, Propulsion,
 };
 use crate::trajectory::{FlightResult, Recovery, StopAt, Wind};
-use crate::vehicle::file::{LoadCache, LoadedVehicle, load_text};
+use crate::vehicle::file::{Firing, LoadCache, LoadedVehicle, load_fired};
 use std::path::{Path, PathBuf};
 
 /// Aerodynamics with scaled drag and normal-force slope and a moved centre of pressure
@@ -218,13 +218,62 @@ impl Rebuilder {
 
     /// The vehicle with each `(path, value)` written into the file.
     pub fn build(&self, patches: &[(&[PathPart], f64)]) -> Result<LoadedVehicle, Error> {
+        self.build_fired(patches, &Firing::default())
+    }
+
+    /// [`Rebuilder::build`] with the karman engine fired at `firing` (docs/montecarlo.md
+    /// Table 1: `tank_temperature`, `cstar_efficiency`).
+    pub fn build_fired(
+        &self,
+        patches: &[(&[PathPart], f64)],
+        firing: &Firing,
+    ) -> Result<LoadedVehicle, Error> {
         let mut doc = self.doc.clone();
         for (p, v) in patches {
             patch(&mut doc, p, *v).map_err(|m| Error::invalid("key path", "", m))?;
         }
         let text =
             toml::to_string(&doc).map_err(|e| Error::invalid("key path", "", e.to_string()))?;
-        load_text(&self.path, &text, Some(&self.cache))
+        load_fired(
+            &self.path,
+            (&text, Some(&doc)),
+            Some(&self.cache),
+            &[],
+            &mut StepSchedule::Adaptive,
+            firing,
+        )
+    }
+}
+
+/// The firing conditions of the karman engine in `values` (one per input of `d`, in order):
+/// a drawn `tank_temperature` or `cstar_efficiency` that is not its nominal value (the c*
+/// efficiency as its f64 value: a model parameter).
+pub fn firing<D: Scalar>(d: &Dispersion, values: &[D]) -> Firing<D> {
+    let mut f = Firing::default();
+    for (i, &x) in d.inputs.iter().zip(values) {
+        let nominal = x.identical(&D::from(i.nominal));
+        match i.target {
+            Target::Factor(Factor::TankTemperature) if !nominal => f.tank_temperature = Some(x),
+            Target::Factor(Factor::CstarEfficiency) if !nominal => {
+                f.cstar_efficiency = Some(x.val())
+            }
+            _ => {}
+        }
+    }
+    f
+}
+
+impl Dispersion {
+    /// `true` when a sample needs the vehicle loaded again: a key path, or a firing condition
+    /// of the karman engine.
+    pub fn rebuilds(&self) -> bool {
+        self.inputs.iter().any(|i| {
+            matches!(
+                i.target,
+                Target::KeyPath(_)
+                    | Target::Factor(Factor::TankTemperature | Factor::CstarEfficiency)
+            )
+        })
     }
 }
 
@@ -285,15 +334,18 @@ pub fn fly_dispersed(
             _ => None,
         })
         .collect();
+    let fired = firing(d, values);
     let owned;
-    let v: &LoadedVehicle = if patches.is_empty() {
+    let v: &LoadedVehicle = if patches.is_empty() && fired.is_nominal() {
         base
     } else {
         let Some(r) = rebuild else {
-            return Err(Failure::Rebuild("no rebuilder for key paths".into()));
+            return Err(Failure::Rebuild(
+                "no rebuilder for key paths and engine firing conditions".into(),
+            ));
         };
         owned = r
-            .build(&patches)
+            .build_fired(&patches, &fired)
             .map_err(|e| Failure::Rebuild(e.to_string()))?;
         &owned
     };
@@ -364,6 +416,8 @@ pub fn fly_factors<D: Scalar>(
                         inputs.main_altitude = Some(x);
                     }
                 }
+                // (the engine's firing conditions are the loaded vehicle's: `firing`)
+                Factor::TankTemperature | Factor::CstarEfficiency => {}
             },
             Target::WindSpeed => speed = x,
             Target::WindFromDeg => from = x,

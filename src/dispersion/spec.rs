@@ -199,10 +199,15 @@ pub enum Factor {
     DrogueDelay,
     /// `recovery.main_altitude`.
     MainAltitude,
+    /// Fill temperature of a karman engine's N2O tank, K (nominal: the engine file's): the
+    /// engine sized (or its fixed design taken) at the nominal values, fired at this one.
+    TankTemperature,
+    /// Combustion efficiency eta_c* of a karman engine (nominal: the engine file's), likewise.
+    CstarEfficiency,
 }
 
 /// The named factors: key, factor, valid range of the dispersed value.
-pub const FACTORS: [(&str, Factor, Range); 15] = [
+pub const FACTORS: [(&str, Factor, Range); 17] = [
     (
         "thrust_scale",
         Factor::ThrustScale,
@@ -277,6 +282,17 @@ pub const FACTORS: [(&str, Factor, Range); 15] = [
         "main_altitude",
         Factor::MainAltitude,
         Range::closed(0.0, 1e4, "m"),
+    ),
+    // (the engine file's own range: N2O's saturation table, below its critical point)
+    (
+        "tank_temperature",
+        Factor::TankTemperature,
+        Range::closed(183.0, 309.0, "K"),
+    ),
+    (
+        "cstar_efficiency",
+        Factor::CstarEfficiency,
+        Range::open_closed(0.0, 1.0, ""),
     ),
 ];
 
@@ -696,6 +712,9 @@ pub struct Nominals {
     pub launch: crate::trajectory::Launch,
     /// `[recovery]`, when given.
     pub recovery: Option<crate::trajectory::Recovery>,
+    /// The karman engine's nominal fill temperature and c* efficiency, when the vehicle flies
+    /// one (`[engine]`).
+    pub engine: Option<crate::vehicle::file::EngineNominal>,
 }
 
 /// Parse `[dispersion]` (`value`) of the vehicle file `doc` (the whole file, for key paths).
@@ -965,6 +984,44 @@ fn collect(
             Factor::MainDragArea => rec(|r| r.main_drag_area)?,
             Factor::DrogueDelay => rec(|r| r.drogue_delay)?,
             Factor::MainAltitude => rec(|r| r.main_altitude)?,
+            Factor::TankTemperature | Factor::CstarEfficiency => {
+                let Some(e) = &nominal.engine else {
+                    return Err(loc.error(
+                        parts,
+                        "the vehicle has no karman engine ([engine]): a tank temperature and a \
+                         c* efficiency are dispersed for an engine model, not a [motor] thrust \
+                         curve (disperse thrust_scale and burn_time_scale instead)",
+                    ));
+                };
+                let x = if *f == Factor::TankTemperature {
+                    e.tank_temperature
+                } else {
+                    e.cstar_efficiency
+                };
+                if *f == Factor::TankTemperature
+                    && let Some(p) = e.supercharge_pressure
+                {
+                    // a supercharged tank needs its vapour pressure below the N2 fill's
+                    // total pressure at every temperature drawn
+                    let hi = distribution.support(x).1.min(309.0);
+                    if let Ok(s) = crate::propulsion::nitrous::saturation(hi)
+                        && s.pressure > p
+                    {
+                        return Err(loc.error(
+                            parts,
+                            format!(
+                                "the drawn fill temperature reaches {hi} K, where N2O's vapour \
+                                 pressure {:.4} MPa exceeds the engine's supercharged tank \
+                                 pressure {:.4} MPa (a normal's support is its mean +- 5 sigma): \
+                                 keep the temperature lower, or truncate it",
+                                s.pressure * 1e-6,
+                                p * 1e-6
+                            ),
+                        ));
+                    }
+                }
+                x
+            }
         };
         Input {
             name: name.to_string(),

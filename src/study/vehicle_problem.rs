@@ -310,6 +310,7 @@ fn problem_dispersion(
     let nominal = crate::dispersion::spec::Nominals {
         launch: base_load.spec.launch,
         recovery: base_load.spec.recovery,
+        engine: base_load.engine_nominal,
     };
     let src = crate::config::Source::new(fname, text);
     if table

@@ -492,6 +492,51 @@ pub struct LoadedVehicle<D: Scalar = f64> {
     pub dispersion: Option<crate::dispersion::Dispersion>,
     /// The wind profiles of `[dispersion.wind] files`, in their order (empty without).
     pub sampled_winds: Vec<Wind>,
+    /// The karman engine's nominal firing conditions (`None` without `[engine]`).
+    pub engine_nominal: Option<EngineNominal>,
+}
+
+/// The nominal firing conditions of a karman engine: its file's fill temperature and c*
+/// efficiency (of the fixed design, or the sizing targets' temperature), and the tank's
+/// supercharged pressure, when N2 supercharged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineNominal {
+    /// Initial tank (fill) temperature, K.
+    pub tank_temperature: f64,
+    /// Combustion efficiency eta_c*.
+    pub cstar_efficiency: f64,
+    /// Initial tank pressure with N2 supercharging, Pa (`None`: self-pressurised).
+    pub supercharge_pressure: Option<f64>,
+}
+
+/// The conditions a karman engine is fired at (docs/montecarlo.md Table 1,
+/// `tank_temperature`, `cstar_efficiency`): the engine is sized (or its fixed design taken) at
+/// its file's nominal values and the airframe built around that engine, then that fixed design
+/// is simulated at these conditions (an engine built once, fired on another day). `None`: the
+/// nominal value. The fill temperature may carry derivatives (the burn is simulated in `D`);
+/// the c* efficiency is an f64 model parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Firing<D = f64> {
+    /// Initial tank (fill) temperature, K.
+    pub tank_temperature: Option<D>,
+    /// Combustion efficiency eta_c* in (0, 1].
+    pub cstar_efficiency: Option<f64>,
+}
+
+impl<D> Default for Firing<D> {
+    fn default() -> Self {
+        Firing {
+            tank_temperature: None,
+            cstar_efficiency: None,
+        }
+    }
+}
+
+impl<D: Scalar> Firing<D> {
+    /// `true` when neither condition is given.
+    pub fn is_nominal(&self) -> bool {
+        self.tank_temperature.is_none() && self.cstar_efficiency.is_none()
+    }
 }
 
 /// What loading a vehicle file again with other numbers need not redo: the engine
@@ -506,18 +551,33 @@ pub struct LoadCache {
     /// The text and table of each engine problem and airframe file a seeded load patches
     /// (read and parsed once).
     files: std::sync::Mutex<Vec<(std::path::PathBuf, ParsedFile)>>,
+    /// Engines fired at other conditions than their file's (f64, adaptive steps), by
+    /// [`FiredKey`] (at most [`FIRED_CACHE`]).
+    fired: std::sync::Mutex<Vec<(FiredKey, EngineHistory<f64>)>>,
 }
 
 type ParsedFile = std::sync::Arc<(String, toml::Table)>;
 
-type CachedEngine = (
-    (std::path::PathBuf, u64),
-    (
-        crate::propulsion::engine::EngineParams,
-        crate::propulsion::engine::EngineDesign<f64>,
-        EngineHistory<f64>,
-    ),
-);
+type CachedEngine = ((std::path::PathBuf, u64), EngineEntry);
+
+/// An engine simulated at load: its parameters, (sized) design and history, the back pressure
+/// the history was simulated at, and the thermochemistry table.
+#[derive(Clone)]
+struct EngineEntry {
+    params: EngineParams,
+    design: EngineDesign<f64>,
+    history: EngineHistory<f64>,
+    back_pressure: f64,
+    table: std::sync::Arc<PerformanceTable>,
+}
+
+/// Key of a fired engine: problem file, vehicle back pressure, then the bits of the fill
+/// temperature and c* efficiency it was fired at.
+type FiredKey = ((std::path::PathBuf, u64), (u64, u64));
+
+/// Most fired engines a [`LoadCache`] keeps (a Monte Carlo draws a new temperature per sample:
+/// only a list of values repeats).
+const FIRED_CACHE: usize = 64;
 
 type BoxedAero<D = f64> = Box<dyn Aerodynamics<D> + Send + Sync>;
 type BoxedMass<D = f64> = Box<dyn MassModel<D> + Send + Sync>;
@@ -917,7 +977,7 @@ fn cached_engine(
     cache: Option<&LoadCache>,
     problem_path: &Path,
     pa: f64,
-) -> Result<(EngineParams, EngineDesign<f64>, EngineHistory<f64>), Error> {
+) -> Result<EngineEntry, Error> {
     let key = (problem_path.to_path_buf(), pa.to_bits());
     let cached = cache.and_then(|c| {
         let list = c.engines.lock().ok()?;
@@ -929,11 +989,11 @@ fn cached_engine(
     let problem = EngineProblem::load(problem_path).map_err(data_error(src, "engine.problem"))?;
     let table = thermo_table(cache, &problem)?;
     let mut sched = StepSchedule::Adaptive;
-    let (design, history) = match (&problem.design, &problem.sizing) {
-        (Some(d), _) => (*d, simulate(&problem.params, &table, d, pa, &mut sched)?),
+    let (design, history, back_pressure) = match (&problem.design, &problem.sizing) {
+        (Some(d), _) => (*d, simulate(&problem.params, &table, d, pa, &mut sched)?, pa),
         (None, Some((inputs, opts))) => {
             let (sized, h) = size_and_simulate(&problem.params, &table, inputs, opts, &mut sched)?;
-            (sized.design, h)
+            (sized.design, h, inputs.ambient_pressure)
         }
         (None, None) => {
             return Err(src.error(
@@ -942,7 +1002,13 @@ fn cached_engine(
             ));
         }
     };
-    let v = (problem.params.clone(), design, history);
+    let v = EngineEntry {
+        params: problem.params.clone(),
+        design,
+        history,
+        back_pressure,
+        table,
+    };
     if let Some(c) = cache
         && let Ok(mut list) = c.engines.lock()
     {
@@ -1024,7 +1090,7 @@ fn seeded_engine<D: Scalar>(
     pa: f64,
     seeds: &[(String, D)],
     steps: &mut StepSchedule,
-) -> Result<(EngineParams, EngineDesign<D>, EngineHistory<D>), Error> {
+) -> Result<SeededEngine<D>, Error> {
     let parsed = text_and_table(cache, problem_path).map_err(data_error(vsrc, "engine.problem"))?;
     let (text, mut doc) = (&parsed.0, parsed.1.clone());
     let fname = problem_path.display().to_string();
@@ -1034,14 +1100,15 @@ fn seeded_engine<D: Scalar>(
     let problem = EngineProblem::from_table(problem_path, text, doc)?;
     let table = thermo_table(cache, &problem)?;
     let get = |k: &str, v: f64| seeded.get(k, v);
-    let (design, history) = match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get)) {
+    let (design, history, back) = match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get))
+    {
         (Some(d), _) => {
             let h = simulate(&problem.params, &table, &d, D::from(pa), steps)?;
-            (d, h)
+            (d, h, D::from(pa))
         }
         (None, Some((inputs, opts))) => {
             let (sized, h) = size_and_simulate(&problem.params, &table, &inputs, &opts, steps)?;
-            (sized.design, h)
+            (sized.design, h, inputs.ambient_pressure)
         }
         (None, None) => {
             return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
@@ -1056,7 +1123,112 @@ fn seeded_engine<D: Scalar>(
             ),
         ));
     }
-    Ok((problem.params, design, history))
+    Ok((problem.params, design, history, back, table))
+}
+
+/// A seeded engine: parameters, design and history in `D`, the back pressure its history was
+/// simulated at, and its thermochemistry table.
+type SeededEngine<D> = (
+    EngineParams,
+    EngineDesign<D>,
+    EngineHistory<D>,
+    D,
+    std::sync::Arc<PerformanceTable>,
+);
+
+/// The nominal firing conditions of an engine's parameters and design.
+fn nominal_of<D: Scalar>(params: &EngineParams, design: &EngineDesign<D>) -> EngineNominal {
+    EngineNominal {
+        tank_temperature: design.tank_temperature.val(),
+        cstar_efficiency: params.chamber.cstar_efficiency,
+        supercharge_pressure: design.tank_pressure.map(|p| p.val()),
+    }
+}
+
+/// The engine of fixed `design` fired at `firing` (docs/montecarlo.md Table 1): the design's
+/// fill temperature and the parameters' c* efficiency replaced, the burn simulated into back
+/// pressure `back` (that of the nominal history) on `steps`.
+fn fire<D: Scalar>(
+    src: &Source<'_>,
+    (params, table): (&EngineParams, &PerformanceTable),
+    design: &EngineDesign<D>,
+    back: D,
+    firing: &Firing<D>,
+    steps: &mut StepSchedule,
+) -> Result<(EngineDesign<D>, EngineHistory<D>), Error> {
+    let mut design = *design;
+    let mut params = params.clone();
+    if let Some(t) = firing.tank_temperature {
+        design.tank_temperature = t;
+    }
+    if let Some(e) = firing.cstar_efficiency {
+        params.chamber.cstar_efficiency = e;
+    }
+    let history = simulate(&params, table, &design, back, steps).map_err(|e| {
+        src.error(
+            "engine.problem",
+            format!(
+                "the engine fired at a tank temperature of {} K and a c* efficiency of {}: {e}",
+                design.tank_temperature.val(),
+                params.chamber.cstar_efficiency
+            ),
+        )
+    })?;
+    Ok((design, history))
+}
+
+/// [`fire`] in f64 for the cached engine `e` of problem file `problem_path` at vehicle back
+/// pressure `pa`: the nominal history when `firing` states the nominal values and the steps
+/// are adaptive (the same simulation, bit for bit), else from `cache` (adaptive steps) or
+/// simulated on `steps`.
+fn fire_cached(
+    src: &Source<'_>,
+    cache: Option<&LoadCache>,
+    (problem_path, pa): (&Path, f64),
+    e: &EngineEntry,
+    firing: &Firing<f64>,
+    steps: &mut StepSchedule,
+) -> Result<(EngineDesign<f64>, EngineHistory<f64>), Error> {
+    let t = firing.tank_temperature.unwrap_or(e.design.tank_temperature);
+    let eta = firing
+        .cstar_efficiency
+        .unwrap_or(e.params.chamber.cstar_efficiency);
+    let adaptive = matches!(steps, StepSchedule::Adaptive);
+    let mut design = e.design;
+    design.tank_temperature = t;
+    if adaptive
+        && t.to_bits() == e.design.tank_temperature.to_bits()
+        && eta.to_bits() == e.params.chamber.cstar_efficiency.to_bits()
+    {
+        return Ok((design, e.history.clone()));
+    }
+    let key = (
+        (problem_path.to_path_buf(), pa.to_bits()),
+        (t.to_bits(), eta.to_bits()),
+    );
+    if adaptive
+        && let Some(c) = cache
+        && let Ok(list) = c.fired.lock()
+        && let Some((_, h)) = list.iter().find(|(k, _)| *k == key)
+    {
+        return Ok((design, h.clone()));
+    }
+    let (design, history) = fire(
+        src,
+        (&e.params, &e.table),
+        &e.design,
+        e.back_pressure,
+        firing,
+        steps,
+    )?;
+    if adaptive
+        && let Some(c) = cache
+        && let Ok(mut list) = c.fired.lock()
+        && list.len() < FIRED_CACHE
+    {
+        list.push((key, history.clone()));
+    }
+    Ok((design, history))
 }
 
 /// The airframe file at `af_path` built in `D` around the engine values `input`, with design
@@ -1174,7 +1346,15 @@ pub fn load_text_scheduled<D: Scalar>(
     seeds: &[(String, D)],
     engine_steps: &mut StepSchedule,
 ) -> Result<LoadedVehicle<D>, Error> {
-    load_parsed(path, text, None, cache, seeds, engine_steps)
+    load_parsed(
+        path,
+        text,
+        None,
+        cache,
+        seeds,
+        engine_steps,
+        &Firing::default(),
+    )
 }
 
 /// [`load_text_scheduled`] of a vehicle file whose table `doc` is `text` parsed once by the
@@ -1188,7 +1368,32 @@ pub fn load_table_scheduled<D: Scalar>(
     seeds: &[(String, D)],
     engine_steps: &mut StepSchedule,
 ) -> Result<LoadedVehicle<D>, Error> {
-    load_parsed(path, text, Some(doc), cache, seeds, engine_steps)
+    load_parsed(
+        path,
+        text,
+        Some(doc),
+        cache,
+        seeds,
+        engine_steps,
+        &Firing::default(),
+    )
+}
+
+/// [`load_text_scheduled`] (with `doc` the parsed `text`, when the caller has it) with the
+/// karman engine fired at `firing` (docs/montecarlo.md Table 1): sized (or its fixed design
+/// taken) at the file's nominal values, the airframe built around that engine, then the fixed
+/// design simulated at the fill temperature and c* efficiency of `firing` on `engine_steps`
+/// (from `cache` when the steps are adaptive, in f64). A vehicle without `[engine]` given a
+/// firing condition is an error.
+pub fn load_fired<D: Scalar>(
+    path: &Path,
+    (text, doc): (&str, Option<&toml::Table>),
+    cache: Option<&LoadCache>,
+    seeds: &[(String, D)],
+    engine_steps: &mut StepSchedule,
+    firing: &Firing<D>,
+) -> Result<LoadedVehicle<D>, Error> {
+    load_parsed(path, text, doc, cache, seeds, engine_steps, firing)
 }
 
 fn load_parsed<D: Scalar>(
@@ -1198,6 +1403,7 @@ fn load_parsed<D: Scalar>(
     cache: Option<&LoadCache>,
     seeds: &[(String, D)],
     engine_steps: &mut StepSchedule,
+    firing: &Firing<D>,
 ) -> Result<LoadedVehicle<D>, Error> {
     let file = path.display().to_string();
     let src = Source::new(&file, text);
@@ -1249,6 +1455,13 @@ fn load_parsed<D: Scalar>(
         (seeded, spec, engine_seeds, airframe_seeds)
     };
     check_ranges(&src, &spec)?;
+    if !firing.is_nominal() && spec.engine.is_none() {
+        return Err(src.error(
+            "engine",
+            "a tank temperature or c* efficiency to fire the engine at needs a karman engine \
+             ([engine]); this vehicle flies a [motor] thrust curve",
+        ));
+    }
     let f64_only = |what: &str| -> Result<(), Error> {
         if std::any::TypeId::of::<D>() == std::any::TypeId::of::<f64>() {
             return Ok(());
@@ -1297,6 +1510,7 @@ fn load_parsed<D: Scalar>(
         }
     }
     let mut engine_history = None;
+    let mut engine_nominal = None;
     let mut build_up: Option<AeroModel<D>> = None;
     let cast_error = || src.error("airframe", "f64-only route loaded in another scalar type");
     let (aero_build, mass, propulsion): (
@@ -1338,14 +1552,33 @@ fn load_parsed<D: Scalar>(
             if !engine_seeds.is_empty() || !airframe_seeds.is_empty() {
                 // design variables in the engine problem or airframe file: the engine (when
                 // seeded) simulated in `D` on `engine_steps`, the airframe built in `D`
-                let (params, design, history) = if engine_seeds.is_empty() {
-                    let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
-                    (params, design.lifted::<D>(), history.lifted::<D>())
+                let (params, design, history, back, table) = if engine_seeds.is_empty() {
+                    let e = cached_engine(&src, cache, &problem_path, pa)?;
+                    (
+                        e.params,
+                        e.design.lifted::<D>(),
+                        e.history.lifted::<D>(),
+                        D::from(e.back_pressure),
+                        e.table,
+                    )
                 } else {
                     seeded_engine(&src, cache, &problem_path, pa, &engine_seeds, engine_steps)?
                 };
+                engine_nominal = Some(nominal_of(&params, &design));
                 let input = engine_input(&params, &design, &history)?;
                 let built = seeded_airframe(cache, &af_path, &input, &airframe_seeds)?;
+                let (design, history) = if firing.is_nominal() {
+                    (design, history)
+                } else {
+                    fire(
+                        &src,
+                        (&params, &table),
+                        &design,
+                        back,
+                        firing,
+                        engine_steps,
+                    )?
+                };
                 let v = AssembledVehicle::new(built.airframe, &design, history)?;
                 engine_history = Some(v.engine().real_parts());
                 build_up = Some(v.aero().model.clone());
@@ -1356,22 +1589,53 @@ fn load_parsed<D: Scalar>(
             } else if std::any::TypeId::of::<D>() != std::any::TypeId::of::<f64>() {
                 // in `D` without seeds: the engine simulated in f64 and lifted as constants,
                 // the flight's derivatives then flow from inputs downstream
-                // (dispersion::uncertainty)
-                let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
-                let (design_d, history_d) = (design.lifted::<D>(), history.lifted::<D>());
-                let input = engine_input(&params, &design_d, &history_d)?;
+                // (dispersion::uncertainty); fired at other conditions, simulated in `D`
+                let e = cached_engine(&src, cache, &problem_path, pa)?;
+                engine_nominal = Some(nominal_of(&e.params, &e.design));
+                let nominal_history = firing.is_nominal().then(|| e.history.clone());
+                let (design_d, history_d) = (e.design.lifted::<D>(), e.history.lifted::<D>());
+                let input = engine_input(&e.params, &design_d, &history_d)?;
                 let built = seeded_airframe(cache, &af_path, &input, &[])?;
+                let (design_d, history_d) = if firing.is_nominal() {
+                    (design_d, history_d)
+                } else {
+                    fire(
+                        &src,
+                        (&e.params, &e.table),
+                        &design_d,
+                        D::from(e.back_pressure),
+                        firing,
+                        engine_steps,
+                    )?
+                };
                 let v = AssembledVehicle::new(built.airframe, &design_d, history_d)?;
-                engine_history = Some(history);
+                engine_history = Some(nominal_history.unwrap_or_else(|| v.engine().real_parts()));
                 build_up = Some(v.aero().model.clone());
                 let aero: BoxedAero<D> = Box::new(v.aero().clone());
                 let mass: BoxedMass<D> = Box::new(v.clone());
                 let propulsion: BoxedPropulsion<D> = Box::new(v);
                 (Some(aero), Some(mass), propulsion)
             } else {
-                let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
-                let input = engine_input(&params, &design, &history)?;
+                let e = cached_engine(&src, cache, &problem_path, pa)?;
+                engine_nominal = Some(nominal_of(&e.params, &e.design));
+                let input = engine_input(&e.params, &e.design, &e.history)?;
                 let built = build_airframe(path, a, Some(&input))?;
+                let (design, history) = if firing.is_nominal() {
+                    (e.design, e.history.clone())
+                } else {
+                    let f64_firing = Firing {
+                        tank_temperature: firing.tank_temperature.map(|t| t.val()),
+                        cstar_efficiency: firing.cstar_efficiency,
+                    };
+                    fire_cached(
+                        &src,
+                        cache,
+                        (&problem_path, pa),
+                        &e,
+                        &f64_firing,
+                        engine_steps,
+                    )?
+                };
                 let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
                 engine_history = Some(history);
                 build_up = same_type(v.aero().model.clone());
@@ -1570,6 +1834,7 @@ fn load_parsed<D: Scalar>(
             let nominal = crate::dispersion::spec::Nominals {
                 launch: spec.launch,
                 recovery: spec.recovery,
+                engine: engine_nominal,
             };
             let d = crate::dispersion::spec::parse(&loc, d, &doc, &nominal)?;
             if (d.wind.is_some() || d.wind_files.is_some()) && !matches!(wind, Wind::Calm) {
@@ -1630,6 +1895,7 @@ fn load_parsed<D: Scalar>(
         earth,
         dispersion,
         sampled_winds,
+        engine_nominal,
     })
 }
 
