@@ -14,6 +14,7 @@ mod common;
 mod compare;
 mod drag;
 mod engine;
+mod engine_dispersion;
 mod export;
 mod flight;
 mod flights;

@@ -246,12 +246,14 @@ impl Rebuilder {
 }
 
 /// The firing conditions of the karman engine in `values` (one per input of `d`, in order):
-/// a drawn `tank_temperature` or `cstar_efficiency` that is not its nominal value (the c*
-/// efficiency as its f64 value: a model parameter).
-pub fn firing<D: Scalar>(d: &Dispersion, values: &[D]) -> Firing<D> {
+/// a drawn `tank_temperature` or `cstar_efficiency` (the c* efficiency as its f64 value: a
+/// model parameter); one that is its nominal value (and carries no derivative) is left out
+/// unless `always` (a first-order propagation replays the engine's steps: every evaluation
+/// must simulate the engine alike).
+pub fn firing<D: Scalar>(d: &Dispersion, values: &[D], always: bool) -> Firing<D> {
     let mut f = Firing::default();
     for (i, &x) in d.inputs.iter().zip(values) {
-        let nominal = x.identical(&D::from(i.nominal));
+        let nominal = !always && x.identical(&D::from(i.nominal));
         match i.target {
             Target::Factor(Factor::TankTemperature) if !nominal => f.tank_temperature = Some(x),
             Target::Factor(Factor::CstarEfficiency) if !nominal => {
@@ -334,7 +336,7 @@ pub fn fly_dispersed(
             _ => None,
         })
         .collect();
-    let fired = firing(d, values);
+    let fired = firing(d, values, false);
     let owned;
     let v: &LoadedVehicle = if patches.is_empty() && fired.is_nominal() {
         base

@@ -15,7 +15,7 @@ use crate::error::Error;
 use crate::scalar::Scalar;
 use crate::trajectory::integrator::StepSchedule;
 use crate::trajectory::{FlightOutcome, FlightResult, StopAt};
-use crate::vehicle::file::{LoadCache, load_text, load_text_with};
+use crate::vehicle::file::{LoadCache, load_fired, load_text, load_text_with};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -107,6 +107,10 @@ fn whole_circle(d: &Distribution) -> bool {
 pub fn not_propagated(t: &Target, d: &Distribution) -> Option<&'static str> {
     match t {
         Target::WindFile => Some("a choice among wind profile files has no derivative"),
+        Target::Factor(super::spec::Factor::CstarEfficiency) => Some(
+            "the c* efficiency is an f64 parameter of the engine model: its derivative is not \
+             carried in dual numbers yet (flown at its mean)",
+        ),
         Target::WindFromDeg if whole_circle(d) => Some(
             "a direction uniform over the whole circle: its linearisation at the mean \
                  direction means nothing (flown from the mean direction)",
@@ -242,7 +246,8 @@ impl Propagation {
     }
 
     /// The responses at the propagated inputs `x` (every other input at its mean), in `D`,
-    /// the flight's steps chosen by `schedule`.
+    /// the steps chosen by `schedule`: those of the engine's burn first when the dispersion
+    /// fires it at a drawn tank temperature or c* efficiency, then the flight's.
     pub fn responses<D: Scalar>(
         &self,
         x: &[D],
@@ -262,8 +267,16 @@ impl Propagation {
                 return Err(Failure::InputOutOfRange(format!("{} = {m}", i.name)));
             }
         }
-        let v = load_text_with::<D>(&self.path, &self.text, Some(&self.cache), &seeds)
-            .map_err(|e| Failure::Rebuild(e.to_string()))?;
+        let fired = super::apply::firing(d, &values, true);
+        let v = load_fired::<D>(
+            &self.path,
+            (&self.text, None),
+            Some(&self.cache),
+            &seeds,
+            schedule,
+            &fired,
+        )
+        .map_err(|e| Failure::Rebuild(e.to_string()))?;
         let r = fly_factors(&v, d, &values, self.stop, schedule)?;
         flight_responses(&r, self.stop, self.response_count())
     }

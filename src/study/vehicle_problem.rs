@@ -333,6 +333,32 @@ fn problem_dispersion(
         ));
     }
     for i in &d.inputs {
+        use crate::dispersion::spec::Factor;
+        if let crate::dispersion::Target::Factor(f @ (Factor::TankTemperature | Factor::CstarEfficiency)) =
+            i.target
+        {
+            let key = if f == Factor::TankTemperature {
+                "tank_temperature"
+            } else {
+                "cstar_efficiency"
+            };
+            let set = base
+                .keys
+                .iter()
+                .flatten()
+                .chain(base.derived.iter().map(|(k, _)| k))
+                .any(|k| k.starts_with("engine.") && k.ends_with(key));
+            if set {
+                return Err(src.error(
+                    format!("dispersion.{}", i.name),
+                    format!(
+                        "a design variable or a [derived] expression sets the engine's {key}: \
+                         its nominal would move with the design (disperse it in a problem \
+                         whose design leaves it fixed)"
+                    ),
+                ));
+            }
+        }
         if let crate::dispersion::Target::KeyPath(_) = i.target {
             let set = base.keys.iter().flatten().any(|k| *k == i.name)
                 || base.derived.iter().any(|(k, _)| *k == i.name);
@@ -576,13 +602,13 @@ impl VehicleBase {
                 seeds.push((i.name.clone(), *v));
             }
         }
-        let mut v = load_table_scheduled(
+        let mut v = crate::vehicle::file::load_fired(
             &self.vehicle,
-            &self.text,
-            doc,
+            (&self.text, Some(doc)),
             Some(cache),
             &seeds,
             engine_steps,
+            &crate::dispersion::apply::firing(d, values, true),
         )
         .map_err(|e| match e {
             Error::Eval(e) => e,
@@ -622,13 +648,13 @@ impl VehicleBase {
                     .map_err(|m| Failure::Rebuild(format!("{}: {m}", i.name)))?;
             }
         }
-        let mut v = load_table_scheduled(
+        let mut v = crate::vehicle::file::load_fired(
             &self.vehicle,
-            &self.text,
-            &doc,
+            (&self.text, Some(&doc)),
             Some(cache),
             &self.seeds(x),
             &mut StepSchedule::Adaptive,
+            &crate::dispersion::apply::firing(d, values, false),
         )
         .map_err(|e| Failure::Rebuild(e.to_string()))?;
         v.spec.options = self.flight;

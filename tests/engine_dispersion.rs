@@ -1,0 +1,332 @@
+//! Engine dispersions `tank_temperature` and `cstar_efficiency` (issue 24 section 1,
+//! docs/montecarlo.md Table 1): the engine's fixed design fired at the drawn fill temperature
+//! and c* efficiency against the same engine file stating them, the physics of a warmer tank,
+//! zero dispersions, threads, located errors, and the first-order derivative against central
+//! differences of the f64 flight.
+
+use crate::common::repo;
+use karman::ad::ChunkDual;
+use karman::dispersion::apply::{Rebuilder, fly_dispersed, fly_factors};
+use karman::dispersion::montecarlo::run;
+use karman::dispersion::uncertainty::Propagation;
+use karman::trajectory::{StepSchedule, StopAt};
+use karman::vehicle::file::{Firing, LoadedVehicle, load};
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("karman-engdisp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const T0: f64 = 298.15;
+const ETA0: f64 = 0.82;
+
+/// The Kismet engine file (a fixed design, self-pressurised, 298.15 K, eta_c* 0.82) with its
+/// fill temperature and c* efficiency set to `t` and `eta`, its validation data left out,
+/// written into `dir`.
+fn engine(dir: &Path, t: f64, eta: f64) -> PathBuf {
+    let text = std::fs::read_to_string(repo("problems/engines/kismet.toml")).unwrap();
+    let text = &text[..text.find("\n[validation]").unwrap()];
+    assert!(text.contains("tank_temperature = 298.15 ") && text.contains("cstar_efficiency = 0.82\n"));
+    let text = text
+        .replace("tank_temperature = 298.15 ", &format!("tank_temperature = {t:?} "))
+        .replace("cstar_efficiency = 0.82\n", &format!("cstar_efficiency = {eta:?}\n"));
+    let p = dir.join("engine.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The UXO airframe carrying the Kismet engine (fixed design) fired at `t`, `eta` as its file
+/// states, with `dispersion` appended.
+fn vehicle(name: &str, (t, eta): (f64, f64), dispersion: &str) -> PathBuf {
+    let dir = tmp(name);
+    let e = engine(&dir, t, eta);
+    let text = format!(
+        "schema = \"karman/vehicle/v1\"\nname = \"UXO, Kismet engine\"\n\n[launch]\n\
+         rail_length = 10.97\nelevation_deg = 85.0\nheading_deg = 0.0\nsite_altitude = 1401.0\n\
+         latitude_deg = 32.94\n\n[airframe]\nfile = '{}'\n\n[engine]\nproblem = '{}'\n\n{dispersion}",
+        repo("problems/validation/uxo.toml").display(),
+        e.display()
+    );
+    let p = dir.join("vehicle.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn rebuilder(p: &Path) -> Rebuilder {
+    Rebuilder::new(p, &std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// The apogee of `v` flown as a Monte Carlo sample flies it (no factors).
+fn apogee(v: &LoadedVehicle) -> f64 {
+    let d = karman::dispersion::Dispersion::default();
+    let r = fly_factors(v, &d, &[], StopAt::Apogee, &mut StepSchedule::Adaptive);
+    r.unwrap().apogee.unwrap().altitude
+}
+
+const VALUES: &str = r#"[dispersion]
+tank_temperature = { distribution = "values", values = [288.15, 303.15] }
+cstar_efficiency = { distribution = "values", values = [0.78, 0.86] }
+"#;
+
+#[test]
+fn a_fired_engine_is_the_engine_file_stating_its_conditions() {
+    let p = vehicle("fired", (T0, ETA0), VALUES);
+    let nominal = load(&p).unwrap();
+    let n = nominal.engine_nominal.unwrap();
+    assert_eq!((n.tank_temperature, n.cstar_efficiency), (T0, ETA0));
+    assert_eq!(n.supercharge_pressure, None);
+    let r = rebuilder(&p);
+    let pa = 85_600.0;
+    let mut hist = Vec::new();
+    for (t, eta) in [(288.15, ETA0), (303.15, ETA0), (T0, 0.78), (T0, 0.86)] {
+        let fired = r
+            .build_fired(
+                &[],
+                &Firing {
+                    tank_temperature: Some(t),
+                    cstar_efficiency: Some(eta),
+                },
+            )
+            .unwrap();
+        // the reference: the same engine file stating the temperature and efficiency
+        let stated = load(&vehicle("stated", (t, eta), "")).unwrap();
+        let (hf, hs) = (fired.engine.as_ref().unwrap(), stated.engine.as_ref().unwrap());
+        assert_eq!(hf.burn_time.to_bits(), hs.burn_time.to_bits(), "{t} K, {eta}");
+        assert_eq!(hf.vacuum_impulse.to_bits(), hs.vacuum_impulse.to_bits());
+        assert_eq!(
+            hf.initial_oxidiser_mass.to_bits(),
+            hs.initial_oxidiser_mass.to_bits()
+        );
+        for k in 0..200 {
+            let time = hf.burn_time * k as f64 / 200.0;
+            assert_eq!(
+                hf.thrust_at(time, pa).to_bits(),
+                hs.thrust_at(time, pa).to_bits()
+            );
+            assert_eq!(
+                hf.tank_pressure(time).to_bits(),
+                hs.tank_pressure(time).to_bits()
+            );
+        }
+        // the airframe is the nominal engine's (built once): the dry mass is the nominal
+        // vehicle's, the propellant the fired engine's
+        let dry = |v: &LoadedVehicle| {
+            let h = v.engine.as_ref().unwrap();
+            v.mass.mass_state(0.0).unwrap().mass - h.initial_oxidiser_mass - h.initial_fuel_mass
+                - h.pressurant_mass
+        };
+        let (d0, df) = (dry(&nominal), dry(&fired));
+        assert!((d0 - df).abs() <= 1e-12 * d0, "dry mass {df} against {d0}");
+        hist.push((t, eta, hf.clone(), apogee(&fired), apogee(&stated)));
+    }
+    // a warmer tank: a higher vapour pressure, more thrust early, less N2O at the same fill
+    // fraction and a shorter burn
+    let (cold, warm) = (&hist[0].2, &hist[1].2);
+    assert!(warm.tank_pressure(0.0) > cold.tank_pressure(0.0) + 5e5);
+    assert!(warm.thrust_at(1.0, pa) > cold.thrust_at(1.0, pa));
+    assert!(warm.burn_time < cold.burn_time);
+    assert!(warm.initial_oxidiser_mass < cold.initial_oxidiser_mass);
+    // a higher c* efficiency: more impulse from the same propellant, a higher apogee
+    let (low, high) = (&hist[2], &hist[3]);
+    assert!(high.2.vacuum_impulse > low.2.vacuum_impulse);
+    assert!(high.3 > low.3);
+    for (t, eta, _, a_fired, a_stated) in &hist {
+        // the stated vehicle's airframe is sized for its own pressures: close, not equal
+        eprintln!("{t} K, eta {eta}: apogee fired {a_fired:.3} m, engine file stating it {a_stated:.3} m");
+        assert!((a_fired - a_stated).abs() < 0.05 * a_stated);
+    }
+}
+
+#[test]
+fn monte_carlo_samples_fly_the_fired_engine_and_zero_dispersion_the_nominal() {
+    let p = vehicle("mc", (T0, ETA0), VALUES);
+    let v = load(&p).unwrap();
+    let d = v.dispersion.clone().unwrap();
+    let r = rebuilder(&p);
+    let go = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| run(&v, Some(&r), &d, (8, 3, StopAt::Apogee), &|| {}))
+    };
+    let (one, two) = (go(1), go(2));
+    let mut seen = std::collections::BTreeSet::new();
+    for (a, b) in one.iter().zip(&two) {
+        assert_eq!(a.inputs, b.inputs);
+        let (ra, rb) = (a.result.as_ref().unwrap(), b.result.as_ref().unwrap());
+        assert!(ra.iter().zip(rb).all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan())));
+        // each sample's apogee is the vehicle fired at its drawn conditions
+        let (t, eta) = (a.inputs[1], a.inputs[0]);
+        let fired = r
+            .build_fired(
+                &[],
+                &Firing {
+                    tank_temperature: Some(t),
+                    cstar_efficiency: Some(eta),
+                },
+            )
+            .unwrap();
+        assert_eq!(ra[0].to_bits(), apogee(&fired).to_bits(), "{t} K, {eta}");
+        seen.insert((t.to_bits(), eta.to_bits()));
+    }
+    assert!(seen.len() >= 3, "the draws cover the values");
+    // zero dispersions: the nominal flight bit for bit
+    let p = vehicle(
+        "zero",
+        (T0, ETA0),
+        r#"[dispersion]
+tank_temperature = { distribution = "normal", sigma = 0.0 }
+cstar_efficiency = { distribution = "uniform", lower = 0.0, upper = 0.0 }
+"#,
+    );
+    let v = load(&p).unwrap();
+    let d = v.dispersion.clone().unwrap();
+    let r = rebuilder(&p);
+    let rec = run(&v, Some(&r), &d, (2, 1, StopAt::Apogee), &|| {});
+    let nominal = apogee(&v);
+    for s in &rec {
+        assert_eq!(s.inputs, vec![ETA0, T0]);
+        assert_eq!(s.result.as_ref().unwrap()[0].to_bits(), nominal.to_bits());
+    }
+    // a warmer day raises this vehicle's apogee? whichever way: the sample moves with it
+    let warm = fly_dispersed(&v, Some(&r), &d, &[ETA0, 303.15], StopAt::Apogee).unwrap();
+    assert_ne!(warm.apogee.unwrap().altitude.to_bits(), nominal.to_bits());
+}
+
+#[test]
+fn engine_dispersions_of_a_vehicle_without_engine_are_located_errors() {
+    // a thrust curve: no tank temperature to disperse
+    let src = repo("problems/vehicles/min-diameter-shape.toml");
+    let text = std::fs::read_to_string(&src).unwrap();
+    let curve = repo("data/validation/kismet/kismet_SF2_2018_thrust_DIGITIZED_approx.csv");
+    let text = text.replace(
+        "\"../../data/validation/kismet/kismet_SF2_2018_thrust_DIGITIZED_approx.csv\"",
+        &format!("'{}'", curve.display()),
+    );
+    for key in ["tank_temperature", "cstar_efficiency"] {
+        let body = format!(
+            "{text}\n[dispersion]\n{key} = {{ distribution = \"normal\", sigma = 0.01 }}\n"
+        );
+        let p = tmp(&format!("motor-{key}")).join("vehicle.toml");
+        std::fs::write(&p, &body).unwrap();
+        let e = load(&p).err().expect("an error").to_string();
+        let line = body.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+        assert!(e.contains("vehicle.toml"), "{e}");
+        assert!(e.contains(&format!("dispersion.{key}")), "{e}");
+        assert!(e.contains(&format!("vehicle.toml:{line}:")), "{e}");
+        assert!(e.contains("[engine]"), "{e}");
+    }
+    // outside the valid range: above N2O's table (309 K), a c* efficiency above 1
+    for (body, key) in [
+        (
+            "tank_temperature = { distribution = \"uniform\", lower = 0.0, upper = 12.0 }",
+            "dispersion.tank_temperature",
+        ),
+        (
+            "cstar_efficiency = { distribution = \"normal\", mean = 0.15, sigma = 0.01 }",
+            "dispersion.cstar_efficiency",
+        ),
+    ] {
+        let p = vehicle("range", (T0, ETA0), &format!("[dispersion]\n{body}\n"));
+        let e = load(&p).err().expect("an error").to_string();
+        assert!(e.contains(key) && e.contains("valid range"), "{e}");
+    }
+    // a supercharged tank (the 100-km engine: 5.24 MPa of N2 and N2O at 293.15 K, p_sat 5.06
+    // MPa): a temperature whose vapour pressure exceeds the tank pressure is refused
+    let src = repo("problems/vehicles/sounding-100km.toml");
+    let text = std::fs::read_to_string(&src).unwrap();
+    let text = text
+        .replace(
+            "\"sounding-100km-airframe.toml\"",
+            &format!(
+                "'{}'",
+                repo("problems/vehicles/sounding-100km-airframe.toml").display()
+            ),
+        )
+        .replace(
+            "\"../engines/sounding-100km.toml\"",
+            &format!("'{}'", repo("problems/engines/sounding-100km.toml").display()),
+        );
+    let p = tmp("supercharged").join("vehicle.toml");
+    std::fs::write(
+        &p,
+        format!("{text}\n[dispersion]\ntank_temperature = {{ distribution = \"normal\", sigma = 2.0 }}\n"),
+    )
+    .unwrap();
+    let e = load(&p).err().expect("an error").to_string();
+    assert!(
+        e.contains("dispersion.tank_temperature") && e.contains("supercharged"),
+        "{e}"
+    );
+    std::fs::write(
+        &p,
+        format!("{text}\n[dispersion]\ntank_temperature = {{ distribution = \"uniform\", lower = -5.0, upper = 1.0 }}\n"),
+    )
+    .unwrap();
+    let v = load(&p).unwrap();
+    assert_eq!(v.dispersion.unwrap().inputs[0].nominal, 293.15);
+}
+
+#[test]
+fn tank_temperature_derivative_matches_central_differences() {
+    let p = vehicle(
+        "fd",
+        (T0, ETA0),
+        r#"[dispersion]
+tank_temperature = { distribution = "normal", sigma = 2.0 }
+cstar_efficiency = { distribution = "normal", sigma = 0.02 }
+thrust_scale = { distribution = "normal", sigma = 0.01 }
+"#,
+    );
+    let text = std::fs::read_to_string(&p).unwrap();
+    let prop = Propagation::new(&p, &text, StopAt::Apogee).unwrap();
+    let inputs = prop.inputs();
+    let eta = inputs.iter().find(|i| i.name == "cstar_efficiency").unwrap();
+    assert!(!eta.propagated && eta.not_propagated.as_deref().unwrap().contains("c*"));
+    assert_eq!(prop.propagated_names(), vec!["tank_temperature", "thrust_scale"]);
+    let x = prop.means();
+    let mut rec = StepSchedule::Record(Vec::new());
+    let base = prop.responses::<f64>(&x, &mut rec).unwrap();
+    let StepSchedule::Record(steps) = rec else {
+        unreachable!()
+    };
+    let replay = || StepSchedule::Replay {
+        steps: steps.clone(),
+        next: 0,
+    };
+    let xd: Vec<ChunkDual> = x
+        .iter()
+        .enumerate()
+        .map(|(j, &v)| ChunkDual::from(v).derivative(j))
+        .collect();
+    let dual = prop.responses(&xd, &mut replay()).unwrap();
+    for (d, b) in dual.iter().zip(&base) {
+        assert!((d.re - b).abs() <= 1e-9 * b.abs().max(1.0), "{} vs {b}", d.re);
+    }
+    for (j, h) in [(0, 2e-3), (1, 1e-5)] {
+        let (mut up, mut down) = (x.clone(), x.clone());
+        up[j] += h;
+        down[j] -= h;
+        let fu = prop.responses::<f64>(&up, &mut replay()).unwrap();
+        let fdn = prop.responses::<f64>(&down, &mut replay()).unwrap();
+        // apogee and its time
+        for i in 0..2 {
+            let fd = (fu[i] - fdn[i]) / (2.0 * h);
+            let ad = dual[i].eps.unwrap_generic(
+                nalgebra::Const::<{ karman::ad::CHUNK }>,
+                nalgebra::Const::<1>,
+            )[j];
+            let e = (ad - fd).abs() / fd.abs();
+            eprintln!("d response {i} / d input {j}: dual {ad:+.9e} central {fd:+.9e} rel {e:.1e}");
+            assert!(e < 1e-5, "response {i}, input {j}: dual {ad}, central {fd}");
+        }
+    }
+    // the first-order result names the c* efficiency not propagated and counts the temperature
+    let u = prop.run().unwrap();
+    let a = &u.responses[0];
+    assert!(a.contributions.iter().any(|c| c.input == "tank_temperature" && c.share > 0.0));
+}
