@@ -29,10 +29,18 @@ const ETA0: f64 = 0.82;
 fn engine(dir: &Path, t: f64, eta: f64) -> PathBuf {
     let text = std::fs::read_to_string(repo("problems/engines/kismet.toml")).unwrap();
     let text = &text[..text.find("\n[validation]").unwrap()];
-    assert!(text.contains("tank_temperature = 298.15 ") && text.contains("cstar_efficiency = 0.82\n"));
+    assert!(
+        text.contains("tank_temperature = 298.15 ") && text.contains("cstar_efficiency = 0.82\n")
+    );
     let text = text
-        .replace("tank_temperature = 298.15 ", &format!("tank_temperature = {t:?} "))
-        .replace("cstar_efficiency = 0.82\n", &format!("cstar_efficiency = {eta:?}\n"));
+        .replace(
+            "tank_temperature = 298.15 ",
+            &format!("tank_temperature = {t:?} "),
+        )
+        .replace(
+            "cstar_efficiency = 0.82\n",
+            &format!("cstar_efficiency = {eta:?}\n"),
+        );
     let p = dir.join("engine.toml");
     std::fs::write(&p, text).unwrap();
     p
@@ -93,8 +101,15 @@ fn a_fired_engine_is_the_engine_file_stating_its_conditions() {
             .unwrap();
         // the reference: the same engine file stating the temperature and efficiency
         let stated = load(&vehicle("stated", (t, eta), "")).unwrap();
-        let (hf, hs) = (fired.engine.as_ref().unwrap(), stated.engine.as_ref().unwrap());
-        assert_eq!(hf.burn_time.to_bits(), hs.burn_time.to_bits(), "{t} K, {eta}");
+        let (hf, hs) = (
+            fired.engine.as_ref().unwrap(),
+            stated.engine.as_ref().unwrap(),
+        );
+        assert_eq!(
+            hf.burn_time.to_bits(),
+            hs.burn_time.to_bits(),
+            "{t} K, {eta}"
+        );
         assert_eq!(hf.vacuum_impulse.to_bits(), hs.vacuum_impulse.to_bits());
         assert_eq!(
             hf.initial_oxidiser_mass.to_bits(),
@@ -115,7 +130,9 @@ fn a_fired_engine_is_the_engine_file_stating_its_conditions() {
         // vehicle's, the propellant the fired engine's
         let dry = |v: &LoadedVehicle| {
             let h = v.engine.as_ref().unwrap();
-            v.mass.mass_state(0.0).unwrap().mass - h.initial_oxidiser_mass - h.initial_fuel_mass
+            v.mass.mass_state(0.0).unwrap().mass
+                - h.initial_oxidiser_mass
+                - h.initial_fuel_mass
                 - h.pressurant_mass
         };
         let (d0, df) = (dry(&nominal), dry(&fired));
@@ -135,7 +152,9 @@ fn a_fired_engine_is_the_engine_file_stating_its_conditions() {
     assert!(high.3 > low.3);
     for (t, eta, _, a_fired, a_stated) in &hist {
         // the stated vehicle's airframe is sized for its own pressures: close, not equal
-        eprintln!("{t} K, eta {eta}: apogee fired {a_fired:.3} m, engine file stating it {a_stated:.3} m");
+        eprintln!(
+            "{t} K, eta {eta}: apogee fired {a_fired:.3} m, engine file stating it {a_stated:.3} m"
+        );
         assert!((a_fired - a_stated).abs() < 0.05 * a_stated);
     }
 }
@@ -158,7 +177,11 @@ fn monte_carlo_samples_fly_the_fired_engine_and_zero_dispersion_the_nominal() {
     for (a, b) in one.iter().zip(&two) {
         assert_eq!(a.inputs, b.inputs);
         let (ra, rb) = (a.result.as_ref().unwrap(), b.result.as_ref().unwrap());
-        assert!(ra.iter().zip(rb).all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan())));
+        assert!(
+            ra.iter()
+                .zip(rb)
+                .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+        );
         // each sample's apogee is the vehicle fired at its drawn conditions
         let (t, eta) = (a.inputs[1], a.inputs[0]);
         let fired = r
@@ -249,7 +272,10 @@ fn engine_dispersions_of_a_vehicle_without_engine_are_located_errors() {
         )
         .replace(
             "\"../engines/sounding-100km.toml\"",
-            &format!("'{}'", repo("problems/engines/sounding-100km.toml").display()),
+            &format!(
+                "'{}'",
+                repo("problems/engines/sounding-100km.toml").display()
+            ),
         );
     let p = tmp("supercharged").join("vehicle.toml");
     std::fs::write(
@@ -285,9 +311,15 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
     let text = std::fs::read_to_string(&p).unwrap();
     let prop = Propagation::new(&p, &text, StopAt::Apogee).unwrap();
     let inputs = prop.inputs();
-    let eta = inputs.iter().find(|i| i.name == "cstar_efficiency").unwrap();
+    let eta = inputs
+        .iter()
+        .find(|i| i.name == "cstar_efficiency")
+        .unwrap();
     assert!(!eta.propagated && eta.not_propagated.as_deref().unwrap().contains("c*"));
-    assert_eq!(prop.propagated_names(), vec!["tank_temperature", "thrust_scale"]);
+    assert_eq!(
+        prop.propagated_names(),
+        vec!["tank_temperature", "thrust_scale"]
+    );
     let x = prop.means();
     let mut rec = StepSchedule::Record(Vec::new());
     let base = prop.responses::<f64>(&x, &mut rec).unwrap();
@@ -305,7 +337,11 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
         .collect();
     let dual = prop.responses(&xd, &mut replay()).unwrap();
     for (d, b) in dual.iter().zip(&base) {
-        assert!((d.re - b).abs() <= 1e-9 * b.abs().max(1.0), "{} vs {b}", d.re);
+        assert!(
+            (d.re - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "{} vs {b}",
+            d.re
+        );
     }
     for (j, h) in [(0, 2e-3), (1, 1e-5)] {
         let (mut up, mut down) = (x.clone(), x.clone());
@@ -328,5 +364,9 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
     // the first-order result names the c* efficiency not propagated and counts the temperature
     let u = prop.run().unwrap();
     let a = &u.responses[0];
-    assert!(a.contributions.iter().any(|c| c.input == "tank_temperature" && c.share > 0.0));
+    assert!(
+        a.contributions
+            .iter()
+            .any(|c| c.input == "tank_temperature" && c.share > 0.0)
+    );
 }

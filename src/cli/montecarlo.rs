@@ -2,9 +2,9 @@
 //! `samples.csv`, `summary.json`, histograms and the landing-dispersion figure.
 
 use super::Format;
+use crate::dispersion::Dispersion;
 use crate::dispersion::apply::{Rebuilder, fly_dispersed};
 use crate::dispersion::montecarlo::{RESPONSES, SampleRecord, Summary, responses, run, summarise};
-use crate::dispersion::Dispersion;
 use crate::report::plot::{Series, line_plot};
 use crate::report::{TextTable, write_atomic};
 use crate::trajectory::StopAt;

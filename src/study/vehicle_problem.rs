@@ -334,8 +334,9 @@ fn problem_dispersion(
     }
     for i in &d.inputs {
         use crate::dispersion::spec::Factor;
-        if let crate::dispersion::Target::Factor(f @ (Factor::TankTemperature | Factor::CstarEfficiency)) =
-            i.target
+        if let crate::dispersion::Target::Factor(
+            f @ (Factor::TankTemperature | Factor::CstarEfficiency),
+        ) = i.target
         {
             let key = if f == Factor::TankTemperature {
                 "tank_temperature"

@@ -990,7 +990,11 @@ fn cached_engine(
     let table = thermo_table(cache, &problem)?;
     let mut sched = StepSchedule::Adaptive;
     let (design, history, back_pressure) = match (&problem.design, &problem.sizing) {
-        (Some(d), _) => (*d, simulate(&problem.params, &table, d, pa, &mut sched)?, pa),
+        (Some(d), _) => (
+            *d,
+            simulate(&problem.params, &table, d, pa, &mut sched)?,
+            pa,
+        ),
         (None, Some((inputs, opts))) => {
             let (sized, h) = size_and_simulate(&problem.params, &table, inputs, opts, &mut sched)?;
             (sized.design, h, inputs.ambient_pressure)
@@ -1100,20 +1104,20 @@ fn seeded_engine<D: Scalar>(
     let problem = EngineProblem::from_table(problem_path, text, doc)?;
     let table = thermo_table(cache, &problem)?;
     let get = |k: &str, v: f64| seeded.get(k, v);
-    let (design, history, back) = match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get))
-    {
-        (Some(d), _) => {
-            let h = simulate(&problem.params, &table, &d, D::from(pa), steps)?;
-            (d, h, D::from(pa))
-        }
-        (None, Some((inputs, opts))) => {
-            let (sized, h) = size_and_simulate(&problem.params, &table, &inputs, &opts, steps)?;
-            (sized.design, h, inputs.ambient_pressure)
-        }
-        (None, None) => {
-            return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
-        }
-    };
+    let (design, history, back) =
+        match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get)) {
+            (Some(d), _) => {
+                let h = simulate(&problem.params, &table, &d, D::from(pa), steps)?;
+                (d, h, D::from(pa))
+            }
+            (None, Some((inputs, opts))) => {
+                let (sized, h) = size_and_simulate(&problem.params, &table, &inputs, &opts, steps)?;
+                (sized.design, h, inputs.ambient_pressure)
+            }
+            (None, None) => {
+                return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
+            }
+        };
     if let Some((written, key)) = seeded.unused() {
         return Err(src.error(
             key,
@@ -1570,14 +1574,7 @@ fn load_parsed<D: Scalar>(
                 let (design, history) = if firing.is_nominal() {
                     (design, history)
                 } else {
-                    fire(
-                        &src,
-                        (&params, &table),
-                        &design,
-                        back,
-                        firing,
-                        engine_steps,
-                    )?
+                    fire(&src, (&params, &table), &design, back, firing, engine_steps)?
                 };
                 let v = AssembledVehicle::new(built.airframe, &design, history)?;
                 engine_history = Some(v.engine().real_parts());
