@@ -658,6 +658,20 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
                 .iter()
                 .map(|(n, e)| (n.to_string(), e.magnitude(&xs, &rs).max(1e-300))),
         )
+        // then the quantities of the constraints that hold in a flight scenario, on its flight
+        .chain(
+            model
+                .study
+                .scenario_quantities()
+                .into_iter()
+                .map(|(n, _, e)| {
+                    let scale = match e.response() {
+                        Some(r) => all[r].scale,
+                        None => e.magnitude(&xs, &rs).max(1e-300),
+                    };
+                    (n, scale)
+                }),
+        )
         .collect();
     // (refined designs sit on bounds and on the edges of the model's domain: one-sided there)
     let (lower, upper): (Vec<f64>, Vec<f64>) = model

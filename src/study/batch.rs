@@ -159,14 +159,28 @@ pub fn evaluate_line(model: &StudyModel, line: usize, text: &str, jacobian: bool
 }
 
 /// The names of [`outputs`]' values: every response ([`super::Study::responses`] order),
-/// then the study's expressions.
-pub fn output_names(model: &StudyModel) -> Vec<&str> {
+/// then the study's expressions, then the quantities of the constraints that hold in a
+/// flight scenario (`QUANTITY@SCENARIO`, [`super::Study::scenario_quantities`]).
+pub fn output_names(model: &StudyModel) -> Vec<String> {
     model
         .study
         .responses
         .iter()
-        .map(|r| r.name)
-        .chain(model.study.expressions().iter().map(|(n, _)| *n))
+        .map(|r| r.name.to_string())
+        .chain(
+            model
+                .study
+                .expressions()
+                .iter()
+                .map(|(n, _)| n.to_string()),
+        )
+        .chain(
+            model
+                .study
+                .scenario_quantities()
+                .into_iter()
+                .map(|(n, _, _)| n),
+        )
         .collect()
 }
 
@@ -185,10 +199,19 @@ pub fn outputs(
     };
     if jacobian {
         let (steps, r) = FrozenSteps::record_evaluated(model, x)?;
-        let (_, j) = crate::ad::jacobian(&steps.with_expressions(), x)?;
-        Ok((with_expressions(r), Some(j)))
+        let (v, j) = crate::ad::jacobian(&steps.with_expressions(), x)?;
+        // (the scenario quantities of the recorded flights: the adaptive ones, bit for bit)
+        let n = v.len() - model.study.scenario_quantities().len();
+        let mut out = with_expressions(r);
+        out.extend_from_slice(&v[n..]);
+        Ok((out, Some(j)))
     } else {
-        Ok((with_expressions(model.responses::<f64>(x)?), None))
+        let r = model.responses::<f64>(x)?;
+        let scen = model.scenario_responses(x)?;
+        let sq = model.scenario_quantities(x, &r, &scen);
+        let mut out = with_expressions(r);
+        out.extend(sq);
+        Ok((out, None))
     }
 }
 

@@ -238,6 +238,9 @@ pub struct StudyModel {
     /// While set, the chance constraints are bounded on the nominal flight (the problem's
     /// deterministic twin, for the price of robustness).
     chance_off: std::sync::atomic::AtomicBool,
+    /// The scenario flights' engine and flight step schedules at this thread's anchor (one
+    /// per scenario a constraint needs, by scenario index), with the anchor's flight options.
+    scenario_anchor: Mutex<HashMap<ThreadId, (Vec<Option<Schedules>>, FlightOptions)>>,
 }
 
 /// Recorded engine and flight step schedules.
@@ -339,6 +342,7 @@ impl StudyModel {
             chance_off: std::sync::atomic::AtomicBool::new(false),
             robust,
             robust_anchor: Mutex::new(HashMap::new()),
+            scenario_anchor: Mutex::new(HashMap::new()),
             study,
             thermo,
             materials,
@@ -507,6 +511,10 @@ impl StudyModel {
                         a.insert(std::thread::current().id(), ((take(re), take(rf)), flight));
                     }
                 }
+                let recorded = self.record_scenarios(v, x, &flight)?;
+                if let Ok(mut a) = self.scenario_anchor.lock() {
+                    a.insert(std::thread::current().id(), (recorded, flight));
+                }
             }
             None => {
                 let p = self.paper()?.0;
@@ -620,6 +628,114 @@ impl StudyModel {
         if let Ok(mut a) = self.robust_anchor.lock() {
             a.remove(&std::thread::current().id());
         }
+        if let Ok(mut a) = self.scenario_anchor.lock() {
+            a.remove(&std::thread::current().id());
+        }
+    }
+
+    /// Whether scenario `i` of a vehicle problem is flown for its constraints: a constraint
+    /// holds in it and it changes a flight setting (an empty scenario is the nominal flight).
+    fn scenario_flown(&self, v: &VehicleBase, i: usize) -> bool {
+        !v.scenarios[i].is_nominal() && self.study.constraints.iter().any(|c| c.scenario == Some(i))
+    }
+
+    /// The step schedules of each flown scenario's flight at `x` with `options` (the anchor's).
+    fn record_scenarios(
+        &self,
+        v: &VehicleBase,
+        x: &[f64],
+        options: &FlightOptions,
+    ) -> Result<Vec<Option<Schedules>>, EvalError> {
+        (0..v.scenarios.len())
+            .map(|i| {
+                if !self.scenario_flown(v, i) {
+                    return Ok(None);
+                }
+                let (mut e, mut f) = (
+                    StepSchedule::Record(Vec::new()),
+                    StepSchedule::Record(Vec::new()),
+                );
+                v.evaluate_in(&v.scenarios[i].doc, x, &self.cache, options, &mut e, &mut f)?;
+                let take = |s: StepSchedule| match s {
+                    StepSchedule::Record(v) => v,
+                    _ => Vec::new(),
+                };
+                Ok(Some((take(e), take(f))))
+            })
+            .collect()
+    }
+
+    /// Every response ([`Study::responses`] order) of each scenario a constraint needs at
+    /// design `x` (docs/study.md section 5, "Design scenarios"), by scenario index (`None`: not
+    /// flown, the nominal flight's responses stand for it), on `steps` (each scenario's
+    /// recorded schedules) with `options`, or adaptive with the vehicle's flight options.
+    pub fn scenario_responses_on<D: Scalar>(
+        &self,
+        x: &[D],
+        steps: Option<(&[Option<Schedules>], FlightOptions)>,
+    ) -> Result<Vec<Option<Vec<D>>>, EvalError> {
+        let Some(v) = self.vehicle_base() else {
+            return Ok(Vec::new());
+        };
+        (0..v.scenarios.len())
+            .map(|i| {
+                if !self.scenario_flown(v, i) {
+                    return Ok(None);
+                }
+                let replay = |s: &[f64]| StepSchedule::Replay {
+                    steps: s.to_vec(),
+                    next: 0,
+                };
+                let (mut e, mut f, options) = match steps
+                    .as_ref()
+                    .and_then(|(s, o)| s.get(i).cloned().flatten().map(|s| (s, *o)))
+                {
+                    Some(((e, f), o)) => (replay(&e), replay(&f), o),
+                    None => (StepSchedule::Adaptive, StepSchedule::Adaptive, v.flight),
+                };
+                let sc = &v.scenarios[i];
+                v.evaluate_in(&sc.doc, x, &self.cache, &options, &mut e, &mut f)
+                    .map(|r| Some(r.0))
+                    .map_err(|e| {
+                        EvalError::unphysical(
+                            "scenario",
+                            format!("scenario `{}`: {e}", sc.name),
+                        )
+                    })
+            })
+            .collect()
+    }
+
+    /// [`Self::scenario_responses_on`] on this thread's anchor while one is set, else
+    /// adaptive.
+    pub fn scenario_responses<D: Scalar>(&self, x: &[D]) -> Result<Vec<Option<Vec<D>>>, EvalError> {
+        let a = self
+            .scenario_anchor
+            .lock()
+            .ok()
+            .and_then(|a| a.get(&std::thread::current().id()).cloned());
+        self.scenario_responses_on(x, a.as_ref().map(|(s, o)| (s.as_slice(), *o)))
+    }
+
+    /// The scenario quantities of the constraints ([`Study::scenario_quantities`] order) at
+    /// `x` from the flown scenarios' responses `scen` and the nominal `all`.
+    pub fn scenario_quantities<D: Scalar>(
+        &self,
+        x: &[D],
+        all: &[D],
+        scen: &[Option<Vec<D>>],
+    ) -> Vec<D> {
+        self.study
+            .scenario_quantities()
+            .iter()
+            .map(|(_, i, e)| {
+                let r = scen.get(*i).and_then(|r| r.as_deref()).unwrap_or(all);
+                match e.response() {
+                    Some(k) => r[k],
+                    None => e.eval(x, r),
+                }
+            })
+            .collect()
     }
 
     /// [`Self::evaluate`] with explicit engine and flight step schedules (record, then replay
@@ -883,12 +999,32 @@ impl StudyModel {
     /// expression that is not finite (a division by zero, the root of a negative) is a named
     /// failure of the design.
     pub fn select<D: Scalar>(&self, x: &[D], all: &[D]) -> Result<Vec<D>, EvalError> {
+        self.select_in(x, all, &[])
+    }
+
+    /// [`Self::select`] with the responses `scen` of the flown scenarios
+    /// ([`Self::scenario_responses`]): a constraint that holds in a scenario is evaluated on
+    /// its flight (on the nominal one where `scen` has none: an empty scenario).
+    pub fn select_in<D: Scalar>(
+        &self,
+        x: &[D],
+        all: &[D],
+        scen: &[Option<Vec<D>>],
+    ) -> Result<Vec<D>, EvalError> {
         let s = &self.study;
         s.objectives
             .iter()
-            .map(|o| (o.name.as_str(), &o.expr))
-            .chain(s.constraints.iter().map(|c| (c.name.as_str(), &c.expr)))
-            .map(|(name, e)| {
+            .map(|o| (o.name.as_str(), &o.expr, None))
+            .chain(
+                s.constraints
+                    .iter()
+                    .map(|c| (c.name.as_str(), &c.expr, c.scenario)),
+            )
+            .map(|(name, e, case)| {
+                let all = case
+                    .and_then(|i| scen.get(i))
+                    .and_then(|r| r.as_deref())
+                    .unwrap_or(all);
                 let v = match e.response() {
                     Some(r) => all[r],
                     None => e.eval(x, all),
@@ -909,7 +1045,8 @@ impl Model for StudyModel {
     }
     fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
         let r = StudyModel::responses(self, x)?;
-        let mut out = self.select(x, &r)?;
+        let scen = self.scenario_responses(x)?;
+        let mut out = self.select_in(x, &r, &scen)?;
         if let (Some(rb), Some(v), false) = (
             &self.robust,
             self.vehicle_base(),
@@ -948,6 +1085,8 @@ pub struct FrozenSteps<'a> {
     engine_steps: Vec<f64>,
     flight_steps: Vec<f64>,
     confined: bool,
+    /// The flown scenarios' schedules recorded at the same design (a vehicle problem's).
+    scenario_steps: Vec<Option<Schedules>>,
 }
 
 impl FrozenSteps<'_> {
@@ -986,15 +1125,22 @@ impl crate::ad::Function for FrozenQuantities<'_> {
     }
     fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
         let mut r = self.0.eval(x)?;
-        let q: Vec<D> = self
-            .0
-            .model
+        let model = self.0.model;
+        let q: Vec<D> = model
             .study
             .expressions()
             .iter()
             .map(|(_, e)| e.eval(x, &r))
             .collect();
+        // then the quantities of the constraints that hold in a scenario, on its flight
+        let scen = match model.vehicle_base() {
+            Some(v) if !model.study.scenario_quantities().is_empty() => model
+                .scenario_responses_on(x, Some((&self.0.scenario_steps, v.flight)))?,
+            _ => Vec::new(),
+        };
+        let sq = model.scenario_quantities(x, &r, &scen);
         r.extend(q);
+        r.extend(sq);
         Ok(r)
     }
 }
@@ -1028,11 +1174,16 @@ impl<'a> FrozenSteps<'a> {
                 Vec::new()
             }
         };
+        let scenario_steps = match model.vehicle_base() {
+            Some(v) => model.record_scenarios(v, x, &v.flight)?,
+            None => Vec::new(),
+        };
         let steps = FrozenSteps {
             model,
             engine_steps: take(e),
             flight_steps: take(f),
             confined: false,
+            scenario_steps,
         };
         Ok((steps, responses))
     }

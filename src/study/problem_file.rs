@@ -143,6 +143,19 @@ pub(crate) struct ConstraintSpec {
     /// A chance constraint: the bound holds with this probability under the problem's
     /// `[dispersion]` (docs/optimisation.md, "Chance constraints").
     probability: Option<f64>,
+    /// The flight scenarios (`[scenarios.NAME]` of a vehicle problem) the bound holds in:
+    /// `"all"` or a list of names; absent: the nominal vehicle only.
+    scenarios: Option<Spanned<ScenarioList>>,
+}
+
+/// A constraint's `scenarios = "all"` or `scenarios = ["calm", "crosswind"]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum ScenarioList {
+    /// `"all"`.
+    All(String),
+    /// Names of `[scenarios.NAME]` tables.
+    Names(Vec<String>),
 }
 
 /// Default NSGA-II and refinement settings of a study (command-line flags override them).
@@ -285,6 +298,10 @@ pub struct StudyConstraint {
     /// mean -+ Phi^-1(p) sigma is bounded instead of the nominal value (docs/optimisation.md,
     /// "Chance constraints"); `None` for a deterministic constraint.
     pub probability: Option<f64>,
+    /// The flight scenario the bound holds in (an index into the vehicle problem's
+    /// `[scenarios]`, name order; docs/study.md section 5, "Design scenarios"), its name
+    /// then ending in `@SCENARIO`; `None`: the nominal vehicle.
+    pub scenario: Option<usize>,
 }
 
 /// A loaded design study: what is varied, optimised and constrained (the same for every kind
@@ -402,6 +419,9 @@ pub(crate) struct Goals<'a> {
     pub(crate) constraints: &'a BTreeMap<String, Spanned<ConstraintSpec>>,
     pub(crate) optimiser: &'a OptimiserSettings,
     pub(crate) designs: &'a BTreeMap<String, Spanned<BTreeMap<String, f64>>>,
+    /// The names of the flight scenarios a constraint may hold in (a vehicle problem's
+    /// `[scenarios]`, name order; none for a paper study).
+    pub(crate) scenarios: &'a [String],
 }
 
 /// One design variable's bounds and scale from its `{ lower, upper | fixed, scale? }`.
@@ -603,25 +623,42 @@ impl Goals<'_> {
                             base.clone()
                         }
                     };
-                    if let Some(l) = l {
-                        constraints.push(StudyConstraint {
-                            name: named("lower"),
-                            expr: expr.clone(),
-                            quantity: base.clone(),
-                            bound: Bound::Lower(l),
-                            scale,
-                            probability: s.probability,
-                        });
-                    }
-                    if let Some(u) = u {
-                        constraints.push(StudyConstraint {
-                            name: named("upper"),
-                            expr: expr.clone(),
-                            quantity: base.clone(),
-                            bound: Bound::Upper(u),
-                            scale,
-                            probability: s.probability,
-                        });
+                    // the nominal vehicle, or one constraint per listed scenario
+                    let cases: Vec<Option<usize>> = match &s.scenarios {
+                        None => vec![None],
+                        Some(list) => self
+                            .scenarios_of(at, &key, list, s.probability.is_some())?
+                            .into_iter()
+                            .map(Some)
+                            .collect(),
+                    };
+                    let at_case = |n: String, case: Option<usize>| match case {
+                        Some(i) => format!("{n}@{}", self.scenarios[i]),
+                        None => n,
+                    };
+                    for case in cases {
+                        if let Some(l) = l {
+                            constraints.push(StudyConstraint {
+                                name: at_case(named("lower"), case),
+                                expr: expr.clone(),
+                                quantity: base.clone(),
+                                bound: Bound::Lower(l),
+                                scale,
+                                probability: s.probability,
+                                scenario: case,
+                            });
+                        }
+                        if let Some(u) = u {
+                            constraints.push(StudyConstraint {
+                                name: at_case(named("upper"), case),
+                                expr: expr.clone(),
+                                quantity: base.clone(),
+                                bound: Bound::Upper(u),
+                                scale,
+                                probability: s.probability,
+                                scenario: case,
+                            });
+                        }
                     }
                 }
             }
@@ -724,6 +761,73 @@ impl Goals<'_> {
     }
 }
 
+impl Goals<'_> {
+    /// The scenario indices a constraint's `scenarios` names ([`Goals::scenarios`] order),
+    /// each once; errors at the constraint's line.
+    fn scenarios_of(
+        &self,
+        at: &At<'_>,
+        key: &str,
+        list: &Spanned<ScenarioList>,
+        chance: bool,
+    ) -> Result<Vec<usize>, Error> {
+        let pos = list.span().start;
+        let key = format!("{key}.scenarios");
+        if self.scenarios.is_empty() {
+            return Err(at.error(
+                pos,
+                key,
+                "the problem has no [scenarios.NAME] tables (flight scenarios are settings of a \
+                 `karman/problem/v1` file's vehicle)"
+                    .into(),
+            ));
+        }
+        if chance {
+            return Err(at.error(
+                pos,
+                key,
+                "a chance constraint (`probability`) holds under the nominal vehicle's \
+                 dispersion: give it without `scenarios`"
+                    .into(),
+            ));
+        }
+        let out: Vec<usize> = match list.get_ref() {
+            ScenarioList::All(a) if a == "all" => (0..self.scenarios.len()).collect(),
+            ScenarioList::All(other) => {
+                return Err(at.error(
+                    pos,
+                    key,
+                    format!("`{other}`: give \"all\" or a list of scenario names"),
+                ));
+            }
+            ScenarioList::Names(names) => {
+                let mut out = Vec::new();
+                for n in names {
+                    let i = self.scenarios.iter().position(|s| s == n).ok_or_else(|| {
+                        at.error(
+                            pos,
+                            key.clone(),
+                            format!(
+                                "no scenario `{n}` (the file's [scenarios]: {:?})",
+                                self.scenarios
+                            ),
+                        )
+                    })?;
+                    if out.contains(&i) {
+                        return Err(at.error(pos, key.clone(), format!("`{n}` listed twice")));
+                    }
+                    out.push(i);
+                }
+                out
+            }
+        };
+        if out.is_empty() {
+            return Err(at.error(pos, key, "an empty list of scenarios".into()));
+        }
+        Ok(out)
+    }
+}
+
 impl Study {
     /// Read and check a study file: a `karman/study/v1` file (the paper's parametrisation; its
     /// engine problem is read from the path in `engine`, relative to the study file) or a
@@ -793,6 +897,7 @@ impl Study {
             constraints: &f.constraints,
             optimiser: &f.optimiser,
             designs: &f.designs,
+            scenarios: &[],
         };
         let parsed = goals.parse(&at, &src, &variables, RESPONSES)?;
         if let Some(c) = parsed.constraints.iter().find(|c| c.probability.is_some()) {
@@ -990,6 +1095,22 @@ impl Study {
         for (n, e) in all {
             if e.response().is_none() && !out.iter().any(|(m, _)| *m == n) {
                 out.push((n, e));
+            }
+        }
+        out
+    }
+
+    /// The constrained quantities of the constraints that hold in a flight scenario, each
+    /// once (constraint order): name `QUANTITY@SCENARIO`, the scenario's index and the
+    /// quantity.
+    pub fn scenario_quantities(&self) -> Vec<(String, usize, &Expr)> {
+        let mut out: Vec<(String, usize, &Expr)> = Vec::new();
+        for c in &self.constraints {
+            let Some(i) = c.scenario else { continue };
+            let scenario = c.name.rsplit('@').next().unwrap_or_default();
+            let name = format!("{}@{scenario}", c.quantity);
+            if !out.iter().any(|(n, _, _)| *n == name) {
+                out.push((name, i, &c.expr));
             }
         }
         out

@@ -54,6 +54,32 @@ struct File {
     /// vehicle file's own `[dispersion]`).
     #[serde(default)]
     dispersion: Option<toml::Value>,
+    /// Flight scenarios (`[scenarios.NAME]`: numeric key paths of the vehicle's `[launch]`,
+    /// `[wind]`, `[atmosphere]` and `[recovery]` set to other values) a constraint can hold in.
+    #[serde(default)]
+    scenarios: BTreeMap<String, toml::Table>,
+}
+
+/// The vehicle-file tables a scenario may set numbers of (flight settings, not the vehicle).
+pub const SCENARIO_TABLES: [&str; 4] = ["launch", "wind", "atmosphere", "recovery"];
+
+/// One flight scenario of a vehicle problem (`[scenarios.NAME]`, docs/study.md section 5,
+/// "Design scenarios"): the base vehicle with some flight settings changed.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Its name (constraints holding in it are named `NAME@SCENARIO`).
+    pub name: String,
+    /// The key paths it sets and their values (empty: the nominal vehicle).
+    pub settings: Vec<(String, f64)>,
+    /// The vehicle file's table with the settings written into it.
+    pub doc: toml::Table,
+}
+
+impl Scenario {
+    /// Whether it changes nothing (its flight is the nominal one).
+    pub fn is_nominal(&self) -> bool {
+        self.settings.is_empty()
+    }
 }
 
 /// The base of a `karman/problem/v1` study: the vehicle file and where the design variables go.
@@ -76,6 +102,9 @@ pub struct VehicleBase {
     /// The dispersion of the designs: the problem file's `[dispersion]`, else the vehicle
     /// file's own (docs/study.md section 1.3, "Dispersions and chance constraints").
     pub dispersion: Option<Dispersion>,
+    /// The flight scenarios of `[scenarios]`, in name order (a constraint's
+    /// [`super::problem_file::StudyConstraint::scenario`] indexes them).
+    pub scenarios: Vec<Scenario>,
 }
 
 macro_rules! vehicle_responses {
@@ -200,9 +229,12 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         },
         launch: base_load.spec.launch,
         dispersion: None,
+        scenarios: Vec::new(),
     };
     let mut base = base;
     base.dispersion = problem_dispersion(&fname, text, &f, &base, &base_load)?;
+    base.scenarios = scenarios(&src, &f, &base, &cache)?;
+    let scenario_names: Vec<String> = base.scenarios.iter().map(|s| s.name.clone()).collect();
     // the vehicle at the middle of the bounds, then with each variable at each of its bounds
     // (the others at the middle), each in dual numbers: a key path the vehicle cannot take in
     // D, a bound outside its key's range or a derived value the file refuses is named here
@@ -265,6 +297,7 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         constraints: &f.constraints,
         optimiser: &f.optimiser,
         designs: &f.designs,
+        scenarios: &scenario_names,
     };
     // the variables in the file's key order, as `variables` holds them
     let parsed = goals.parse(&at, &src, &variables, VEHICLE_RESPONSES)?;
@@ -289,6 +322,148 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         .map_err(|e| src.error("", e.to_string()))?;
     check_chance_constraints(&src, &study, &cache)?;
     Ok(study)
+}
+
+/// The problem's `[scenarios]`: each `[scenarios.NAME]` table's numbers (dotted keys,
+/// quoted key paths or inline tables alike: `"wind.speed" = 10`, `wind = { speed = 10 }`) at
+/// key paths of the vehicle's [`SCENARIO_TABLES`], written into a copy of the vehicle's table
+/// and checked by loading it (the vehicle file's own ranges). Errors in the problem file at
+/// the scenario's key.
+fn scenarios(
+    src: &crate::config::Source<'_>,
+    f: &File,
+    base: &VehicleBase,
+    cache: &LoadCache,
+) -> Result<Vec<Scenario>, Error> {
+    fn flatten(
+        prefix: &str,
+        t: &toml::Table,
+        out: &mut Vec<(String, Result<f64, String>)>,
+    ) {
+        for (k, v) in t {
+            let path = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(t) => flatten(&path, t, out),
+                toml::Value::Integer(i) => out.push((path, Ok(*i as f64))),
+                toml::Value::Float(x) => out.push((path, Ok(*x))),
+                other => out.push((path, Err(format!("{} is not a number", other.type_str())))),
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (name, table) in &f.scenarios {
+        let skey = format!("scenarios.{name}");
+        if name.is_empty() || name.contains(|c: char| c == ',' || c == '@' || c.is_whitespace())
+        {
+            return Err(src.error(
+                &skey,
+                format!(
+                    "scenario name `{name}`: give a non-empty name without spaces, commas or `@` \
+                     (it names constraints `NAME@SCENARIO`, CSV columns)"
+                ),
+            ));
+        }
+        let mut flat = Vec::new();
+        flatten("", table, &mut flat);
+        let mut doc = base.doc.clone();
+        let mut settings = Vec::new();
+        for (path, value) in flat {
+            let key = format!("{skey}.{path}");
+            let value = value.map_err(|m| src.error(&key, m))?;
+            let parts: Vec<&str> = path.split('.').collect();
+            if parts.len() < 2
+                || !SCENARIO_TABLES.contains(&parts[0])
+                || parts.iter().any(|p| p.is_empty() || p.contains('['))
+            {
+                return Err(src.error(
+                    &key,
+                    format!(
+                        "`{path}`: a scenario sets numeric key paths of the vehicle's {} tables \
+                         (e.g. `launch.elevation_deg`, `wind.speed`, `wind.from_deg`)",
+                        SCENARIO_TABLES.map(|t| format!("[{t}]")).join(", ")
+                    ),
+                ));
+            }
+            if !value.is_finite() {
+                return Err(src.error(&key, format!("{value} is not finite")));
+            }
+            let set = base.keys.iter().flatten().any(|k| *k == path)
+                || base.derived.iter().any(|(k, _)| *k == path);
+            if set {
+                return Err(src.error(
+                    &key,
+                    "a design variable or a [derived] expression sets this key path",
+                ));
+            }
+            set_number(&mut doc, &parts, value).map_err(|m| src.error(&key, m))?;
+            settings.push((path, value));
+        }
+        // the vehicle file's own checks (ranges, the forms of [wind]) on the scenario's table
+        if let Err(e) = load_table_scheduled::<f64>(
+            &base.vehicle,
+            &base.text,
+            &doc,
+            Some(cache),
+            &[],
+            &mut StepSchedule::Adaptive,
+        ) {
+            let message = e.to_string();
+            let key = settings
+                .iter()
+                .find(|(p, _)| message.contains(p.as_str()))
+                .map_or(skey.clone(), |(p, _)| format!("{skey}.{p}"));
+            return Err(src.error(
+                key,
+                format!("the vehicle does not take this scenario: {message}"),
+            ));
+        }
+        out.push(Scenario {
+            name: name.clone(),
+            settings,
+            doc,
+        });
+    }
+    Ok(out)
+}
+
+/// Write number `value` at key path `parts` of `doc`, creating the tables on the way (a
+/// `[wind]` the vehicle file does not have); an integer stays an integer where the file has one.
+fn set_number(doc: &mut toml::Table, parts: &[&str], value: f64) -> Result<(), String> {
+    let (last, tables) = parts.split_last().ok_or("empty key path")?;
+    let mut t = doc;
+    for p in tables {
+        let v = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = match v {
+            toml::Value::Table(t) => t,
+            other => {
+                return Err(format!(
+                    "`{p}` of the vehicle file is a {}, not a table",
+                    other.type_str()
+                ));
+            }
+        };
+    }
+    let new = match t.get(*last) {
+        Some(toml::Value::Integer(_)) if value.fract() == 0.0 && value.abs() < 9e15 => {
+            toml::Value::Integer(value as i64)
+        }
+        Some(toml::Value::Integer(_) | toml::Value::Float(_)) | None => toml::Value::Float(value),
+        Some(other) => {
+            return Err(format!(
+                "the vehicle file's `{}` is a {}, not a number",
+                parts.join("."),
+                other.type_str()
+            ));
+        }
+    };
+    t.insert(last.to_string(), new);
+    Ok(())
 }
 
 /// The problem's `[dispersion]` (errors located in the problem file), or the vehicle file's
@@ -456,6 +631,18 @@ impl VehicleBase {
         cache: &LoadCache,
         engine_steps: &mut StepSchedule,
     ) -> Result<LoadedVehicle<D>, EvalError> {
+        self.load_doc_scheduled(&self.doc, x, cache, engine_steps)
+    }
+
+    /// [`Self::load_scheduled`] from the vehicle file's table `doc` (the file's, or a
+    /// scenario's).
+    fn load_doc_scheduled<D: Scalar>(
+        &self,
+        doc: &toml::Table,
+        x: &[D],
+        cache: &LoadCache,
+        engine_steps: &mut StepSchedule,
+    ) -> Result<LoadedVehicle<D>, EvalError> {
         for (v, k) in x.iter().zip(&self.keys) {
             if !v.is_finite_all() {
                 return Err(EvalError::non_finite(
@@ -467,7 +654,7 @@ impl VehicleBase {
         load_table_scheduled(
             &self.vehicle,
             &self.text,
-            &self.doc,
+            doc,
             Some(cache),
             &self.seeds(x),
             engine_steps,
@@ -491,7 +678,21 @@ impl VehicleBase {
         engine_steps: &mut StepSchedule,
         steps: &mut StepSchedule,
     ) -> Result<(Vec<D>, FlightResult<D>), EvalError> {
-        let v = self.load_scheduled(x, cache, engine_steps)?;
+        self.evaluate_in(&self.doc, x, cache, options, engine_steps, steps)
+    }
+
+    /// [`Self::evaluate`] of the vehicle file's table `doc`: the file's, or a scenario's
+    /// ([`Scenario::doc`]: its flight settings changed).
+    pub fn evaluate_in<D: Scalar>(
+        &self,
+        doc: &toml::Table,
+        x: &[D],
+        cache: &LoadCache,
+        options: &FlightOptions,
+        engine_steps: &mut StepSchedule,
+        steps: &mut StepSchedule,
+    ) -> Result<(Vec<D>, FlightResult<D>), EvalError> {
+        let v = self.load_doc_scheduled(doc, x, cache, engine_steps)?;
         let s = &v.spec;
         let flight = crate::trajectory::fly_scheduled(
             &v.vehicle(),
