@@ -86,6 +86,17 @@ pub fn evaluate(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
         .into_iter()
         .map(|(n, ex)| (n, ex.eval(&x, &responses)))
         .collect();
+    // the quantities of the constraints that hold in a flight scenario, on its flight
+    let scen = model
+        .scenario_responses::<f64>(&x)
+        .map_err(crate::Error::from)?;
+    let scenario_values: Vec<(String, f64)> = model
+        .study
+        .scenario_quantities()
+        .into_iter()
+        .map(|(n, _, _)| n)
+        .zip(model.scenario_quantities(&x, &responses, &scen))
+        .collect();
     let all = model.study.responses;
     if args.format == Format::Json {
         let named = |pairs: Vec<(&str, serde_json::Value)>| {
@@ -101,6 +112,7 @@ pub fn evaluate(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
                 .map(|(r, v)| (r.name, (*v).into())).collect()),
             "units": named(all.iter().map(|r| (r.name, r.unit.into())).collect()),
             "expressions": named(expressions.iter().map(|(n, v)| (*n, (*v).into())).collect()),
+            "scenarios": named(scenario_values.iter().map(|(n, v)| (n.as_str(), (*v).into())).collect()),
         });
         crate::say!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(ExitCode::SUCCESS);
@@ -119,6 +131,9 @@ pub fn evaluate(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
             format!("{v:.6}"),
             "(expression)".to_string(),
         ]);
+    }
+    for (name, v) in &scenario_values {
+        t.row([name.clone(), format!("{v:.6}"), "(scenario)".to_string()]);
     }
     crate::say!(
         "{} ({}), design `{name}`\n\n{t}",
