@@ -233,8 +233,7 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
     };
     let mut base = base;
     base.dispersion = problem_dispersion(&fname, text, &f, &base, &base_load)?;
-    base.scenarios = scenarios(&src, &f, &base, &cache)?;
-    let scenario_names: Vec<String> = base.scenarios.iter().map(|s| s.name.clone()).collect();
+
     // the vehicle at the middle of the bounds, then with each variable at each of its bounds
     // (the others at the middle), each in dual numbers: a key path the vehicle cannot take in
     // D, a bound outside its key's range or a derived value the file refuses is named here
@@ -267,6 +266,8 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
             format!("the vehicle does not load at the middle of the bounds: {e}"),
         ));
     }
+    base.scenarios = scenarios(&src, &f, &base, &cache, &middle)?;
+    let scenario_names: Vec<String> = base.scenarios.iter().map(|s| s.name.clone()).collect();
     for (i, (name, v)) in f.variables.iter().enumerate() {
         let var = &variables[i];
         for (what, value) in [("lower", var.lower), ("upper", var.upper)] {
@@ -334,6 +335,7 @@ fn scenarios(
     f: &File,
     base: &VehicleBase,
     cache: &LoadCache,
+    middle: &[f64],
 ) -> Result<Vec<Scenario>, Error> {
     fn flatten(
         prefix: &str,
@@ -403,23 +405,34 @@ fn scenarios(
             settings.push((path, value));
         }
         // the vehicle file's own checks (ranges, the forms of [wind]) on the scenario's table
-        if let Err(e) = load_table_scheduled::<f64>(
-            &base.vehicle,
-            &base.text,
-            &doc,
-            Some(cache),
-            &[],
-            &mut StepSchedule::Adaptive,
-        ) {
-            let message = e.to_string();
+        // (at the middle of the bounds: a load with seeds reads the table), then the flight's
+        // of the launch and recovery settings
+        let blame = |message: String| {
             let key = settings
                 .iter()
                 .find(|(p, _)| message.contains(p.as_str()))
                 .map_or(skey.clone(), |(p, _)| format!("{skey}.{p}"));
-            return Err(src.error(
+            src.error(
                 key,
                 format!("the vehicle does not take this scenario: {message}"),
-            ));
+            )
+        };
+        let v = load_table_scheduled::<f64>(
+            &base.vehicle,
+            &base.text,
+            &doc,
+            Some(cache),
+            &base.seeds(middle),
+            &mut StepSchedule::Adaptive,
+        )
+        .map_err(|e| blame(e.to_string()))?;
+        let recovery = v.spec.recovery.map(|r| r.ranges()).unwrap_or_default();
+        for (table, ranges) in [("launch", v.spec.launch.ranges()), ("recovery", recovery)] {
+            for (k, value, range) in ranges {
+                if let Err(m) = range.check(value) {
+                    return Err(blame(format!("`{table}.{k}`: {m}")));
+                }
+            }
         }
         out.push(Scenario {
             name: name.clone(),
