@@ -26,6 +26,7 @@ mod repository;
 mod robust;
 mod rocketpy;
 mod run_folder;
+mod scenarios;
 mod shape;
 mod solid_motor_file;
 mod study;
