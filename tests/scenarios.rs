@@ -123,8 +123,7 @@ fn the_crosswind_scenario_binds_at_the_refined_design() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let refined: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("refined.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(run.join("refined.json")).unwrap()).unwrap();
     let d = &refined["designs"][0];
     let con = |n: &str| {
         d["constraints"]

@@ -167,13 +167,7 @@ pub fn output_names(model: &StudyModel) -> Vec<String> {
         .responses
         .iter()
         .map(|r| r.name.to_string())
-        .chain(
-            model
-                .study
-                .expressions()
-                .iter()
-                .map(|(n, _)| n.to_string()),
-        )
+        .chain(model.study.expressions().iter().map(|(n, _)| n.to_string()))
         .chain(
             model
                 .study

@@ -697,10 +697,7 @@ impl StudyModel {
                 v.evaluate_in(&sc.doc, x, &self.cache, &options, &mut e, &mut f)
                     .map(|r| Some(r.0))
                     .map_err(|e| {
-                        EvalError::unphysical(
-                            "scenario",
-                            format!("scenario `{}`: {e}", sc.name),
-                        )
+                        EvalError::unphysical("scenario", format!("scenario `{}`: {e}", sc.name))
                     })
             })
             .collect()
@@ -1134,8 +1131,9 @@ impl crate::ad::Function for FrozenQuantities<'_> {
             .collect();
         // then the quantities of the constraints that hold in a scenario, on its flight
         let scen = match model.vehicle_base() {
-            Some(v) if !model.study.scenario_quantities().is_empty() => model
-                .scenario_responses_on(x, Some((&self.0.scenario_steps, v.flight)))?,
+            Some(v) if !model.study.scenario_quantities().is_empty() => {
+                model.scenario_responses_on(x, Some((&self.0.scenario_steps, v.flight)))?
+            }
             _ => Vec::new(),
         };
         let sq = model.scenario_quantities(x, &r, &scen);

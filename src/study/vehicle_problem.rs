@@ -337,11 +337,7 @@ fn scenarios(
     cache: &LoadCache,
     middle: &[f64],
 ) -> Result<Vec<Scenario>, Error> {
-    fn flatten(
-        prefix: &str,
-        t: &toml::Table,
-        out: &mut Vec<(String, Result<f64, String>)>,
-    ) {
+    fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, Result<f64, String>)>) {
         for (k, v) in t {
             let path = if prefix.is_empty() {
                 k.clone()
@@ -359,8 +355,7 @@ fn scenarios(
     let mut out = Vec::new();
     for (name, table) in &f.scenarios {
         let skey = format!("scenarios.{name}");
-        if name.is_empty() || name.contains(|c: char| c == ',' || c == '@' || c.is_whitespace())
-        {
+        if name.is_empty() || name.contains(|c: char| c == ',' || c == '@' || c.is_whitespace()) {
             return Err(src.error(
                 &skey,
                 format!(
