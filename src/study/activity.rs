@@ -112,10 +112,17 @@ pub fn quantity(study: &Study, name: &str) -> Quantity {
         .find(|c| c.name == inner)
         .and_then(|c| c.expr.response())
         .or_else(|| study.responses.iter().position(|r| r.name == inner));
+    // a constraint that holds in a flight scenario says which (`apogee@crosswind`)
+    let scenario = study
+        .constraints
+        .iter()
+        .find(|c| c.name == inner && c.scenario.is_some())
+        .and_then(|c| c.name.rsplit_once('@'))
+        .map_or(String::new(), |(_, s)| format!(" @{s}"));
     if let Some(r) = response {
         let info = &study.responses[r];
         return Quantity {
-            label: words(info.name),
+            label: format!("{}{scenario}", words(info.name)),
             unit: info.display_unit.into(),
             factor: info.display_factor,
         };
@@ -188,17 +195,30 @@ pub fn where_binds(
     x: &[f64],
     active: &dyn Fn(&str) -> bool,
 ) -> Result<Vec<Binding>, EvalError> {
-    let flight = model.flight_recorded(x)?;
+    let nominal = model.flight_recorded(x)?;
+    // a constraint that holds in a flight scenario binds in that scenario's flight
+    let mut scenario_flights = std::collections::BTreeMap::new();
+    for i in model.study.constraints.iter().filter_map(|c| c.scenario) {
+        if let std::collections::btree_map::Entry::Vacant(e) = scenario_flights.entry(i)
+            && let Some(f) = model.scenario_flight_recorded(x, i)?
+        {
+            e.insert(f);
+        }
+    }
     let site = model.study.launch().site_altitude;
     let mut out = Vec::new();
     for c in &model.study.constraints {
         let Some(r) = c.expr.response() else {
             continue;
         };
-        let Some((ex, value)) = extremum(&flight, model.study.responses[r].name) else {
+        let flight = c
+            .scenario
+            .and_then(|i| scenario_flights.get(&i))
+            .unwrap_or(&nominal);
+        let Some((ex, value)) = extremum(flight, model.study.responses[r].name) else {
             continue;
         };
-        let (h, mach) = state_at(&flight, ex.time).unwrap_or((f64::NAN, f64::NAN));
+        let (h, mach) = state_at(flight, ex.time).unwrap_or((f64::NAN, f64::NAN));
         let q = quantity(&model.study, &c.name);
         let (rel, b) = match c.bound {
             crate::optimize::Bound::Upper(b) => ("<=", b),

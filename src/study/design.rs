@@ -703,6 +703,35 @@ impl StudyModel {
             .collect()
     }
 
+    /// The flight of design `x` in scenario `i` with adaptive steps and its trajectory
+    /// recorded (where a scenario's path constraint binds); `None` for a scenario that is not
+    /// flown (an empty one: the nominal flight).
+    pub fn scenario_flight_recorded(
+        &self,
+        x: &[f64],
+        i: usize,
+    ) -> Result<Option<FlightResult<f64>>, EvalError> {
+        let Some(v) = self.vehicle_base() else {
+            return Ok(None);
+        };
+        if i >= v.scenarios.len() || v.scenarios[i].is_nominal() {
+            return Ok(None);
+        }
+        let options = FlightOptions {
+            record: true,
+            ..v.flight
+        };
+        let (_, f) = v.evaluate_in(
+            &v.scenarios[i].doc,
+            x,
+            &self.cache,
+            &options,
+            &mut StepSchedule::Adaptive,
+            &mut StepSchedule::Adaptive,
+        )?;
+        Ok(Some(f))
+    }
+
     /// [`Self::scenario_responses_on`] on this thread's anchor while one is set, else
     /// adaptive.
     pub fn scenario_responses<D: Scalar>(&self, x: &[D]) -> Result<Vec<Option<Vec<D>>>, EvalError> {
