@@ -17,7 +17,9 @@ use crate::dispersion::apply::Failure;
 use crate::error::{Error, EvalError};
 use crate::scalar::Scalar;
 use crate::trajectory::{FlightOptions, FlightResult, Launch, StepSchedule, StopAt};
-use crate::vehicle::file::{LoadCache, LoadedVehicle, load_table_scheduled, load_text_with};
+use crate::vehicle::file::{
+    GradedLimits, LoadCache, LoadedVehicle, load_table_graded, load_table_scheduled, load_text_with,
+};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -54,6 +56,10 @@ struct File {
     /// vehicle file's own `[dispersion]`).
     #[serde(default)]
     dispersion: Option<toml::Value>,
+    /// The design vector's order: `"sorted"` (the key paths' order, the default) or
+    /// `"file"` (the order the file writes `[variables]` in; docs/study.md section 1.3).
+    #[serde(default)]
+    variable_order: Option<Spanned<String>>,
 }
 
 /// The base of a `karman/problem/v1` study: the vehicle file and where the design variables go.
@@ -76,6 +82,10 @@ pub struct VehicleBase {
     /// The dispersion of the designs: the problem file's `[dispersion]`, else the vehicle
     /// file's own (docs/study.md section 1.3, "Dispersions and chance constraints").
     pub dispersion: Option<Dispersion>,
+    /// The domain limits the loads cross gradedly: the chamber where the problem constrains
+    /// `chamber_fits <= b <= 0`, the tank where it constrains `tank_supercharge >= b >= 0`
+    /// (the paper study's rule, docs/study.md section 2).
+    pub graded: GradedLimits,
 }
 
 macro_rules! vehicle_responses {
@@ -120,6 +130,16 @@ vehicle_responses! {
     AverageThrust = "average_thrust", "N", 2.0e3, ("N", 1.0), "total impulse / burn time";
     ThrustToWeight = "thrust_to_weight", "-", 5.0, ("-", 1.0), "average thrust / lift-off weight";
     CoastTime = "coast_time", "s", 20.0, ("s", 1.0), "apogee time minus burnout time";
+    Payload = "payload", "kg", 25.0, ("kg", 1.0), "the airframe file's payload mass (an [airframe] build-up; the paper's Eq. 7)";
+    OxidiserMass = "oxidiser_mass", "kg", 200.0, ("kg", 1.0), "loaded N2O, liquid and vapour (an [engine] model)";
+    FuelMass = "fuel_mass", "kg", 40.0, ("kg", 1.0), "cast fuel (an [engine] model)";
+    LoadedPropellantMass = "loaded_propellant_mass", "kg", 250.0, ("kg", 1.0), "loaded N2O + fuel (an [engine] model; the paper's Eq. 8)";
+    TankSupercharge = "tank_supercharge", "Pa", 1.0e6, ("MPa", 1e6), "sized tank pressure minus the N2O vapour pressure at the fill temperature (an [engine] sized from targets and seeded)";
+    NozzleClipping = "nozzle_clipping", "m", 0.01, ("mm", 1e-3), "nozzle exit minus base diameter (an [airframe] build-up; paper Eq. 14)";
+    FinOverhang = "fin_overhang", "m", 0.1, ("m", 1.0), "fin tip trailing edge behind body end + 2 d (an [airframe] build-up; paper Eq. 15)";
+    FinRootOverhang = "fin_root_overhang", "m", 0.1, ("m", 1.0), "fin root trailing edge behind the body tube (an [airframe] build-up)";
+    FinWedges = "fin_wedges", "m", 0.01, ("mm", 1e-3), "LE + TE wedges minus the tip chord (an [airframe] build-up)";
+    ChamberFits = "chamber_fits", "m", 0.01, ("mm", 1e-3), "chamber outer radius minus body inner radius (an [airframe] build-up)";
 }
 
 /// Parse a `karman/problem/v1` file: its vehicle is read, every variable's key path and bounds
@@ -141,8 +161,21 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
     if f.variables.is_empty() {
         return Err(src.error("variables", "give at least one design variable"));
     }
+    // the design vector's order: the key paths' (sorted), or the file's
+    let mut ordered: Vec<(&String, &Spanned<VariableSpec>)> = f.variables.iter().collect();
+    match f.variable_order.as_ref().map(|o| (o.get_ref().as_str(), o.span().start)) {
+        None | Some(("sorted", _)) => {}
+        Some(("file", _)) => ordered.sort_by_key(|(_, v)| v.span().start),
+        Some((other, pos)) => {
+            return Err(at.error(
+                pos,
+                "variable_order".into(),
+                format!("`{other}`: expected \"sorted\" or \"file\""),
+            ));
+        }
+    }
     let mut variables = Vec::new();
-    for (name, v) in &f.variables {
+    for (name, v) in &ordered {
         variables.push(variable_of(&at, name, v, None, unit_of_key(name))?);
     }
     let var_names: Vec<&str> = variables.iter().map(|v| v.name.as_str()).collect();
@@ -168,9 +201,9 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
     // a variable is a key path of the vehicle (or of the engine and airframe files it
     // names: `engine.KEY`, `airframe.KEY`), or a name [derived] uses
     let mut keys = Vec::new();
-    for (i, (name, v)) in f.variables.iter().enumerate() {
+    for (i, (name, v)) in ordered.iter().enumerate() {
         if crate::vehicle::file::has_key_path(&vehicle, &vehicle_text, name) {
-            keys.push(Some(name.clone()));
+            keys.push(Some(name.to_string()));
         } else if used_by_derived(i) {
             keys.push(None);
         } else {
@@ -200,9 +233,19 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         },
         launch: base_load.spec.launch,
         dispersion: None,
+        graded: GradedLimits::default(),
     };
     let mut base = base;
     base.dispersion = problem_dispersion(&fname, text, &f, &base, &base_load)?;
+    let goals = Goals {
+        objectives: &f.objectives,
+        constraints: &f.constraints,
+        optimiser: &f.optimiser,
+        designs: &f.designs,
+    };
+    // the variables in the design vector's order, as `variables` holds them
+    let parsed = goals.parse(&at, &src, &variables, VEHICLE_RESPONSES)?;
+    base.graded = graded_limits(&parsed.constraints);
     // the vehicle at the middle of the bounds, then with each variable at each of its bounds
     // (the others at the middle), each in dual numbers: a key path the vehicle cannot take in
     // D, a bound outside its key's range or a derived value the file refuses is named here
@@ -235,7 +278,7 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
             format!("the vehicle does not load at the middle of the bounds: {e}"),
         ));
     }
-    for (i, (name, v)) in f.variables.iter().enumerate() {
+    for (i, (name, v)) in ordered.iter().enumerate() {
         let var = &variables[i];
         for (what, value) in [("lower", var.lower), ("upper", var.upper)] {
             let x: Vec<num_dual::Dual64> = middle
@@ -260,14 +303,6 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
             }
         }
     }
-    let goals = Goals {
-        objectives: &f.objectives,
-        constraints: &f.constraints,
-        optimiser: &f.optimiser,
-        designs: &f.designs,
-    };
-    // the variables in the file's key order, as `variables` holds them
-    let parsed = goals.parse(&at, &src, &variables, VEHICLE_RESPONSES)?;
     let mut hash_text = text.to_string();
     hash_text.push_str(&base.text);
     let study = Study {
@@ -289,6 +324,26 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         .map_err(|e| src.error("", e.to_string()))?;
     check_chance_constraints(&src, &study, &cache)?;
     Ok(study)
+}
+
+/// The domain limits a problem's loads cross gradedly (the paper study's rule,
+/// docs/study.md section 2): the chamber where it constrains `chamber_fits <= b` with
+/// `b <= 0`, the tank where it constrains `tank_supercharge >= b` with `b >= 0`.
+fn graded_limits(constraints: &[super::StudyConstraint]) -> GradedLimits {
+    use crate::optimize::Bound;
+    let constrains = |r: V, physical: &dyn Fn(&Bound) -> bool| {
+        constraints
+            .iter()
+            .any(|c| c.expr.response() == Some(r as usize) && physical(&c.bound))
+    };
+    GradedLimits {
+        chamber: constrains(V::ChamberFits, &|b| {
+            matches!(*b, Bound::Upper(v) if v <= 0.0)
+        }),
+        tank: constrains(V::TankSupercharge, &|b| {
+            matches!(*b, Bound::Lower(v) if v >= 0.0)
+        }),
+    }
 }
 
 /// The problem's `[dispersion]` (errors located in the problem file), or the vehicle file's
@@ -464,13 +519,14 @@ impl VehicleBase {
                 ));
             }
         }
-        load_table_scheduled(
+        load_table_graded(
             &self.vehicle,
             &self.text,
             &self.doc,
             Some(cache),
             &self.seeds(x),
             engine_steps,
+            self.graded,
         )
         .map_err(|e| match e {
             Error::Eval(e) => e,
@@ -575,13 +631,14 @@ impl VehicleBase {
                 seeds.push((i.name.clone(), *v));
             }
         }
-        let mut v = load_table_scheduled(
+        let mut v = load_table_graded(
             &self.vehicle,
             &self.text,
             doc,
             Some(cache),
             &seeds,
             engine_steps,
+            self.graded,
         )
         .map_err(|e| match e {
             Error::Eval(e) => e,
@@ -621,13 +678,14 @@ impl VehicleBase {
                     .map_err(|m| Failure::Rebuild(format!("{}: {m}", i.name)))?;
             }
         }
-        let mut v = load_table_scheduled(
+        let mut v = load_table_graded(
             &self.vehicle,
             &self.text,
             &doc,
             Some(cache),
             &self.seeds(x),
             &mut StepSchedule::Adaptive,
+            self.graded,
         )
         .map_err(|e| Failure::Rebuild(e.to_string()))?;
         v.spec.options = self.flight;
@@ -731,6 +789,26 @@ fn responses<D: Scalar>(
         impulse / tb / (m0 * crate::propulsion::engine::G0),
     );
     set(V::CoastTime, apogee.time - tb);
+    if let Some(b) = &v.build_checks {
+        set(V::Payload, b.payload_mass);
+        set(V::OxidiserMass, b.oxidiser_mass);
+        set(V::FuelMass, b.fuel_mass);
+        set(V::LoadedPropellantMass, b.oxidiser_mass + b.fuel_mass);
+        if let Some(p) = b.tank_supercharge {
+            set(V::TankSupercharge, p);
+        }
+        for (id, name) in [
+            (V::NozzleClipping, "nozzle_clipping"),
+            (V::FinOverhang, "fin_overhang"),
+            (V::FinRootOverhang, "fin_root_overhang"),
+            (V::FinWedges, "fin_wedges"),
+            (V::ChamberFits, "chamber_fits"),
+        ] {
+            if let Some(c) = b.constraints.iter().find(|c| c.0 == name) {
+                set(id, c.1);
+            }
+        }
+    }
     Ok(r)
 }
 

@@ -24,7 +24,9 @@ use crate::propulsion::engine::{EngineDesign, EngineHistory, EngineParams, simul
 use crate::propulsion::problem::EngineProblem;
 use crate::propulsion::sizing::size_and_simulate;
 use crate::scalar::Scalar;
-use crate::structures::{AirframeDesign, AirframeFile, MaterialDb, build_vehicle};
+use crate::structures::{
+    AirframeDesign, AirframeFile, MaterialDb, build_vehicle, build_vehicle_unfitted,
+};
 use crate::thermo::PerformanceTable;
 use crate::trajectory::integrator::StepSchedule;
 use crate::trajectory::solid_motor::{DryPlusSolidMotor, GrainBurn, Grains};
@@ -484,6 +486,9 @@ pub struct LoadedVehicle<D: Scalar = f64> {
     pub propulsion: Box<dyn Propulsion<D> + Send + Sync>,
     /// The simulated engine history, when the motor is karman's engine model.
     pub engine: Option<EngineHistory<f64>>,
+    /// The build-up's layout checks and the engine's loads, in `D`, with `[engine]` and
+    /// `[airframe]` (docs/study.md section 1.3: `chamber_fits`, `tank_supercharge`, ...).
+    pub build_checks: Option<BuildChecks<D>>,
     /// Wind.
     pub wind: Wind,
     /// Atmosphere and gravity.
@@ -492,6 +497,40 @@ pub struct LoadedVehicle<D: Scalar = f64> {
     pub dispersion: Option<crate::dispersion::Dispersion>,
     /// The wind profiles of `[dispersion.wind] files`, in their order (empty without).
     pub sampled_winds: Vec<Wind>,
+}
+
+/// The numbers of an `[engine]` + `[airframe]` build-up a design problem constrains or
+/// minimises, in `D`: the airframe build-up's layout checks (`structures::MassModel`'s
+/// `constraints`: `nozzle_clipping`, `fin_overhang`, `fin_root_overhang`, `fin_wedges`,
+/// `chamber_fits`, each <= 0 when met) and the engine's loaded propellant.
+#[derive(Debug, Clone)]
+pub struct BuildChecks<D> {
+    /// The build-up's layout checks by name (m).
+    pub constraints: Vec<(&'static str, D)>,
+    /// The airframe file's payload mass, kg.
+    pub payload_mass: D,
+    /// Loaded N2O (liquid and vapour), kg.
+    pub oxidiser_mass: D,
+    /// Cast fuel, kg.
+    pub fuel_mass: D,
+    /// A sized engine's design tank pressure minus the N2O vapour pressure at its fill
+    /// temperature (Pa; the N2 share, < 0 for a tank that cannot be filled); `None` for a
+    /// fixed `[design]`.
+    pub tank_supercharge: Option<D>,
+}
+
+/// The domain limits a design problem's loads cross gradedly instead of failing (as the
+/// paper study's evaluation does where it constrains them, docs/study.md section 2): set by
+/// `study::vehicle_problem` where the problem constrains `chamber_fits <= 0` and
+/// `tank_supercharge >= 0`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GradedLimits {
+    /// A combustion chamber wider than the body is built as it is (`chamber_fits` > 0 then
+    /// carries the violation) instead of refused.
+    pub chamber: bool,
+    /// A sizing tank pressure below the N2O vapour pressure at the fill temperature is sized
+    /// at the vapour pressure (no N2; `tank_supercharge` < 0 the violation) instead of refused.
+    pub tank: bool,
 }
 
 /// What loading a vehicle file again with other numbers need not redo: the engine
@@ -730,6 +769,7 @@ fn rasp_points_only(text: &str) -> Option<(Vec<f64>, Vec<f64>)> {
 struct BuiltAirframe<D = f64> {
     file: AirframeFile,
     airframe: Airframe<D>,
+    payload_mass: D,
 }
 
 fn build_airframe(
@@ -744,7 +784,7 @@ fn build_airframe(
         Some(e) => *e,
         None => af.engine_input(&db)?,
     };
-    build_airframe_in(&af_path, af, &input, &db, &|_, v| v)
+    build_airframe_in(&af_path, af, &input, &db, &|_, v| v, true)
 }
 
 /// [`build_airframe`] in `D` around the engine values `input` (the airframe file's numbers
@@ -755,6 +795,7 @@ fn build_airframe_in<D: Scalar>(
     input: &crate::structures::EngineInput<D>,
     db: &MaterialDb,
     get: &dyn Fn(&str, f64) -> D,
+    fitted: bool,
 ) -> Result<BuiltAirframe<D>, Error> {
     let design = AirframeDesign {
         nose_shape: af.geometry.nose_shape,
@@ -765,13 +806,14 @@ fn build_airframe_in<D: Scalar>(
             .body_tube_length
             .map(|l| get("geometry.body_tube_length", l)),
     };
-    let (geometry, mass) = build_vehicle(
-        &design,
-        &af.construction,
-        input,
-        get("payload_mass", af.payload_mass),
-        db,
-    )
+    // an unfitted build carries a chamber wider than the body in `chamber_fits` (graded)
+    let build = if fitted {
+        build_vehicle
+    } else {
+        build_vehicle_unfitted
+    };
+    let payload_mass = get("payload_mass", af.payload_mass);
+    let (geometry, mass) = build(&design, &af.construction, input, payload_mass, db)
     .map_err(|e| match e {
         // the build-up's geometry and layout checks, told as the airframe file's
         Error::Eval(e) => match read_text(af_path) {
@@ -792,7 +834,11 @@ fn build_airframe_in<D: Scalar>(
             shear_modulus: shear,
         }),
     };
-    Ok(BuiltAirframe { file: af, airframe })
+    Ok(BuiltAirframe {
+        file: af,
+        airframe,
+        payload_mass,
+    })
 }
 
 /// The seeds of a vehicle file's own numbers, of its engine problem file's (`engine.KEY`,
@@ -1017,14 +1063,18 @@ fn text_and_table(cache: Option<&LoadCache>, path: &Path) -> Result<ParsedFile, 
 /// back pressure `pa`, a sized one sized from its targets and simulated at its design ambient
 /// pressure (`size_and_simulate`, closed-form in `D`: Eqs. S1-S10, the star casing's
 /// bisection lifted by one Newton step), each on `steps`.
+///
+/// With `graded_tank`, a sizing tank pressure below the N2O vapour pressure at the fill
+/// temperature is sized at the vapour pressure ([`GradedLimits::tank`]). The fourth value is
+/// a sizing's tank supercharge (design tank pressure minus that vapour pressure).
 fn seeded_engine<D: Scalar>(
     vsrc: &Source<'_>,
     cache: Option<&LoadCache>,
-    problem_path: &Path,
-    pa: f64,
+    (problem_path, pa): (&Path, f64),
     seeds: &[(String, D)],
     steps: &mut StepSchedule,
-) -> Result<(EngineParams, EngineDesign<D>, EngineHistory<D>), Error> {
+    graded_tank: bool,
+) -> Result<SeededEngine<D>, Error> {
     let parsed = text_and_table(cache, problem_path).map_err(data_error(vsrc, "engine.problem"))?;
     let (text, mut doc) = (&parsed.0, parsed.1.clone());
     let fname = problem_path.display().to_string();
@@ -1034,14 +1084,27 @@ fn seeded_engine<D: Scalar>(
     let problem = EngineProblem::from_table(problem_path, text, doc)?;
     let table = thermo_table(cache, &problem)?;
     let get = |k: &str, v: f64| seeded.get(k, v);
-    let (design, history) = match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get)) {
+    let (design, history, supercharge) = match (
+        problem.design_in::<D>(&get)?,
+        problem.sizing_in::<D>(&get),
+    ) {
         (Some(d), _) => {
             let h = simulate(&problem.params, &table, &d, D::from(pa), steps)?;
-            (d, h)
+            (d, h, None)
         }
-        (None, Some((inputs, opts))) => {
+        (None, Some((mut inputs, opts))) => {
+            let p_sat = crate::propulsion::nitrous::saturation(inputs.tank_temperature)?.pressure;
+            let supercharge = inputs.tank_pressure - p_sat;
+            if graded_tank
+                && inputs.tank_pressure.val()
+                    < p_sat.val() * (1.0 - crate::propulsion::sizing::VAPOUR_PRESSURE_TOLERANCE)
+            {
+                // the tank filled at its fill temperature holds at least the vapour pressure:
+                // the self-pressurised engine, `tank_supercharge` < 0 the violation
+                inputs.tank_pressure = p_sat;
+            }
             let (sized, h) = size_and_simulate(&problem.params, &table, &inputs, &opts, steps)?;
-            (sized.design, h)
+            (sized.design, h, Some(supercharge))
         }
         (None, None) => {
             return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
@@ -1056,8 +1119,16 @@ fn seeded_engine<D: Scalar>(
             ),
         ));
     }
-    Ok((problem.params, design, history))
+    Ok((problem.params, design, history, supercharge))
 }
+
+/// A seeded engine: its parameters, design and history, and a sizing's tank supercharge.
+type SeededEngine<D> = (
+    EngineParams,
+    EngineDesign<D>,
+    EngineHistory<D>,
+    Option<D>,
+);
 
 /// The airframe file at `af_path` built in `D` around the engine values `input`, with design
 /// variables `seeds` (key paths of that file: `geometry.fin_root_chord`, `payload_mass`).
@@ -1066,6 +1137,7 @@ fn seeded_airframe<D: Scalar>(
     af_path: &Path,
     input: &crate::structures::EngineInput<D>,
     seeds: &[(String, D)],
+    graded_chamber: bool,
 ) -> Result<BuiltAirframe<D>, Error> {
     let parsed = text_and_table(cache, af_path)?;
     let (text, mut doc) = (&parsed.0, parsed.1.clone());
@@ -1075,7 +1147,14 @@ fn seeded_airframe<D: Scalar>(
     seeded.patched(&mut doc).map_err(|m| src.error("", m))?;
     let af = AirframeFile::from_table(af_path, text, doc)?;
     let db = MaterialDb::builtin()?;
-    let built = build_airframe_in(af_path, af, input, &db, &|k, v| seeded.get(k, v))?;
+    let built = build_airframe_in(
+        af_path,
+        af,
+        input,
+        &db,
+        &|k, v| seeded.get(k, v),
+        !graded_chamber,
+    )?;
     if let Some((written, key)) = seeded.unused() {
         return Err(src.error(
             key,
@@ -1174,7 +1253,15 @@ pub fn load_text_scheduled<D: Scalar>(
     seeds: &[(String, D)],
     engine_steps: &mut StepSchedule,
 ) -> Result<LoadedVehicle<D>, Error> {
-    load_parsed(path, text, None, cache, seeds, engine_steps)
+    load_parsed(
+        path,
+        text,
+        None,
+        cache,
+        seeds,
+        engine_steps,
+        GradedLimits::default(),
+    )
 }
 
 /// [`load_text_scheduled`] of a vehicle file whose table `doc` is `text` parsed once by the
@@ -1188,7 +1275,29 @@ pub fn load_table_scheduled<D: Scalar>(
     seeds: &[(String, D)],
     engine_steps: &mut StepSchedule,
 ) -> Result<LoadedVehicle<D>, Error> {
-    load_parsed(path, text, Some(doc), cache, seeds, engine_steps)
+    load_table_graded(
+        path,
+        text,
+        doc,
+        cache,
+        seeds,
+        engine_steps,
+        GradedLimits::default(),
+    )
+}
+
+/// [`load_table_scheduled`] crossing the domain limits `graded` gradedly (a seeded
+/// `[engine]` + `[airframe]` build-up only; a design problem that constrains them).
+pub fn load_table_graded<D: Scalar>(
+    path: &Path,
+    text: &str,
+    doc: &toml::Table,
+    cache: Option<&LoadCache>,
+    seeds: &[(String, D)],
+    engine_steps: &mut StepSchedule,
+    graded: GradedLimits,
+) -> Result<LoadedVehicle<D>, Error> {
+    load_parsed(path, text, Some(doc), cache, seeds, engine_steps, graded)
 }
 
 fn load_parsed<D: Scalar>(
@@ -1198,6 +1307,7 @@ fn load_parsed<D: Scalar>(
     cache: Option<&LoadCache>,
     seeds: &[(String, D)],
     engine_steps: &mut StepSchedule,
+    graded: GradedLimits,
 ) -> Result<LoadedVehicle<D>, Error> {
     let file = path.display().to_string();
     let src = Source::new(&file, text);
@@ -1297,6 +1407,7 @@ fn load_parsed<D: Scalar>(
         }
     }
     let mut engine_history = None;
+    let mut build_checks: Option<BuildChecks<D>> = None;
     let mut build_up: Option<AeroModel<D>> = None;
     let cast_error = || src.error("airframe", "f64-only route loaded in another scalar type");
     let (aero_build, mass, propulsion): (
@@ -1338,14 +1449,29 @@ fn load_parsed<D: Scalar>(
             if !engine_seeds.is_empty() || !airframe_seeds.is_empty() {
                 // design variables in the engine problem or airframe file: the engine (when
                 // seeded) simulated in `D` on `engine_steps`, the airframe built in `D`
-                let (params, design, history) = if engine_seeds.is_empty() {
+                let (params, design, history, supercharge) = if engine_seeds.is_empty() {
                     let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
-                    (params, design.lifted::<D>(), history.lifted::<D>())
+                    (params, design.lifted::<D>(), history.lifted::<D>(), None)
                 } else {
-                    seeded_engine(&src, cache, &problem_path, pa, &engine_seeds, engine_steps)?
+                    seeded_engine(
+                        &src,
+                        cache,
+                        (&problem_path, pa),
+                        &engine_seeds,
+                        engine_steps,
+                        graded.tank,
+                    )?
                 };
                 let input = engine_input(&params, &design, &history)?;
-                let built = seeded_airframe(cache, &af_path, &input, &airframe_seeds)?;
+                let built =
+                    seeded_airframe(cache, &af_path, &input, &airframe_seeds, graded.chamber)?;
+                build_checks = Some(BuildChecks {
+                    constraints: built.airframe.mass.constraints.clone(),
+                    payload_mass: built.payload_mass,
+                    oxidiser_mass: history.initial_oxidiser_mass,
+                    fuel_mass: history.initial_fuel_mass,
+                    tank_supercharge: supercharge,
+                });
                 let v = AssembledVehicle::new(built.airframe, &design, history)?;
                 engine_history = Some(v.engine().real_parts());
                 build_up = Some(v.aero().model.clone());
@@ -1360,7 +1486,14 @@ fn load_parsed<D: Scalar>(
                 let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
                 let (design_d, history_d) = (design.lifted::<D>(), history.lifted::<D>());
                 let input = engine_input(&params, &design_d, &history_d)?;
-                let built = seeded_airframe(cache, &af_path, &input, &[])?;
+                let built = seeded_airframe(cache, &af_path, &input, &[], false)?;
+                build_checks = Some(BuildChecks {
+                    constraints: built.airframe.mass.constraints.clone(),
+                    payload_mass: built.payload_mass,
+                    oxidiser_mass: history_d.initial_oxidiser_mass,
+                    fuel_mass: history_d.initial_fuel_mass,
+                    tank_supercharge: None,
+                });
                 let v = AssembledVehicle::new(built.airframe, &design_d, history_d)?;
                 engine_history = Some(history);
                 build_up = Some(v.aero().model.clone());
@@ -1372,6 +1505,13 @@ fn load_parsed<D: Scalar>(
                 let (params, design, history) = cached_engine(&src, cache, &problem_path, pa)?;
                 let input = engine_input(&params, &design, &history)?;
                 let built = build_airframe(path, a, Some(&input))?;
+                build_checks = same_type(BuildChecks {
+                    constraints: built.airframe.mass.constraints.clone(),
+                    payload_mass: built.payload_mass,
+                    oxidiser_mass: history.initial_oxidiser_mass,
+                    fuel_mass: history.initial_fuel_mass,
+                    tank_supercharge: None,
+                });
                 let v = AssembledVehicle::new(built.airframe, &design, history.clone())?;
                 engine_history = Some(history);
                 build_up = same_type(v.aero().model.clone());
@@ -1626,6 +1766,7 @@ fn load_parsed<D: Scalar>(
         mass,
         propulsion,
         engine: engine_history,
+        build_checks,
         wind,
         earth,
         dispersion,
