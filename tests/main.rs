@@ -20,6 +20,7 @@ mod flights;
 mod import;
 mod montecarlo;
 mod optimize;
+mod paper_keypath;
 mod propulsion;
 mod refine_starts;
 mod repository;
