@@ -10,6 +10,8 @@ use karman::study::{FrozenSteps, Study, StudyModel};
 use std::sync::OnceLock;
 
 const KEYPATH: &str = "problems/paper/paraffin.toml";
+const HTPB_CIRCULAR: &str = "problems/sounding-100km-htpb-circular.toml";
+const HTPB_CIRCULAR_KEYPATH: &str = "problems/paper/htpb-circular.toml";
 
 fn keypath() -> &'static StudyModel {
     static M: OnceLock<StudyModel> = OnceLock::new();
@@ -31,7 +33,10 @@ const SAME: &[(&str, &str)] = &[
     ("static_margin_min", "static_margin_min"),
     ("static_margin_max", "static_margin_max"),
     ("static_margin_min_subsonic", "static_margin_min_subsonic"),
-    ("static_margin_min_supersonic", "static_margin_min_supersonic"),
+    (
+        "static_margin_min_supersonic",
+        "static_margin_min_supersonic",
+    ),
     ("flutter_safety_factor", "flutter_safety_factor"),
     ("rail_exit_speed", "rail_exit_speed"),
     ("nozzle_clipping", "nozzle_clipping"),
@@ -94,7 +99,12 @@ fn the_key_path_paraffin_study_evaluates_as_the_study_file() {
         .collect();
     assert_eq!(names, expected);
     for (a, b) in paper.study.variables.iter().zip(&kp.study.variables) {
-        assert_eq!((a.lower, a.upper, a.scale), (b.lower, b.upper, b.scale), "{}", b.name);
+        assert_eq!(
+            (a.lower, a.upper, a.scale),
+            (b.lower, b.upper, b.scale),
+            "{}",
+            b.name
+        );
     }
     for d in ["table4_10kg", "ga_19kg"] {
         assert_eq!(paper.study.design(d).unwrap(), kp.study.design(d).unwrap());
@@ -113,9 +123,15 @@ fn the_key_path_paraffin_study_evaluates_as_the_study_file() {
         let k = sb.objectives.iter().find(|k| k.name == name).unwrap();
         assert_eq!((o.sense, o.scale), (k.sense, k.scale), "{name}");
     }
-    for (label, x) in designs(paper) {
-        let a = paper.responses::<f64>(&x).unwrap();
-        let b = kp.responses::<f64>(&x).unwrap();
+    assert_same_responses(paper, kp, &designs(paper));
+}
+
+/// The responses of `paper` and `kp` at each design agree to 1e-9 (relative to the larger of
+/// the value and the response's scale).
+fn assert_same_responses(paper: &StudyModel, kp: &StudyModel, designs: &[(&str, Vec<f64>)]) {
+    for (label, x) in designs {
+        let a = paper.responses::<f64>(x).unwrap();
+        let b = kp.responses::<f64>(x).unwrap();
         let mut worst: (f64, &str) = (0.0, "");
         for (pn, kn) in SAME {
             let (i, j) = (index(&paper.study, pn), index(&kp.study, kn));
@@ -128,10 +144,30 @@ fn the_key_path_paraffin_study_evaluates_as_the_study_file() {
         }
         // the paper's dry mass: lift-off less the loaded propellant
         let dry = a[index(&paper.study, "dry_mass")];
-        let kp_dry = b[index(&kp.study, "liftoff_mass")] - b[index(&kp.study, "loaded_propellant_mass")];
-        assert!((dry - kp_dry).abs() <= 1e-9 * dry, "{label}: dry {dry} {kp_dry}");
+        let kp_dry =
+            b[index(&kp.study, "liftoff_mass")] - b[index(&kp.study, "loaded_propellant_mass")];
+        assert!(
+            (dry - kp_dry).abs() <= 1e-9 * dry,
+            "{label}: dry {dry} {kp_dry}"
+        );
         eprintln!("{label}: largest difference {:.1e} ({})", worst.0, worst.1);
     }
+}
+
+/// The HTPB circular-port study in the key-path form (the same airframe file on the HTPB
+/// engine sizing file): the same responses at the paper's Table 4 column and at a design with
+/// its tank below the N2O vapour pressure and its chamber wider than its body.
+#[test]
+fn the_key_path_htpb_circular_study_evaluates_as_the_study_file() {
+    let paper = StudyModel::new(Study::load(repo(HTPB_CIRCULAR)).unwrap()).unwrap();
+    let kp = StudyModel::new(Study::load(repo(HTPB_CIRCULAR_KEYPATH)).unwrap()).unwrap();
+    let t4 = paper.study.design("table4_10kg").unwrap().to_vec();
+    assert_eq!(t4, kp.study.design("table4_10kg").unwrap());
+    let mut graded = t4.clone();
+    graded[4] = 4.8e6;
+    graded[1] = 40.0e3;
+    graded[6] = 0.25;
+    assert_same_responses(&paper, &kp, &[("table4_10kg", t4), ("graded", graded)]);
 }
 
 /// The same exact derivatives by both routes (each on its own recorded step schedules, which
@@ -172,6 +208,9 @@ fn the_key_path_paraffin_study_has_the_study_files_derivatives() {
             }
         }
     }
-    eprintln!("largest dual - central difference (scaled) {:.1e}: {}", worst_fd.0, worst_fd.1);
+    eprintln!(
+        "largest dual - central difference (scaled) {:.1e}: {}",
+        worst_fd.0, worst_fd.1
+    );
     assert!(worst_fd.0 <= 1e-5, "{}", worst_fd.1);
 }

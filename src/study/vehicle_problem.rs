@@ -163,7 +163,11 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
     }
     // the design vector's order: the key paths' (sorted), or the file's
     let mut ordered: Vec<(&String, &Spanned<VariableSpec>)> = f.variables.iter().collect();
-    match f.variable_order.as_ref().map(|o| (o.get_ref().as_str(), o.span().start)) {
+    match f
+        .variable_order
+        .as_ref()
+        .map(|o| (o.get_ref().as_str(), o.span().start))
+    {
         None | Some(("sorted", _)) => {}
         Some(("file", _)) => ordered.sort_by_key(|(_, v)| v.span().start),
         Some((other, pos)) => {
@@ -337,12 +341,14 @@ fn graded_limits(constraints: &[super::StudyConstraint]) -> GradedLimits {
             .any(|c| c.expr.response() == Some(r as usize) && physical(&c.bound))
     };
     GradedLimits {
-        chamber: constrains(V::ChamberFits, &|b| {
-            matches!(*b, Bound::Upper(v) if v <= 0.0)
-        }),
-        tank: constrains(V::TankSupercharge, &|b| {
-            matches!(*b, Bound::Lower(v) if v >= 0.0)
-        }),
+        chamber: constrains(
+            V::ChamberFits,
+            &|b| matches!(*b, Bound::Upper(v) if v <= 0.0),
+        ),
+        tank: constrains(
+            V::TankSupercharge,
+            &|b| matches!(*b, Bound::Lower(v) if v >= 0.0),
+        ),
     }
 }
 

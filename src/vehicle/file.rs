@@ -813,17 +813,16 @@ fn build_airframe_in<D: Scalar>(
         build_vehicle_unfitted
     };
     let payload_mass = get("payload_mass", af.payload_mass);
-    let (geometry, mass) = build(&design, &af.construction, input, payload_mass, db)
-    .map_err(|e| match e {
-        // the build-up's geometry and layout checks, told as the airframe file's
-        Error::Eval(e) => match read_text(af_path) {
-            Ok(text) => {
-                Source::new(&af_path.display().to_string(), &text).error("geometry", e.to_string())
-            }
-            Err(io) => io,
-        },
-        other => other,
-    })?;
+    let (geometry, mass) =
+        build(&design, &af.construction, input, payload_mass, db).map_err(|e| match e {
+            // the build-up's geometry and layout checks, told as the airframe file's
+            Error::Eval(e) => match read_text(af_path) {
+                Ok(text) => Source::new(&af_path.display().to_string(), &text)
+                    .error("geometry", e.to_string()),
+                Err(io) => io,
+            },
+            other => other,
+        })?;
     let shear = db.material(&af.construction.fin_material)?.shear_modulus;
     let airframe = Airframe {
         geometry,
@@ -1084,32 +1083,31 @@ fn seeded_engine<D: Scalar>(
     let problem = EngineProblem::from_table(problem_path, text, doc)?;
     let table = thermo_table(cache, &problem)?;
     let get = |k: &str, v: f64| seeded.get(k, v);
-    let (design, history, supercharge) = match (
-        problem.design_in::<D>(&get)?,
-        problem.sizing_in::<D>(&get),
-    ) {
-        (Some(d), _) => {
-            let h = simulate(&problem.params, &table, &d, D::from(pa), steps)?;
-            (d, h, None)
-        }
-        (None, Some((mut inputs, opts))) => {
-            let p_sat = crate::propulsion::nitrous::saturation(inputs.tank_temperature)?.pressure;
-            let supercharge = inputs.tank_pressure - p_sat;
-            if graded_tank
-                && inputs.tank_pressure.val()
-                    < p_sat.val() * (1.0 - crate::propulsion::sizing::VAPOUR_PRESSURE_TOLERANCE)
-            {
-                // the tank filled at its fill temperature holds at least the vapour pressure:
-                // the self-pressurised engine, `tank_supercharge` < 0 the violation
-                inputs.tank_pressure = p_sat;
+    let (design, history, supercharge) =
+        match (problem.design_in::<D>(&get)?, problem.sizing_in::<D>(&get)) {
+            (Some(d), _) => {
+                let h = simulate(&problem.params, &table, &d, D::from(pa), steps)?;
+                (d, h, None)
             }
-            let (sized, h) = size_and_simulate(&problem.params, &table, &inputs, &opts, steps)?;
-            (sized.design, h, Some(supercharge))
-        }
-        (None, None) => {
-            return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
-        }
-    };
+            (None, Some((mut inputs, opts))) => {
+                let p_sat =
+                    crate::propulsion::nitrous::saturation(inputs.tank_temperature)?.pressure;
+                let supercharge = inputs.tank_pressure - p_sat;
+                if graded_tank
+                    && inputs.tank_pressure.val()
+                        < p_sat.val() * (1.0 - crate::propulsion::sizing::VAPOUR_PRESSURE_TOLERANCE)
+                {
+                    // the tank filled at its fill temperature holds at least the vapour pressure:
+                    // the self-pressurised engine, `tank_supercharge` < 0 the violation
+                    inputs.tank_pressure = p_sat;
+                }
+                let (sized, h) = size_and_simulate(&problem.params, &table, &inputs, &opts, steps)?;
+                (sized.design, h, Some(supercharge))
+            }
+            (None, None) => {
+                return Err(src.error("sizing/design", "give [sizing] targets or a [design]"));
+            }
+        };
     if let Some((written, key)) = seeded.unused() {
         return Err(src.error(
             key,
@@ -1123,12 +1121,7 @@ fn seeded_engine<D: Scalar>(
 }
 
 /// A seeded engine: its parameters, design and history, and a sizing's tank supercharge.
-type SeededEngine<D> = (
-    EngineParams,
-    EngineDesign<D>,
-    EngineHistory<D>,
-    Option<D>,
-);
+type SeededEngine<D> = (EngineParams, EngineDesign<D>, EngineHistory<D>, Option<D>);
 
 /// The airframe file at `af_path` built in `D` around the engine values `input`, with design
 /// variables `seeds` (key paths of that file: `geometry.fin_root_chord`, `payload_mass`).
