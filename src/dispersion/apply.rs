@@ -241,6 +241,7 @@ impl Rebuilder {
             &[],
             &mut StepSchedule::Adaptive,
             firing,
+            crate::vehicle::file::GradedLimits::default(),
         )
     }
 }

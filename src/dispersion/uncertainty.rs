@@ -275,6 +275,7 @@ impl Propagation {
             &seeds,
             schedule,
             &fired,
+            crate::vehicle::file::GradedLimits::default(),
         )
         .map_err(|e| Failure::Rebuild(e.to_string()))?;
         let r = fly_factors(&v, d, &values, self.stop, schedule)?;
