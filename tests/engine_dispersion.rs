@@ -370,3 +370,97 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
             .any(|c| c.input == "tank_temperature" && c.share > 0.0)
     );
 }
+
+/// A chance constraint under a dispersed fill temperature (problems/examples/uxo-kismet.toml:
+/// the engine sized from targets at every design, then fired at the drawn temperature): its
+/// gradient (nested duals through the sizing, the fired burn and the flight) against central
+/// differences of its f64 values on the anchored step sizes. With p = 0.5 (k = 0: the mean's
+/// gradient, first derivatives) exact within 1e-5 for every variable tried. With p = 0.9 the
+/// sigma's gradient needs the mixed second derivative d2R/(dx dT) through the engine's inner
+/// solves, which one Newton step lifts exactly to first order only: exact for the airframe's
+/// root chord (outside the engine), 2.4e-3 relative off for the sizing's burn time (a known
+/// limitation, docs/montecarlo.md section 7; bounded here at 1e-2 so a regression shows).
+#[test]
+fn chance_constraint_under_a_tank_temperature_dispersion_gradients() {
+    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-2)] {
+        let (chord, burn) = chance_gradient_errors(probability);
+        assert!(chord < 1e-5, "p = {probability}: root chord {chord}");
+        assert!(burn < tol_engine, "p = {probability}: burn time {burn}");
+    }
+}
+
+fn chance_gradient_errors(probability: f64) -> (f64, f64) {
+    use karman::optimize::Model;
+    use karman::study::{Study, StudyModel};
+    use num_dual::DualSVec64;
+    let text = std::fs::read_to_string(repo("problems/examples/uxo-kismet.toml")).unwrap();
+    let vehicle = repo("problems/vehicles/uxo-kismet-sized.toml");
+    let old = "rail_exit_speed = { lower = 30.0 }";
+    assert!(text.contains(old));
+    let text = text
+        .replace(
+            "vehicle = \"../vehicles/uxo-kismet-sized.toml\"",
+            &format!("vehicle = {:?}", vehicle.display().to_string()),
+        )
+        .replace(
+            old,
+            &format!("rail_exit_speed = {{ lower = 30.0, probability = {probability:?} }}"),
+        );
+    let text = format!(
+        "{text}\n[dispersion]\ntank_temperature = {{ distribution = \"normal\", sigma = 0.5 }}\n\
+         thrust_scale = {{ distribution = \"normal\", sigma = 0.01 }}\n"
+    );
+    let p = tmp(&format!("chance-{probability}")).join("problem.toml");
+    std::fs::write(&p, text).unwrap();
+    let model = StudyModel::new(Study::load(&p).unwrap()).unwrap();
+    let rb = model.robust().expect("chance constraints");
+    assert_eq!(rb.chance.len(), 1);
+    assert_eq!(rb.dispersion.inputs[0].nominal, 298.15);
+    let x0 = model.study.design("file").unwrap().to_vec();
+    model.anchor_at(&x0).unwrap();
+    let no = model.study.objectives.len();
+    let i = no + rb.chance[0].constraint;
+    let f = |x: &[f64]| Model::responses::<f64>(&model, x, &[]).unwrap();
+    let base = f(&x0);
+    let stats = model.chance_values(&x0).unwrap();
+    let s = &stats[0];
+    // the temperature's derivative is counted in the sigma
+    assert!(
+        s.sigma > 0.0 && s.derivatives[0].abs() * 0.5 > 1e-3 * s.sigma,
+        "{s:?}"
+    );
+    let xd: Vec<DualSVec64<8>> = x0
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| DualSVec64::<8>::from(v).derivative(i))
+        .collect();
+    let dual = Model::responses(&model, &xd, &[]).unwrap();
+    assert!((dual[i].re - base[i]).abs() < 1e-9 * base[i].abs());
+    let g = dual[i]
+        .eps
+        .unwrap_generic(nalgebra::Const::<8>, nalgebra::Const::<1>);
+    let scale: f64 = (0..x0.len())
+        .map(|j| (g[j] * model.study.variables[j].scale).abs())
+        .fold(0.0, f64::max);
+    let mut errors = Vec::new();
+    for name in [
+        "airframe.geometry.fin_root_chord",
+        "engine.sizing.burn_time",
+    ] {
+        let j = model.study.variable_index(name).unwrap();
+        let v = &model.study.variables[j];
+        let h = 1e-5 * v.scale;
+        let (mut up, mut down) = (x0.clone(), x0.clone());
+        up[j] += h;
+        down[j] -= h;
+        let fd = (f(&up)[i] - f(&down)[i]) / (2.0 * h);
+        let e = (g[j] - fd).abs() * v.scale / scale;
+        eprintln!(
+            "p = {probability}: d chance / d {name}: dual {:+.9e} central {fd:+.9e} rel {e:.1e}",
+            g[j]
+        );
+        errors.push(e);
+    }
+    model.clear_anchor();
+    (errors[0], errors[1])
+}
