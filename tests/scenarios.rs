@@ -159,7 +159,8 @@ fn the_crosswind_scenario_binds_at_the_refined_design() {
     let a = scen[1].as_ref().unwrap()[apogee];
     assert!(rel(a, wind["value"].as_f64().unwrap()) < 1e-6, "{a} {wind}");
     let report = std::fs::read_to_string(run.join("report.md")).unwrap();
-    assert!(report.contains("apogee@crosswind"), "{report}");
+    // (the report labels it by its words and scenario)
+    assert!(report.contains("apogee @crosswind >= 7500 m"), "{report}");
 }
 
 /// A problem over the minimum-diameter vehicle with `body` appended, written to a fresh folder.
