@@ -360,6 +360,9 @@ fn montecarlo_and_uncertainty_fly_a_design_of_a_problem() {
 
 const ROBUST_EXAMPLE: &str = "problems/examples/sounding-100km-robust.toml";
 const DETERMINISTIC_EXAMPLE: &str = "problems/examples/sounding-100km-deterministic.toml";
+const PARAFFIN_ROBUST_EXAMPLE: &str = "problems/examples/sounding-100km-paraffin-robust.toml";
+const PARAFFIN_DETERMINISTIC_EXAMPLE: &str =
+    "problems/examples/sounding-100km-paraffin-deterministic.toml";
 
 /// The worked example (the 100-km-class hybrid, thrust, dry-mass and drag dispersions, apogee
 /// of at least 60 km at probability 0.95) at the vehicle files' own design: its one chance constraint's
@@ -395,6 +398,39 @@ fn the_robust_example_first_order_sigma_agrees_with_its_monte_carlo() {
     assert_eq!(det.study.constraints.len(), model.study.constraints.len());
 }
 
+/// The paraffin study's 10 kg point under the dispersion set (thrust, dry mass, drag,
+/// launch angles and a headwind of 0-10 m/s) at karman's deterministic 10 kg design: the
+/// first-order apogee mean and sigma agree with a 400-sample Monte Carlo of the same
+/// dispersion (within four standard errors), the wind and the thrust carry most of the
+/// variance, and the deterministic design meets 100 km with a probability well below 0.95
+/// (its calm-air apogee is on the bound and the mean headwind lowers it).
+#[test]
+fn the_paraffin_10kg_point_first_order_agrees_with_its_monte_carlo() {
+    let model = StudyModel::new(Study::load(repo(PARAFFIN_ROBUST_EXAMPLE)).unwrap()).unwrap();
+    let rb = model.robust().unwrap();
+    assert_eq!(rb.chance.len(), 1);
+    let x = model.study.design("refined_10kg").unwrap().to_vec();
+    let s = &model.chance_values(&x).unwrap()[0];
+    let n = 400;
+    let mc = &model.chance_monte_carlo(&x, n, 1)[0];
+    eprintln!(
+        "first order {:.1} +- {:.1} m; Monte Carlo ({n}) {:.1} +- {:.1} m, P(>= 100 km) = {:.3}",
+        s.mean, s.sigma, mc.mean, mc.sigma, mc.p_mc
+    );
+    assert_eq!(mc.failures, 0);
+    let se = s.sigma / (2.0 * n as f64).sqrt();
+    assert!(
+        (mc.sigma - s.sigma).abs() < 4.0 * se,
+        "{} vs {}",
+        mc.sigma,
+        s.sigma
+    );
+    assert!((mc.mean - s.mean).abs() < 4.0 * s.sigma / (n as f64).sqrt());
+    assert!(mc.p_mc < 0.5, "{}", mc.p_mc);
+    let det = StudyModel::new(Study::load(repo(PARAFFIN_DETERMINISTIC_EXAMPLE)).unwrap()).unwrap();
+    assert!(det.robust().is_none());
+}
+
 /// `karman study` on the worked example and its deterministic twin: the robust optimum meets
 /// P(apogee >= 60 km) >= 0.95 in a Monte Carlo of 10 000 samples within its standard error (at
 /// the corrected design when robust.json records a correction), needs more propellant than the
@@ -403,9 +439,33 @@ fn the_robust_example_first_order_sigma_agrees_with_its_monte_carlo() {
 #[test]
 #[ignore]
 fn the_robust_example_meets_its_probability_in_10000_samples() {
+    example_meets_its_probability(ROBUST_EXAMPLE, DETERMINISTIC_EXAMPLE, "example");
+}
+
+/// The paraffin study's 10 kg point made robust (problems/examples/sounding-100km-paraffin-
+/// robust.toml: the paper's 19 variables, payload fixed at 10 kg, apogee >= 100 km above sea
+/// level at probability 0.95 under thrust, mass, drag, launch-angle and wind dispersions)
+/// and its deterministic twin, as
+/// [`the_robust_example_meets_its_probability_in_10000_samples`]. Slow (two studies over the
+/// paper's problem and 12 000 flights).
+#[test]
+#[ignore]
+fn the_robust_paraffin_10kg_point_meets_its_probability_in_10000_samples() {
+    example_meets_its_probability(
+        PARAFFIN_ROBUST_EXAMPLE,
+        PARAFFIN_DETERMINISTIC_EXAMPLE,
+        "paraffin",
+    );
+}
+
+/// Study the robust problem `robust_file` and its twin `deterministic` into fresh folders named by
+/// `tag`; the robust optimum meets its first chance constraint's probability in 10 000 Monte
+/// Carlo flights within the standard error, costs more than the deterministic optimum, whose
+/// own probability is below 0.75, and the report prices it.
+fn example_meets_its_probability(robust_file: &str, deterministic: &str, tag: &str) {
     use crate::common::karman_bin;
     use std::process::Command;
-    let dir = temp("example");
+    let dir = temp(tag);
     let study = |file: &str, out: &str| {
         let out = dir.join(out);
         let t0 = std::time::Instant::now();
@@ -426,8 +486,8 @@ fn the_robust_example_meets_its_probability_in_10000_samples() {
                 .unwrap();
         (out, v)
     };
-    let (run, refined) = study(ROBUST_EXAMPLE, "robust");
-    let (_, det) = study(DETERMINISTIC_EXAMPLE, "deterministic");
+    let (run, refined) = study(robust_file, "robust");
+    let (_, det) = study(deterministic, "deterministic");
     let robust: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("robust.json")).unwrap()).unwrap();
     let d = &robust["designs"][0];
@@ -444,7 +504,7 @@ fn the_robust_example_meets_its_probability_in_10000_samples() {
         .iter()
         .map(|v| v.as_f64().unwrap())
         .collect();
-    let model = StudyModel::new(Study::load(repo(ROBUST_EXAMPLE)).unwrap()).unwrap();
+    let model = StudyModel::new(Study::load(repo(robust_file)).unwrap()).unwrap();
     let t0 = std::time::Instant::now();
     let mc = &model.chance_monte_carlo(&x, 10_000, 7)[0];
     eprintln!(
@@ -454,7 +514,8 @@ fn the_robust_example_meets_its_probability_in_10000_samples() {
         t0.elapsed().as_secs_f64(),
         det["designs"][0]["objectives"][0]
     );
-    assert!(mc.p_mc >= 0.95 - mc.standard_error, "{mc:?}");
+    let p = model.robust().unwrap().chance[0].probability;
+    assert!(mc.p_mc >= p - mc.standard_error, "{mc:?}");
     let det_objective = det["designs"][0]["objectives"][0].as_f64().unwrap();
     assert!(objective > det_objective, "{objective} vs {det_objective}");
     let det_x: Vec<f64> = det["designs"][0]["x"]
