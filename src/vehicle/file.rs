@@ -1658,7 +1658,8 @@ fn load_parsed<D: Scalar>(
             if !engine_seeds.is_empty() || !airframe_seeds.is_empty() {
                 // design variables in the engine problem or airframe file: the engine (when
                 // seeded) simulated in `D` on `engine_steps`, the airframe built in `D`
-                let (params, design, history, back, table, supercharge) = if engine_seeds.is_empty() {
+                let (params, design, history, back, table, supercharge) = if engine_seeds.is_empty()
+                {
                     let e = cached_engine(&src, cache, &problem_path, pa)?;
                     (
                         e.params,
