@@ -905,7 +905,7 @@ impl crate::ad::Function for ChanceRows<'_> {
     }
     fn eval<D: crate::scalar::Scalar>(&self, x: &[D]) -> Result<Vec<D>, Self::Error> {
         let r = crate::optimize::Model::responses(self.model, x, &[])?;
-        Ok(self.rows.iter().map(|&i| r[i].clone()).collect())
+        Ok(self.rows.iter().map(|&i| r[i]).collect())
     }
 }
 

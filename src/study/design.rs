@@ -240,11 +240,14 @@ pub struct StudyModel {
     chance_off: std::sync::atomic::AtomicBool,
     /// The scenario flights' engine and flight step schedules at this thread's anchor (one
     /// per scenario a constraint needs, by scenario index), with the anchor's flight options.
-    scenario_anchor: Mutex<HashMap<ThreadId, (Vec<Option<Schedules>>, FlightOptions)>>,
+    scenario_anchor: Mutex<HashMap<ThreadId, ScenarioSchedules>>,
 }
 
 /// Recorded engine and flight step schedules.
 type Schedules = (Vec<f64>, Vec<f64>);
+
+/// Each scenario's anchored schedules (`None`: a scenario not flown) and their flight options.
+type ScenarioSchedules = (Vec<Option<Schedules>>, FlightOptions);
 
 /// The domain limits a study crosses gradedly (docs/study.md section 2): set where the study
 /// constrains the limit's response to its physical side, so the optimiser sees the violation;
