@@ -61,6 +61,37 @@ pub struct ResponseUncertainty {
     pub contributions: Vec<Contribution>,
 }
 
+impl ResponseUncertainty {
+    /// The first-order statistics of response `name` with value `mean` at the inputs' means
+    /// and derivatives `derivatives` with respect to the propagated inputs `names` of standard
+    /// deviations `sigmas` (Eqs. 6a-6c): sigma from the derivatives, each input's share of the
+    /// variance, largest first.
+    pub fn first_order(
+        name: &str,
+        mean: f64,
+        derivatives: &[f64],
+        sigmas: &[f64],
+        names: &[&str],
+    ) -> Self {
+        let part = |j: usize| (derivatives[j] * sigmas[j]).powi(2);
+        let var: f64 = (0..derivatives.len()).map(part).sum();
+        let mut contributions: Vec<Contribution> = (0..derivatives.len())
+            .map(|j| Contribution {
+                input: names[j].to_string(),
+                derivative: derivatives[j],
+                share: if var > 0.0 { part(j) / var } else { 0.0 },
+            })
+            .collect();
+        contributions.sort_by(|a, b| b.share.total_cmp(&a.share));
+        ResponseUncertainty {
+            name: name.to_string(),
+            mean,
+            sigma: var.sqrt(),
+            contributions,
+        }
+    }
+}
+
 /// The first-order propagation of a vehicle's `[dispersion]` (`uncertainty.json`).
 #[derive(Debug, Clone, Serialize)]
 pub struct Uncertainty {
@@ -305,25 +336,8 @@ impl Propagation {
         let names = self.propagated_names();
         let responses = (0..value.len())
             .map(|i| {
-                let var: f64 = (0..x.len()).map(|j| (jac[(i, j)] * sig[j]).powi(2)).sum();
-                let mut contributions: Vec<Contribution> = (0..x.len())
-                    .map(|j| Contribution {
-                        input: names[j].to_string(),
-                        derivative: jac[(i, j)],
-                        share: if var > 0.0 {
-                            (jac[(i, j)] * sig[j]).powi(2) / var
-                        } else {
-                            0.0
-                        },
-                    })
-                    .collect();
-                contributions.sort_by(|a, b| b.share.total_cmp(&a.share));
-                ResponseUncertainty {
-                    name: RESPONSES[i].to_string(),
-                    mean: value[i],
-                    sigma: var.sqrt(),
-                    contributions,
-                }
+                let d: Vec<f64> = (0..x.len()).map(|j| jac[(i, j)]).collect();
+                ResponseUncertainty::first_order(RESPONSES[i], value[i], &d, &sig, &names)
             })
             .collect();
         let lanes = if x.len() <= crate::ad::SMALL_CHUNK {

@@ -403,8 +403,7 @@ pub fn design_uncertainty(
     use crate::dispersion::Target;
     use crate::dispersion::montecarlo::RESPONSES;
     use crate::dispersion::uncertainty::{
-        Contribution, InputMoments, ResponseUncertainty, Uncertainty, flight_responses,
-        not_propagated,
+        InputMoments, ResponseUncertainty, Uncertainty, flight_responses, not_propagated,
     };
     let cache = LoadCache::default();
     let mut doc = base.doc.clone();
@@ -497,29 +496,11 @@ pub fn design_uncertainty(
             }
         }
     }
+    let sigmas: Vec<f64> = prop.iter().map(|&k| inputs[k].sigma).collect();
+    let names: Vec<&str> = prop.iter().map(|&k| inputs[k].name.as_str()).collect();
     let responses = (0..n_resp)
         .map(|i| {
-            let var: f64 = (0..m)
-                .map(|j| (jac[i][j] * inputs[prop[j]].sigma).powi(2))
-                .sum();
-            let mut contributions: Vec<Contribution> = (0..m)
-                .map(|j| Contribution {
-                    input: inputs[prop[j]].name.clone(),
-                    derivative: jac[i][j],
-                    share: if var > 0.0 {
-                        (jac[i][j] * inputs[prop[j]].sigma).powi(2) / var
-                    } else {
-                        0.0
-                    },
-                })
-                .collect();
-            contributions.sort_by(|a, b| b.share.total_cmp(&a.share));
-            ResponseUncertainty {
-                name: RESPONSES[i].to_string(),
-                mean: value[i],
-                sigma: var.sqrt(),
-                contributions,
-            }
+            ResponseUncertainty::first_order(RESPONSES[i], value[i], &jac[i][..m], &sigmas, &names)
         })
         .collect();
     Ok(Uncertainty {
