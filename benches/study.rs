@@ -4,7 +4,8 @@
 //! Targets: evaluation <= 2 ms, Jacobian <= 6 evaluations (issue 23). The batch pair compares 64
 //! designs through `karman evaluate --batch`'s path (JSON line in, evaluation, JSON line out,
 //! in parallel) with the same designs evaluated in process in parallel: target >= 90 %
-//! throughput (docs/cli.md).
+//! throughput (docs/cli.md). The key-path pair is the same study written over a vehicle file
+//! (`problems/paper/paraffin.toml`), to be no slower than the study file (issue 22).
 //!
 //! `cargo bench --bench study -- --warm-up-time 1 --measurement-time 3`
 
@@ -30,6 +31,26 @@ fn study(c: &mut Criterion) {
     });
     c.bench_function("study/paraffin jacobian (19 variables)", |b| {
         b.iter(|| black_box(problem.jacobian(black_box(&x), &p).unwrap()))
+    });
+    // the same study in the key-path form (problems/paper/paraffin.toml: the same design
+    // vector over a vehicle file; issue 22: no slower than the study file)
+    let keypath = ModelProblem::new(
+        StudyModel::new(
+            Study::load(
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("problems/paper/paraffin.toml"),
+            )
+            .unwrap(),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let pk = keypath.spec().parameter_values();
+    c.bench_function("study/paraffin key-path evaluation (f64)", |b| {
+        b.iter(|| black_box(keypath.evaluate(black_box(&x), &pk).unwrap()))
+    });
+    c.bench_function("study/paraffin key-path jacobian (19 variables)", |b| {
+        b.iter(|| black_box(keypath.jacobian(black_box(&x), &pk).unwrap()))
     });
     // a vehicle problem (karman/problem/v1) of 5 variables: one pass of ad::SMALL_CHUNK lanes
     let vehicle_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))

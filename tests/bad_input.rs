@@ -137,7 +137,26 @@ fn engine_values_with_a_meaningless_result_are_refused_at_load() {
             "0 outside the valid range (0, 1]",
         ),
     ];
-    for (from, to, key, fragment) in cases {
+    // the star port a [sizing] sizes (the HTPB star study's engine file)
+    let star =
+        std::fs::read_to_string(repo("problems/engines/paper-htpb-star-n2o-sized.toml")).unwrap();
+    let star_cases = [
+        (
+            "star_valley_ratio = 0.8 ",
+            "star_valley_ratio = 0.9 ",
+            "sizing.star_valley_ratio",
+            "a re-entrant 5-point star needs a valley/tip radius ratio in (0, 0.809)",
+        ),
+        (
+            "star_points = 5",
+            "star_points = 2",
+            "sizing.star_points",
+            "2 outside 3..=12",
+        ),
+    ];
+    let cases = cases.map(|(a, b, k, f)| (good.as_str(), a, b, k, f));
+    let star_cases = star_cases.map(|(a, b, k, f)| (star.as_str(), a, b, k, f));
+    for (good, from, to, key, fragment) in cases.into_iter().chain(star_cases) {
         assert!(good.contains(from), "{from}");
         let text = good.replacen(from, to, 1);
         let p = d.join("engine.toml");
@@ -153,6 +172,20 @@ fn engine_values_with_a_meaningless_result_are_refused_at_load() {
             fragment,
         );
     }
+    // a star's numbers under a circular port name the first of them
+    let text = star.replacen("port = \"star\" ", "port = \"circular\" ", 1);
+    let p = d.join("engine.toml");
+    std::fs::write(&p, &text).unwrap();
+    let e = karman::propulsion::problem::EngineProblem::load(&p)
+        .unwrap_err()
+        .to_string();
+    assert_names(
+        &e,
+        &p.display().to_string(),
+        line_with(&text, "star_points = 5"),
+        "sizing.star_points",
+        "only for port = \"star\"",
+    );
 }
 
 /// A vehicle file flying the UXO airframe-less: a thrust CSV, `[mass]` and `[aero]` tables, and

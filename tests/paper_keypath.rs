@@ -1,4 +1,4 @@
-//! The paper's paraffin study in the key-path form (issue 22 section 1: "the three studies in
+//! The paper's three studies in the key-path form (issue 22 section 1: "the three studies in
 //! problems/ are rewritten in this form"): `problems/paper/paraffin.toml` (`karman/problem/v1`
 //! over `problems/vehicles/paper-paraffin.toml`) against the study file
 //! `problems/sounding-100km-paraffin.toml` (`karman/study/v1`, `Design::from_vector`): one
@@ -12,6 +12,8 @@ use std::sync::OnceLock;
 const KEYPATH: &str = "problems/paper/paraffin.toml";
 const HTPB_CIRCULAR: &str = "problems/sounding-100km-htpb-circular.toml";
 const HTPB_CIRCULAR_KEYPATH: &str = "problems/paper/htpb-circular.toml";
+const HTPB_STAR: &str = "problems/sounding-100km-htpb-star.toml";
+const HTPB_STAR_KEYPATH: &str = "problems/paper/htpb-star.toml";
 
 fn keypath() -> &'static StudyModel {
     static M: OnceLock<StudyModel> = OnceLock::new();
@@ -154,20 +156,27 @@ fn assert_same_responses(paper: &StudyModel, kp: &StudyModel, designs: &[(&str, 
     }
 }
 
-/// The HTPB circular-port study in the key-path form (the same airframe file on the HTPB
-/// engine sizing file): the same responses at the paper's Table 4 column and at a design with
-/// its tank below the N2O vapour pressure and its chamber wider than its body.
+/// The HTPB circular-port and 5-point star studies in the key-path form (the same airframe
+/// file on each HTPB engine sizing file; the star's `[sizing]` sizes its port, Eq. S7b): the
+/// same responses at the paper's Table 4 column and at a design with its tank below the N2O
+/// vapour pressure and its chamber wider than its body.
 #[test]
-fn the_key_path_htpb_circular_study_evaluates_as_the_study_file() {
-    let paper = StudyModel::new(Study::load(repo(HTPB_CIRCULAR)).unwrap()).unwrap();
-    let kp = StudyModel::new(Study::load(repo(HTPB_CIRCULAR_KEYPATH)).unwrap()).unwrap();
-    let t4 = paper.study.design("table4_10kg").unwrap().to_vec();
-    assert_eq!(t4, kp.study.design("table4_10kg").unwrap());
-    let mut graded = t4.clone();
-    graded[4] = 4.8e6;
-    graded[1] = 40.0e3;
-    graded[6] = 0.25;
-    assert_same_responses(&paper, &kp, &[("table4_10kg", t4), ("graded", graded)]);
+fn the_key_path_htpb_studies_evaluate_as_their_study_files() {
+    for (study, keypath) in [
+        (HTPB_CIRCULAR, HTPB_CIRCULAR_KEYPATH),
+        (HTPB_STAR, HTPB_STAR_KEYPATH),
+    ] {
+        let paper = StudyModel::new(Study::load(repo(study)).unwrap()).unwrap();
+        let kp = StudyModel::new(Study::load(repo(keypath)).unwrap()).unwrap();
+        let t4 = paper.study.design("table4_10kg").unwrap().to_vec();
+        assert_eq!(t4, kp.study.design("table4_10kg").unwrap());
+        let mut graded = t4.clone();
+        graded[4] = 4.8e6;
+        graded[1] = 40.0e3;
+        graded[6] = 0.25;
+        eprintln!("{keypath}:");
+        assert_same_responses(&paper, &kp, &[("table4_10kg", t4), ("graded", graded)]);
+    }
 }
 
 /// The same exact derivatives by both routes (each on its own recorded step schedules, which

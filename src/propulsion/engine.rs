@@ -607,6 +607,9 @@ impl<D: Scalar> Propulsion<D> for EngineHistory<D> {
     fn thrust_before(&self, t: D, pa: D, end: f64) -> D {
         self.thrust_from(&self.curves[F_VAC].position_before(t, end), pa)
     }
+    fn exact_impulse(&self, pa: D) -> Option<D> {
+        Some(self.total_impulse(pa))
+    }
 }
 
 /// The engine ODE of one phase (Eqs. 1-9).

@@ -49,6 +49,18 @@ pub struct RegressionDatabase {
 }
 
 impl RegressionDatabase {
+    /// The laws shipped with karman (`data/regression.toml` under the data root), read once per
+    /// process.
+    pub fn builtin() -> Result<Self, Error> {
+        static READ: std::sync::Mutex<Vec<(std::path::PathBuf, RegressionDatabase)>> =
+            std::sync::Mutex::new(Vec::new());
+        crate::data::read_once(
+            &READ,
+            crate::data::data_root().join("regression.toml"),
+            |p| Self::load(p),
+        )
+    }
+
     /// Load `data/regression.toml`-style files.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, Error> {
         let path = path.as_ref();

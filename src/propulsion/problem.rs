@@ -6,7 +6,7 @@ use super::engine::{ChamberModel, EngineDesign, EngineParams};
 use super::grain::{GrainGeometry, Port, RegressionDatabase};
 use super::injector::InjectorModel;
 use super::nozzle::{Contour, Nozzle};
-use super::sizing::{PortSizing, SizingInputs, SizingOptions};
+use super::sizing::{PortShape, PortSizing, SizingInputs, SizingOptions};
 use super::tank::Wall;
 use crate::config::{Range, Source};
 use crate::error::Error;
@@ -94,6 +94,14 @@ struct Sizing {
     fuel_margin: f64,
     #[serde(default = "corrections")]
     transient_corrections: usize,
+    /// Port shape to size: `circular` (default) or `star` (Eq. S7b).
+    #[serde(default = "circular")]
+    port: PortShape,
+    star_points: Option<u32>,
+    star_valley_ratio: Option<f64>,
+}
+fn circular() -> PortShape {
+    PortShape::Circular
 }
 fn margin() -> f64 {
     0.05
@@ -230,6 +238,8 @@ fn check_ranges(src: &Source<'_>, f: &File) -> Result<(), Error> {
                 ),
             ],
         )?;
+        PortSizing::from_file(s.port, s.star_points, s.star_valley_ratio)
+            .map_err(|(key, m)| src.error(format!("sizing.{key}"), m))?;
     }
     if let Some(d) = &f.design {
         let mut v = vec![
@@ -315,7 +325,9 @@ fn sizing_of<D: Scalar>(
         },
         SizingOptions {
             tank_diameter: s.tank_diameter,
-            port: PortSizing::Circular,
+            // validated at load (`check_ranges`)
+            port: PortSizing::from_file(s.port, s.star_points, s.star_valley_ratio)
+                .unwrap_or(PortSizing::Circular),
             fuel_margin: s.fuel_margin,
             transient_corrections: s.transient_corrections,
         },
@@ -453,7 +465,7 @@ impl EngineProblem {
         let fname = path.display().to_string();
         let src = Source::new(&fname, text);
         check_ranges(&src, &f)?;
-        let regs = RegressionDatabase::load(crate::data::data_root().join("regression.toml"))?;
+        let regs = RegressionDatabase::builtin()?;
         let m = &f.models;
         let injector_model = match m.injector.as_str() {
             "spi" => InjectorModel::Spi,

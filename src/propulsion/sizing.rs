@@ -106,6 +106,69 @@ pub enum PortSizing {
     },
 }
 
+/// Fuel port shape named in a file (`port = "circular"` or `"star"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PortShape {
+    /// One circular port.
+    Circular,
+    /// An N-point star.
+    Star,
+}
+
+/// Valley radius / tip radius of a star port when the file gives none.
+pub const DEFAULT_STAR_VALLEY_RATIO: f64 = 0.5;
+
+impl PortSizing {
+    /// The port sizing a file states: its `port` shape, and for a star its `star_points`
+    /// (3-12) and `star_valley_ratio` (a re-entrant star: in (0, cos(pi / N)), default
+    /// [`DEFAULT_STAR_VALLEY_RATIO`]). An error names the offending key and why.
+    pub fn from_file(
+        port: PortShape,
+        points: Option<u32>,
+        valley_ratio: Option<f64>,
+    ) -> Result<Self, (&'static str, String)> {
+        let only_star = |key| Err((key, "only for port = \"star\"".to_string()));
+        match (port, points) {
+            (PortShape::Circular, Some(_)) => only_star("star_points"),
+            (PortShape::Circular, None) if valley_ratio.is_some() => only_star("star_valley_ratio"),
+            (PortShape::Circular, None) => Ok(PortSizing::Circular),
+            (PortShape::Star, None) => {
+                Err(("star_points", "a star port needs star_points".to_string()))
+            }
+            (PortShape::Star, Some(n)) if !(3..=12).contains(&n) => {
+                Err(("star_points", format!("{n} outside 3..=12")))
+            }
+            (PortShape::Star, Some(n)) => {
+                let k = valley_ratio.unwrap_or(DEFAULT_STAR_VALLEY_RATIO);
+                let unit = GrainGeometry {
+                    port: Port::Star {
+                        points: n,
+                        valley_radius: k,
+                        tip_radius: 1.0,
+                    },
+                    casing_radius: 2.0,
+                    length: 1.0,
+                    contact_smoothing: 1e-4,
+                };
+                if !(k > 0.0 && k < 1.0) || unit.validate().is_err() {
+                    return Err((
+                        "star_valley_ratio",
+                        format!(
+                            "{k}: a re-entrant {n}-point star needs a valley/tip radius ratio in (0, {:.3})",
+                            (PI / n as f64).cos()
+                        ),
+                    ));
+                }
+                Ok(PortSizing::Star {
+                    points: n,
+                    valley_ratio: k,
+                })
+            }
+        }
+    }
+}
+
 /// Casing radius of the unit star (tip radius 1) while its port area and web are integrated:
 /// far enough that the burnback of Eq. S7b never reaches it.
 const FREE_CASING: f64 = 100.0;

@@ -58,9 +58,16 @@ impl MaterialDb {
         Self::parse(&text, &path.display().to_string())
     }
 
-    /// The database shipped with karman (`data/materials.toml` under the data root).
+    /// The database shipped with karman (`data/materials.toml` under the data root), read once
+    /// per process.
     pub fn builtin() -> Result<Self, Error> {
-        Self::load(crate::data::data_root().join("materials.toml"))
+        static READ: std::sync::Mutex<Vec<(std::path::PathBuf, MaterialDb)>> =
+            std::sync::Mutex::new(Vec::new());
+        crate::data::read_once(
+            &READ,
+            crate::data::data_root().join("materials.toml"),
+            |p| Self::load(p),
+        )
     }
 
     /// Parse database text; `file` names it in errors.

@@ -12,8 +12,8 @@ use crate::aero::geometry::{NoseShape, TABLE3_DOMAINS};
 use crate::config::Range;
 use crate::error::{Error, EvalError};
 use crate::optimize::{Bound, Sense, Spec};
-use crate::propulsion::grain::{GrainGeometry, Port};
 use crate::propulsion::problem::EngineProblem;
+pub use crate::propulsion::sizing::PortShape;
 use crate::propulsion::sizing::PortSizing;
 use crate::scalar::Scalar;
 use crate::structures::Construction;
@@ -89,27 +89,9 @@ pub struct Fixed {
 impl Fixed {
     /// The port the sizing produces (validated at load).
     pub fn port_sizing(&self) -> PortSizing {
-        match (self.port, self.star_points) {
-            (PortShape::Star, Some(points)) => PortSizing::Star {
-                points,
-                valley_ratio: self.star_valley_ratio.unwrap_or(DEFAULT_STAR_VALLEY_RATIO),
-            },
-            _ => PortSizing::Circular,
-        }
+        PortSizing::from_file(self.port, self.star_points, self.star_valley_ratio)
+            .unwrap_or(PortSizing::Circular)
     }
-}
-
-/// Valley radius / tip radius of a star port when the file gives none.
-const DEFAULT_STAR_VALLEY_RATIO: f64 = 0.5;
-
-/// Fuel port shape of a study.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PortShape {
-    /// One circular port.
-    Circular,
-    /// An N-point star.
-    Star,
 }
 
 fn circular() -> PortShape {
@@ -944,42 +926,8 @@ impl Study {
         src.check_all("launch", &f.launch.ranges())?;
         src.check_all("flight", &f.flight.ranges())?;
         src.check_all("aero", &f.aero.ranges())?;
-        match (fx.port, fx.star_points) {
-            (PortShape::Circular, None) => {}
-            (PortShape::Circular, Some(_)) => {
-                return Err(src.error("fixed.star_points", "only for port = \"star\""));
-            }
-            (PortShape::Star, None) => {
-                return Err(src.error("fixed.star_points", "a star port needs star_points"));
-            }
-            (PortShape::Star, Some(n)) if !(3..=12).contains(&n) => {
-                return Err(src.error("fixed.star_points", format!("{n} outside 3..=12")));
-            }
-            (PortShape::Star, Some(n)) => {
-                let k = fx.star_valley_ratio.unwrap_or(DEFAULT_STAR_VALLEY_RATIO);
-                let unit = GrainGeometry {
-                    port: Port::Star {
-                        points: n,
-                        valley_radius: k,
-                        tip_radius: 1.0,
-                    },
-                    casing_radius: 2.0,
-                    length: 1.0,
-                    contact_smoothing: 1e-4,
-                };
-                if !(k > 0.0 && k < 1.0) || unit.validate().is_err() {
-                    return Err(src.error("fixed.star_valley_ratio",
-                        format!(
-                            "{k}: a re-entrant {n}-point star needs a valley/tip radius ratio in (0, {:.3})",
-                            (std::f64::consts::PI / n as f64).cos()
-                        ),
-                    ));
-                }
-            }
-        }
-        if fx.star_valley_ratio.is_some() && fx.port != PortShape::Star {
-            return Err(src.error("fixed.star_valley_ratio", "only for port = \"star\""));
-        }
+        PortSizing::from_file(fx.port, fx.star_points, fx.star_valley_ratio)
+            .map_err(|(key, m)| src.error(format!("fixed.{key}"), m))?;
         if !(3..=8).contains(&fx.fin_count) {
             return Err(src.error("fixed.fin_count", format!("{} outside 3..=8", fx.fin_count)));
         }

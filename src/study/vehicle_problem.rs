@@ -1058,8 +1058,10 @@ fn responses<D: Scalar>(
 /// Sea-level standard pressure: total impulse is quoted at it (a motor's class).
 const SEA_LEVEL_PRESSURE: f64 = 101_325.0;
 
-/// Total impulse at sea-level pressure: 4-point Gauss-Legendre over the pieces between the
-/// thrust's discontinuities, each split into at most 1/200 of the burn (docs/study.md 5.3).
+/// Total impulse at sea-level pressure: a karman engine's own integral over its history's
+/// knots (exact for its cubic pieces, `EngineHistory::total_impulse`); any other thrust by
+/// 4-point Gauss-Legendre over the pieces between its discontinuities, each split into at most
+/// 1/200 of the burn.
 fn total_impulse<D: Scalar>(v: &LoadedVehicle<D>) -> D {
     const NODES: [(f64, f64); 4] = [
         (-0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
@@ -1068,6 +1070,10 @@ fn total_impulse<D: Scalar>(v: &LoadedVehicle<D>) -> D {
         (0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
     ];
     let p = &v.propulsion;
+    let pa = D::from(SEA_LEVEL_PRESSURE);
+    if let Some(impulse) = p.exact_impulse(pa) {
+        return impulse;
+    }
     let tb = p.burnout_time();
     let mut knots: Vec<D> = vec![D::zero()];
     knots.extend(
@@ -1077,7 +1083,6 @@ fn total_impulse<D: Scalar>(v: &LoadedVehicle<D>) -> D {
     );
     knots.push(tb);
     knots.sort_by(|a, b| a.val().total_cmp(&b.val()));
-    let pa = D::from(SEA_LEVEL_PRESSURE);
     let mut sum = D::zero();
     for w in knots.windows(2) {
         let (a, b) = (w[0], w[1]);

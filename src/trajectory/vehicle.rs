@@ -157,6 +157,13 @@ pub trait Propulsion<D: Scalar> {
         let _ = end;
         self.thrust(t, ambient_pressure)
     }
+    /// Total impulse \[N s\] at constant ambient pressure `ambient_pressure` Pa when the model
+    /// integrates its own thrust exactly (an engine history, on its knots); `None`: integrate
+    /// [`Propulsion::thrust`] by quadrature.
+    fn exact_impulse(&self, ambient_pressure: D) -> Option<D> {
+        let _ = ambient_pressure;
+        None
+    }
 }
 
 /// A measured or computed thrust curve with its propellant mass (RASP `.eng` or CSV).

@@ -454,6 +454,9 @@ impl<D: Scalar> Propulsion<D> for AssembledVehicle<D> {
     fn thrust_before(&self, t: D, ambient_pressure: D, end: f64) -> D {
         self.engine.thrust_before(t, ambient_pressure, end)
     }
+    fn exact_impulse(&self, ambient_pressure: D) -> Option<D> {
+        self.engine.exact_impulse(ambient_pressure)
+    }
 }
 
 /// Fly an assembled vehicle in the US Standard Atmosphere 1976 with WGS-84 gravity at the
