@@ -316,30 +316,45 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         ));
     }
     base.scenarios = scenarios(&src, &f, &base, &cache, &middle)?;
-    for (i, (name, v)) in ordered.iter().enumerate() {
-        let var = &variables[i];
-        for (what, value) in [("lower", var.lower), ("upper", var.upper)] {
-            let x: Vec<num_dual::Dual64> = middle
-                .iter()
-                .enumerate()
-                .map(|(j, m)| {
-                    if j == i {
-                        num_dual::Dual64::new(value, 1.0)
-                    } else {
-                        num_dual::Dual64::from(*m)
-                    }
-                })
-                .collect();
-            if let Err(e) = base.load(&x, &cache) {
-                return Err(at.error(
-                    v.span().start,
-                    super::problem_file::key_of("variables", name),
-                    format!(
-                        "the vehicle does not take {what} bound {value} (the other variables at the middle of their bounds): {e}"
-                    ),
-                ));
-            }
-        }
+    // (the loads are independent: in parallel, the first failure in the file's order named)
+    let checks: Vec<(usize, &str, f64)> = variables
+        .iter()
+        .enumerate()
+        .flat_map(|(i, var)| [(i, "lower", var.lower), (i, "upper", var.upper)])
+        .collect();
+    let failures: Vec<Option<EvalError>> = {
+        use rayon::prelude::*;
+        checks
+            .par_iter()
+            .map(|&(i, _, value)| {
+                let x: Vec<num_dual::Dual64> = middle
+                    .iter()
+                    .enumerate()
+                    .map(|(j, m)| {
+                        if j == i {
+                            num_dual::Dual64::new(value, 1.0)
+                        } else {
+                            num_dual::Dual64::from(*m)
+                        }
+                    })
+                    .collect();
+                base.load(&x, &cache).err()
+            })
+            .collect()
+    };
+    if let Some(((i, what, value), e)) = checks
+        .iter()
+        .zip(failures)
+        .find_map(|(c, e)| e.map(|e| (c, e)))
+    {
+        let (name, v) = &ordered[*i];
+        return Err(at.error(
+            v.span().start,
+            super::problem_file::key_of("variables", name),
+            format!(
+                "the vehicle does not take {what} bound {value} (the other variables at the middle of their bounds): {e}"
+            ),
+        ));
     }
     let mut hash_text = text.to_string();
     hash_text.push_str(&base.text);
