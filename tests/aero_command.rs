@@ -161,7 +161,7 @@ fn aero_defaults_to_the_site_altitude_and_json_has_the_csv_keys() {
 
 #[test]
 fn aero_tables_are_printed_as_tabulated_without_a_breakdown() {
-    let dir = std::env::temp_dir().join(format!("karman-aero-tables-{}", std::process::id()));
+    let dir = crate::common::test_root().join(format!("karman-aero-tables-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("aero.csv"),

@@ -525,7 +525,7 @@ fn mass_properties_follow_the_propellant() {
 
 #[test]
 fn cli_airframe_writes_report_and_svgs() {
-    let out = std::env::temp_dir().join(format!("karman-airframe-{}", std::process::id()));
+    let out = crate::common::test_root().join(format!("karman-airframe-{}", std::process::id()));
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_karman"))
         .args([
             "airframe",

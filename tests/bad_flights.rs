@@ -6,7 +6,8 @@ use karman::trajectory::FlightOutcome;
 use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-bad-flights-{}-{name}", std::process::id()));
+    let d = crate::common::test_root()
+        .join(format!("karman-bad-flights-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -3,14 +3,15 @@
 //! outside the physical domain is refused before the physics; `thermo` wants a pressure unit
 //! and prints no non-physical result; `validate` refuses empty, truncated or meaningless cases.
 
-use crate::common::repo;
+use crate::common::{karman, repo};
 use karman::study::Study;
 use std::path::{Path, PathBuf};
 
 const PARAFFIN: &str = "problems/sounding-100km-paraffin.toml";
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-bad-input-{}-{name}", std::process::id()));
+    let d =
+        crate::common::test_root().join(format!("karman-bad-input-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -154,35 +155,31 @@ fn engine_values_with_a_meaningless_result_are_refused_at_load() {
             "2 outside 3..=12",
         ),
     ];
-    let cases = cases.map(|(a, b, k, f)| (good.as_str(), a, b, k, f));
-    let star_cases = star_cases.map(|(a, b, k, f)| (star.as_str(), a, b, k, f));
-    for (good, from, to, key, fragment) in cases.into_iter().chain(star_cases) {
-        assert!(good.contains(from), "{from}");
-        let text = good.replacen(from, to, 1);
+    // each edited file's error names the file, the line holding `at`, the key and the range
+    let refused = |text: &str, at: &str, key: &str, fragment: &str| {
         let p = d.join("engine.toml");
-        std::fs::write(&p, &text).unwrap();
+        std::fs::write(&p, text).unwrap();
         let e = karman::propulsion::problem::EngineProblem::load(&p)
             .unwrap_err()
             .to_string();
         assert_names(
             &e,
             &p.display().to_string(),
-            line_with(&text, to),
+            line_with(text, at),
             key,
             fragment,
         );
+    };
+    let cases = cases.map(|(a, b, k, f)| (good.as_str(), a, b, k, f));
+    let star_cases = star_cases.map(|(a, b, k, f)| (star.as_str(), a, b, k, f));
+    for (good, from, to, key, fragment) in cases.into_iter().chain(star_cases) {
+        assert!(good.contains(from), "{from}");
+        refused(&good.replacen(from, to, 1), to, key, fragment);
     }
     // a star's numbers under a circular port name the first of them
-    let text = star.replacen("port = \"star\" ", "port = \"circular\" ", 1);
-    let p = d.join("engine.toml");
-    std::fs::write(&p, &text).unwrap();
-    let e = karman::propulsion::problem::EngineProblem::load(&p)
-        .unwrap_err()
-        .to_string();
-    assert_names(
-        &e,
-        &p.display().to_string(),
-        line_with(&text, "star_points = 5"),
+    refused(
+        &star.replacen("port = \"star\" ", "port = \"circular\" ", 1),
+        "star_points = 5",
         "sizing.star_points",
         "only for port = \"star\"",
     );
@@ -428,13 +425,6 @@ fn the_study_refuses_an_unphysical_design_at_once() {
             .contains("fin_sweep_angle_deg = 1e300 outside"),
         "{e}"
     );
-}
-
-fn karman(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(crate::common::karman_bin())
-        .args(args)
-        .output()
-        .expect("run karman")
 }
 
 #[test]

@@ -236,7 +236,8 @@ fn karman_evaluate_batch_streams_one_line_per_design_in_input_order() {
 #[test]
 fn sensitivity_and_check_gradients_print_json_with_their_tables_content() {
     let m = model();
-    let out_dir = std::env::temp_dir().join(format!("karman-sens-json-{}", std::process::id()));
+    let out_dir =
+        crate::common::test_root().join(format!("karman-sens-json-{}", std::process::id()));
     let out = out_dir.display().to_string();
     let (code, s) = json_of(&[
         "sensitivity",

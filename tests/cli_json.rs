@@ -3,16 +3,8 @@
 //! parses and agrees with the files the command wrote; every command's `--help` lists the
 //! exit codes.
 
-use crate::common;
+use crate::common::{self, karman};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn karman(args: &[&str]) -> Output {
-    Command::new(common::karman_bin())
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 /// The JSON standard output of a successful `karman args`.
 fn json(args: &[&str]) -> serde_json::Value {
@@ -73,7 +65,8 @@ fn data_and_airframe_print_json() {
         .collect();
     listed.sort();
     assert_eq!(v["entries"], serde_json::json!(listed));
-    let out = std::env::temp_dir().join(format!("karman-airframe-json-{}", std::process::id()));
+    let out =
+        crate::common::test_root().join(format!("karman-airframe-json-{}", std::process::id()));
     let file = common::repo("problems/validation/p1b.toml");
     let v = json(&[
         "airframe",
@@ -110,7 +103,7 @@ fn import_prints_json() {
         eprintln!("skipped: {} is absent", design.display());
         return;
     }
-    let out = std::env::temp_dir().join(format!("karman-import-json-{}", std::process::id()));
+    let out = crate::common::test_root().join(format!("karman-import-json-{}", std::process::id()));
     let file = out.join("rocket.toml");
     let v = json(&[
         "import",
@@ -132,7 +125,7 @@ fn import_prints_json() {
 /// generation, two SQP iterations a start): each JSON agrees with the run folder's files.
 #[test]
 fn study_commands_print_json_that_matches_the_run_folder() {
-    let run = std::env::temp_dir().join(format!("karman-study-json-{}", std::process::id()));
+    let run = crate::common::test_root().join(format!("karman-study-json-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&run);
     let file = common::repo("problems/sounding-100km-paraffin.toml");
     let (file, out) = (file.to_str().unwrap(), run.to_str().unwrap());

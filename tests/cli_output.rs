@@ -81,7 +81,7 @@ fn assert_one_line_error(args: &[String], (code, err): (Option<i32>, String), wh
 
 #[test]
 fn a_closed_or_full_standard_output_is_an_error_not_a_panic() {
-    let out = std::env::temp_dir().join(format!("karman-stdout-{}", std::process::id()));
+    let out = crate::common::test_root().join(format!("karman-stdout-{}", std::process::id()));
     for args in commands(&out) {
         // A pipe whose reader is gone: every write fails with EPIPE.
         let (reader, writer) = std::io::pipe().unwrap();
@@ -96,7 +96,7 @@ fn a_closed_or_full_standard_output_is_an_error_not_a_panic() {
 
 #[test]
 fn statuses_are_printed_as_words() {
-    let out = std::env::temp_dir().join(format!("karman-words-{}", std::process::id()));
+    let out = crate::common::test_root().join(format!("karman-words-{}", std::process::id()));
     let o = Command::new(common::karman_bin())
         .args(["engine"])
         .arg(common::repo("problems/engines/kismet.toml"))
@@ -123,7 +123,7 @@ fn statuses_are_printed_as_words() {
 /// them.
 #[test]
 fn engine_calibrate_prints_the_fit_and_refuses_what_it_cannot_fit() {
-    let out = std::env::temp_dir().join(format!("karman-calibrate-{}", std::process::id()));
+    let out = crate::common::test_root().join(format!("karman-calibrate-{}", std::process::id()));
     let engine = |file: &str, names: &str, json: bool| {
         let mut c = Command::new(common::karman_bin());
         c.arg("engine")

@@ -10,7 +10,7 @@ use std::process::Command;
 /// A run folder with a manifest of objectives `names` and refined designs `(status, payload,
 /// propellant)`.
 fn run_folder(test: &str, name: &str, names: [&str; 2], designs: &[(&str, f64, f64)]) -> PathBuf {
-    let dir = std::env::temp_dir()
+    let dir = crate::common::test_root()
         .join(format!("karman-compare-{}-{test}", std::process::id()))
         .join(name);
     let _ = std::fs::remove_dir_all(&dir);

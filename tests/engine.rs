@@ -398,7 +398,8 @@ fn filling_chamber_follows_the_quasi_steady_burn_and_empties_at_depletion() {
 #[test]
 fn chamber_model_keys_are_read_and_checked() {
     let text = std::fs::read_to_string(repo("problems/engines/sounding-100km.toml")).unwrap();
-    let dir = std::env::temp_dir().join(format!("karman-chamber-keys-{}", std::process::id()));
+    let dir =
+        crate::common::test_root().join(format!("karman-chamber-keys-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let load = |extra: &str| {
         let path = dir.join("engine.toml");
@@ -897,7 +898,7 @@ fn bad_engine_inputs_are_named_errors() {
 
 #[test]
 fn cli_engine_writes_summary_history_eng_and_plots() {
-    let out = std::env::temp_dir().join(format!("karman-engine-cli-{}", std::process::id()));
+    let out = crate::common::test_root().join(format!("karman-engine-cli-{}", std::process::id()));
     let o = std::process::Command::new(crate::common::karman_bin())
         .args([
             "engine",

@@ -14,7 +14,8 @@ use karman::vehicle::file::{Firing, LoadedVehicle, load};
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-engdisp-{}-{name}", std::process::id()));
+    let d =
+        crate::common::test_root().join(format!("karman-engdisp-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

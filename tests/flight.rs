@@ -605,7 +605,7 @@ fn fly_command_writes_summary_trajectory_and_plots() {
     if common::reference_data("phoenix1b_pyrops").is_none() {
         return;
     }
-    let out = std::env::temp_dir().join(format!("karman-fly-{}", std::process::id()));
+    let out = crate::common::test_root().join(format!("karman-fly-{}", std::process::id()));
     let o = std::process::Command::new(common::karman_bin())
         .args(["fly", "--format", "json", "--out"])
         .arg(&out)
@@ -634,7 +634,7 @@ fn vehicle_file_errors_name_file_line_and_key() {
     if common::reference_data("phoenix1b_pyrops").is_none() {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("karman-vf-{}", std::process::id()));
+    let dir = crate::common::test_root().join(format!("karman-vf-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let good = std::fs::read_to_string(common::repo("problems/vehicles/p1b-deck.toml")).unwrap();
     let base = common::repo("problems/vehicles");

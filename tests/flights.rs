@@ -148,7 +148,7 @@ fn flights_own_aero_never_reads_the_supplied_curve() {
         &shared.display().to_string(),
     );
     let (head, _) = text.split_once("[recorded]").unwrap();
-    let dir = std::env::temp_dir().join(format!("karman-flights-{}", std::process::id()));
+    let dir = crate::common::test_root().join(format!("karman-flights-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let without = dir.join("without.toml");
     std::fs::write(&without, head).unwrap();

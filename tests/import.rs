@@ -29,7 +29,8 @@ fn dir(name: &str) -> PathBuf {
     // let one import overwrite the file another was reading)
     static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("karman-import-{}-{n}-{name}", std::process::id()));
+    let d =
+        crate::common::test_root().join(format!("karman-import-{}-{n}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 /// A fresh temporary folder of this name.
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-robust-{}-{name}", std::process::id()));
+    let d = crate::common::test_root().join(format!("karman-robust-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

@@ -45,7 +45,7 @@ fn paraffin() -> String {
 
 /// A fresh, empty temporary folder.
 fn fresh(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-runs-{}-{name}", std::process::id()));
+    let d = crate::common::test_root().join(format!("karman-runs-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

@@ -5,23 +5,18 @@
 //! design meeting the constraint in every scenario with the binding one reported, and bad
 //! scenario tables refused at load with the file, line and key.
 
-use crate::common::{karman_bin, rel, repo};
+use crate::common::{check_gradients, karman, rel, repo};
 use karman::study::{Base, Study, StudyModel};
 use std::path::PathBuf;
-use std::process::Command;
 
 const EXAMPLE: &str = "problems/examples/min-diameter-fins-scenarios.toml";
 const VEHICLE: &str = "problems/vehicles/min-diameter-shape.toml";
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-scen-{}-{name}", std::process::id()));
+    let d = crate::common::test_root().join(format!("karman-scen-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn karman(args: &[&str]) -> std::process::Output {
-    Command::new(karman_bin()).args(args).output().unwrap()
 }
 
 /// The crosswind scenario's flight is the vehicle file flown with the scenario's settings
@@ -87,16 +82,8 @@ fn a_scenario_flies_the_vehicle_file_with_its_settings() {
 /// `apogee@calm` and `apogee@crosswind`.
 #[test]
 fn scenario_constraints_derivatives_match_central_differences() {
-    let o = karman(&[
-        "check-gradients",
-        repo(EXAMPLE).to_str().unwrap(),
-        "--design",
-        "file",
-        "--format",
-        "json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (code, v) = check_gradients(EXAMPLE, "file");
+    assert_eq!(code, Some(0), "{v}");
     let rows = v["responses"].as_array().unwrap();
     for name in ["apogee@calm", "apogee@crosswind"] {
         let r = rows

@@ -316,7 +316,7 @@ fn assert_response_derivatives(m: &StudyModel, x: &[f64], what: &str) {
 }
 
 pub(crate) fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-study-{}-{name}", std::process::id()));
+    let d = crate::common::test_root().join(format!("karman-study-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -1226,7 +1226,7 @@ fn table_cache_returns_the_built_table_bit_for_bit_and_rebuilds_a_damaged_file()
         tolerance: 1.0,
         ..TableRanges::new((1e6, 2e6), (6.0, 8.0))
     };
-    let dir = std::env::temp_dir().join(format!("karman-table-cache-{}", std::process::id()));
+    let dir = crate::common::test_root().join(format!("karman-table-cache-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let builds = std::cell::Cell::new(0);
     let build = || {

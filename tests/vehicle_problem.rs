@@ -4,23 +4,18 @@
 //! closed forms and the vehicle's own flight, and bad problem files refused at load with the
 //! file, line and key.
 
-use crate::common::{karman_bin, rel, repo};
+use crate::common::{check_gradients, karman, rel, repo};
 use karman::study::{Study, StudyModel};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 const MIN_DIAMETER: &str = "problems/examples/min-diameter-fins.toml";
 
 /// A fresh temporary folder of this name.
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-vp-{}-{name}", std::process::id()));
+    let d = crate::common::test_root().join(format!("karman-vp-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn karman(args: &[&str]) -> std::process::Output {
-    Command::new(karman_bin()).args(args).output().unwrap()
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -134,16 +129,8 @@ fn the_minimum_diameter_example_refines_to_a_certified_optimum() {
 /// positions from the variables) against central differences on recorded steps.
 #[test]
 fn vehicle_problem_derivatives_match_central_differences() {
-    let o = karman(&[
-        "check-gradients",
-        repo(MIN_DIAMETER).to_str().unwrap(),
-        "--design",
-        "file",
-        "--format",
-        "json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (code, v) = check_gradients(MIN_DIAMETER, "file");
+    assert_eq!(code, Some(0), "{v}");
     let worst = v["worst"].as_f64().unwrap();
     assert!(worst < 1e-6, "worst relative error {worst}");
     let apogee = v["responses"]
@@ -397,19 +384,10 @@ fn the_uxo_kismet_example_refines_to_a_certified_optimum() {
     assert!(report.contains("slenderness <= 25"), "{report}");
     assert!(report.contains("rail exit speed >= 30 m/s"), "{report}");
     // dual derivatives through engine, airframe and [derived] keys against central differences
-    let o = karman(&[
-        "check-gradients",
-        repo(UXO_KISMET).to_str().unwrap(),
-        "--design",
-        "file",
-        "--format",
-        "json",
-    ]);
     // (exit 3: beyond check-gradients' default 1e-5 tolerance; the worst response is
     // static_margin_max against the nose length, 2.0e-5: the largest margin over the ascent,
     // a path extremum, whose slope is small, 0.006 cal/m)
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
-        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&o.stderr)));
+    let (_, v) = check_gradients(UXO_KISMET, "file");
     let worst = v["worst"].as_f64().unwrap();
     let error = |name: &str| {
         v["responses"]

@@ -11,7 +11,8 @@ use std::fmt::Write;
 use std::path::PathBuf;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-vehshape-{}-{name}", std::process::id()));
+    let d =
+        crate::common::test_root().join(format!("karman-vehshape-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

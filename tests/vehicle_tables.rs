@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 /// A fresh directory for one test's files.
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-{name}-{}", std::process::id()));
+    let d = crate::common::test_root().join(format!("karman-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

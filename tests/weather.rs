@@ -12,7 +12,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("karman-weather-{}-{name}", std::process::id()));
+    let d =
+        crate::common::test_root().join(format!("karman-weather-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -124,41 +124,8 @@ impl Wind {
                     f * (north[i + 1] - north[i]) + north[i],
                 )
             }
-            Wind::PowerLaw {
-                east,
-                north,
-                reference_height: zr,
-                exponent,
-                ceiling,
-            } => {
-                let floor = 1e-3 * zr;
-                let z = if altitude.val() >= *ceiling {
-                    D::from(*ceiling)
-                } else if altitude.val() > floor {
-                    altitude
-                } else {
-                    D::from(floor)
-                };
-                let f = (z / *zr).powf(*exponent);
-                (f * *east, f * *north)
-            }
-            Wind::Logarithmic {
-                east,
-                north,
-                reference_height: zr,
-                roughness_length: z0,
-                ceiling,
-            } => {
-                if !(altitude.val() > *z0) {
-                    return (D::zero(), D::zero());
-                }
-                let z = if altitude.val() >= *ceiling {
-                    D::from(*ceiling)
-                } else {
-                    altitude
-                };
-                let f = (z / *z0).ln() / (zr / z0).ln();
-                (f * *east, f * *north)
+            Wind::PowerLaw { east, north, .. } | Wind::Logarithmic { east, north, .. } => {
+                self.at_reference(altitude, D::from(*east), D::from(*north))
             }
         }
     }

@@ -303,7 +303,7 @@ fn nsga2_is_bit_identical_for_one_and_two_threads() {
 
 #[test]
 fn nsga2_resumed_run_equals_uninterrupted_run() {
-    let dir = std::env::temp_dir().join(format!("karman-nsga2-{}", std::process::id()));
+    let dir = crate::common::test_root().join(format!("karman-nsga2-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let problem = ModelProblem::new(moo::Bnh).unwrap();
     let base = Nsga2Options {
