@@ -291,6 +291,32 @@ pub fn newton_lift<D: Scalar>(
         .collect()
 }
 
+/// A second Newton step in `D` after [`newton_lift_scalar`], for numbers carrying second
+/// derivatives (`D::NDERIV >= 2`, the nested duals of chance constraints; for f64 and
+/// first-order duals it returns `x` unchanged, bit for bit):
+/// `x - (r(x) - re r(x)) / (dr/dx)` with `residual` evaluated at the lifted `x`.
+///
+/// Why: one step from the f64 root `x0` gives x = x0 - r(x0, p)/r_x, whose first derivatives
+/// are the implicit function's, x' = -r_p/r_x, but whose second derivatives miss the terms of
+/// r_x's own variation: x'' = -(r_pp + 2 r_xp x' + r_xx x'^2)/r_x, the lift keeps -r_pp/r_x
+/// only. Its error e = x - x* then has no value and no first-order part (it is of second
+/// order in the derivative directions), so r(x, p) = r_x(p) e + O(e^2) and the second step
+/// removes e up to third-order terms: the second derivatives become exact (to the slope's
+/// accuracy through r_x(p)/r_x). The value part is not moved (the f64 root is kept, bit for
+/// bit), and the first-order parts move by the round-off of r_x's slope only.
+#[inline]
+pub fn second_order_step<D: Scalar, E>(
+    x: D,
+    drdx: f64,
+    residual: impl FnOnce(D) -> Result<D, E>,
+) -> Result<D, E> {
+    if D::NDERIV < 2 {
+        return Ok(x);
+    }
+    let r = residual(x)?;
+    Ok(x - (r - D::cst(r.val())) / drdx)
+}
+
 /// Scalar form of [`newton_lift`]: `x = x_re - r / (dr/dx)`.
 #[inline]
 pub fn newton_lift_scalar<D: Scalar>(x_re: f64, residual: D, drdx: f64) -> D {
