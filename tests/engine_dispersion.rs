@@ -313,7 +313,11 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
     let text = std::fs::read_to_string(&p).unwrap();
     let prop = Propagation::new(&p, &text, StopAt::Apogee).unwrap();
     let inputs = prop.inputs();
-    assert!(inputs.iter().all(|i| i.propagated && i.not_propagated.is_none()));
+    assert!(
+        inputs
+            .iter()
+            .all(|i| i.propagated && i.not_propagated.is_none())
+    );
     assert_eq!(
         prop.propagated_names(),
         vec!["cstar_efficiency", "tank_temperature", "thrust_scale"]
@@ -392,16 +396,32 @@ fn cstar_efficiency_in_dual_numbers_fires_the_f64_engine_with_its_derivatives() 
             tank_temperature: None,
             cstar_efficiency: Some(eta),
         };
-        load_fired::<f64>(&p, (&text, None), None, &[], steps, &f, GradedLimits::default())
-            .unwrap()
+        load_fired::<f64>(
+            &p,
+            (&text, None),
+            None,
+            &[],
+            steps,
+            &f,
+            GradedLimits::default(),
+        )
+        .unwrap()
     };
     let fire_dual = |eta: Dual64, steps: &mut StepSchedule| {
         let f = Firing {
             tank_temperature: None,
             cstar_efficiency: Some(eta),
         };
-        load_fired::<Dual64>(&p, (&text, None), None, &[], steps, &f, GradedLimits::default())
-            .unwrap()
+        load_fired::<Dual64>(
+            &p,
+            (&text, None),
+            None,
+            &[],
+            steps,
+            &f,
+            GradedLimits::default(),
+        )
+        .unwrap()
     };
     let eta = 0.80;
     let mut rec = StepSchedule::Record(Vec::new());
@@ -423,7 +443,10 @@ fn cstar_efficiency_in_dual_numbers_fires_the_f64_engine_with_its_derivatives() 
     let constant = fire_dual(Dual64::from(eta), &mut StepSchedule::Adaptive);
     let bt = f.propulsion.burnout_time();
     let (ds, dc) = (&seeded.propulsion, &constant.propulsion);
-    assert_eq!(ds.burnout_time().re.to_bits(), dc.burnout_time().re.to_bits());
+    assert_eq!(
+        ds.burnout_time().re.to_bits(),
+        dc.burnout_time().re.to_bits()
+    );
     assert_eq!(constant.propulsion.burnout_time().eps, 0.0);
     let dual = fire_dual(Dual64::from(eta).derivative(), &mut replay());
     let dp = &dual.propulsion;
@@ -507,8 +530,18 @@ fn cstar_efficiency_first_order_apogee_sigma_agrees_with_monte_carlo() {
         a.sigma / s.sigma
     );
     assert!(a.sigma > 0.0);
-    assert!((a.sigma / s.sigma - 1.0).abs() < 0.10, "sigma {} vs {}", a.sigma, s.sigma);
-    assert!((a.mean / s.mean - 1.0).abs() < 0.01, "mean {} vs {}", a.mean, s.mean);
+    assert!(
+        (a.sigma / s.sigma - 1.0).abs() < 0.10,
+        "sigma {} vs {}",
+        a.sigma,
+        s.sigma
+    );
+    assert!(
+        (a.mean / s.mean - 1.0).abs() < 0.01,
+        "mean {} vs {}",
+        a.mean,
+        s.mean
+    );
 }
 
 /// A chance constraint under a dispersed fill temperature (problems/examples/uxo-kismet.toml:
@@ -631,8 +664,7 @@ fn chance_gradient_errors(
         let e = (g[j] - fd).abs() * v.scale / scale;
         eprintln!(
             "{}, p = {probability}: d chance / d {name}: dual {:+.9e} central {fd:+.9e} rel {e:.1e}",
-            rb.dispersion.inputs[0].name,
-            g[j]
+            rb.dispersion.inputs[0].name, g[j]
         );
         errors.push(e);
     }

@@ -1965,18 +1965,16 @@ fn quasi_steady_chamber_pressure_follows_the_cstar_efficiency_in_closed_form() {
     // feed independent of the chamber pressure
     let (mox, mf) = (0.5, 0.1);
     let q = ch
-        .quasi_steady_with_efficiency(
-            e,
-            &GAS,
-            &noz,
-            (c(at), c(1e5)),
-            0.999 * p1,
-            None,
-            |_| Ok((c(mox), c(mf))),
-        )
+        .quasi_steady_with_efficiency(e, &GAS, &noz, (c(at), c(1e5)), 0.999 * p1, None, |_| {
+            Ok((c(mox), c(mf)))
+        })
         .unwrap();
     let closed = eta * cstar * (mox + mf) / (noz.discharge_coefficient * at);
-    assert!(rel(q.pressure.re, closed) < 1e-11, "{} vs {closed}", q.pressure.re);
+    assert!(
+        rel(q.pressure.re, closed) < 1e-11,
+        "{} vs {closed}",
+        q.pressure.re
+    );
     let dlog = q.pressure.eps * eta / q.pressure.re;
     eprintln!("fixed feed: d ln p_c / d ln eta = {dlog:.12}");
     assert!((dlog - 1.0).abs() < 1e-9, "{dlog}");
@@ -2003,5 +2001,8 @@ fn quasi_steady_chamber_pressure_follows_the_cstar_efficiency_in_closed_form() {
     let dlog = q.pressure.eps * eta / p;
     eprintln!("SPI feed: d ln p_c / d ln eta = {dlog:.12}, closed form {closed:.12}");
     assert!((dlog - closed).abs() < 1e-7 * closed, "{dlog} vs {closed}");
-    assert!(closed < 0.99, "the feed's pressure dependence matters here: {closed}");
+    assert!(
+        closed < 0.99,
+        "the feed's pressure dependence matters here: {closed}"
+    );
 }

@@ -471,7 +471,7 @@ impl Chamber {
         let drdp = (r(p + h)? - r(p - h)?) / (2.0 * h);
         let pd = crate::ad::newton_lift_scalar(p, residual(D::cst(p))?, drdp);
         // second derivatives (chance constraints' nested duals): one more step at the lift
-        let pd = crate::ad::second_order_step(pd, drdp, &residual)?;
+        let pd = crate::ad::second_order_step(pd, drdp, residual)?;
         at(pd)
     }
 }
