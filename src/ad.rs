@@ -403,4 +403,37 @@ mod tests {
         assert!((x.re - 2.0).abs() < 1e-15);
         assert!((x.eps - 0.25).abs() < 1e-15);
     }
+
+    #[test]
+    fn second_order_step_gives_the_implicit_second_derivative() {
+        // x^2 - p = 0 with p seeded in both levels of a nested dual: x = sqrt(p),
+        // x' = 1/(2 sqrt p), x'' = -1/(4 p^1.5); one Newton step keeps -r_pp/r_x = 0
+        use crate::scalar::NestedDual;
+        use nalgebra::{Const, SVector};
+        use num_dual::{Derivative, DualSVec64};
+        let p0 = 2.0;
+        let inner = DualSVec64::<1>::new(p0, Derivative::some(SVector::from([1.0])));
+        let p = NestedDual::<1>::new(inner, DualSVec64::<1>::from(1.0));
+        let x_re = p0.sqrt();
+        let r = |x: NestedDual<1>| Ok::<_, ()>(x * x - p);
+        let one = newton_lift_scalar(x_re, r(NestedDual::from(x_re)).unwrap(), 2.0 * x_re);
+        let two = second_order_step(one, 2.0 * x_re, r).unwrap();
+        let parts = |x: &NestedDual<1>| {
+            let d = |v: &DualSVec64<1>| v.eps.unwrap_generic(Const::<1>, Const::<1>)[0];
+            (x.re.re, d(&x.re), x.eps.re, d(&x.eps))
+        };
+        let (first, second) = (0.5 / p0.sqrt(), -0.25 / p0.powf(1.5));
+        let (v1, a1, b1, m1) = parts(&one);
+        let (v2, a2, b2, m2) = parts(&two);
+        assert_eq!(v1.to_bits(), v2.to_bits(), "the value is kept");
+        for d in [a1, b1, a2, b2] {
+            assert!((d - first).abs() < 1e-15, "{d} vs {first}");
+        }
+        assert_eq!(m1, 0.0);
+        assert!((m2 - second).abs() < 1e-15, "{m2} vs {second}");
+        // f64 and first-order duals: unchanged
+        let x = Dual64::new(x_re, 0.3);
+        let same = second_order_step(x, 1.0, |_| Ok::<_, ()>(Dual64::new(5.0, 7.0))).unwrap();
+        assert_eq!((same.re, same.eps), (x.re, x.eps));
+    }
 }

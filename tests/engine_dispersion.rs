@@ -550,13 +550,13 @@ fn cstar_efficiency_first_order_apogee_sigma_agrees_with_monte_carlo() {
 /// differences of its f64 values on the anchored step sizes. With p = 0.5 (k = 0: the mean's
 /// gradient, first derivatives) exact within 1e-5 for every variable tried. With p = 0.9 the
 /// sigma's gradient needs the mixed second derivative d2R/(dx dT) through the engine's inner
-/// solves: exact for the airframe's root chord (outside the engine); for the sizing's burn
-/// time 2.2e-4 relative off (2.4e-3 before the inner solves' second-order step,
-/// `ad::second_order_step`; what is left is a known limitation, docs/montecarlo.md section 7,
-/// bounded here at 1e-3 so a regression shows).
+/// solves, exact to second order since the inner solves' second Newton step in nested duals
+/// (`ad::second_order_step`, and the Dyer injector's critical temperature lifted): the
+/// airframe's root chord within 1e-5 as before, the sizing's burn time 1.5e-7 (2.4e-3 with
+/// one Newton step, docs/montecarlo.md section 7).
 #[test]
 fn chance_constraint_under_a_tank_temperature_dispersion_gradients() {
-    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-3)] {
+    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-5)] {
         let (chord, burn) = chance_gradient_errors(probability, TEMPERATURE);
         assert!(chord < 1e-5, "p = {probability}: root chord {chord}");
         assert!(burn < tol_engine, "p = {probability}: burn time {burn}");
@@ -566,12 +566,12 @@ fn chance_constraint_under_a_tank_temperature_dispersion_gradients() {
 /// [`chance_constraint_under_a_tank_temperature_dispersion_gradients`] under a dispersed c*
 /// efficiency (the engine sized at the file's nominal 0.82 at every design, then fired at the
 /// drawn efficiency in dual numbers): a chance problem accepts it, and the chance constraint's
-/// gradient agrees with central differences: p = 0.5 within 1e-5; p = 0.9 the root chord
-/// within 1e-5, the sizing's burn time 5.8e-5 (3.6e-2 with one Newton step in the quasi-steady
-/// chamber's lift, before `ad::second_order_step`), bounded at 1e-3.
+/// gradient agrees with central differences within 1e-5: p = 0.5 and 0.9, the root chord and
+/// the sizing's burn time (p = 0.9: 1.7e-6; 3.6e-2 with one Newton step in the inner solves,
+/// 5.8e-5 with the second step but the injector's critical temperature held fixed).
 #[test]
 fn chance_constraint_under_a_cstar_efficiency_dispersion_gradients() {
-    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-3)] {
+    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-5)] {
         let (chord, burn) = chance_gradient_errors(probability, CSTAR);
         assert!(chord < 1e-5, "p = {probability}: root chord {chord}");
         assert!(burn < tol_engine, "p = {probability}: burn time {burn}");
