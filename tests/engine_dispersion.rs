@@ -392,14 +392,19 @@ fn cstar_efficiency_in_dual_numbers_fires_the_f64_engine_with_its_derivatives() 
     let p = vehicle("eta-dual", (T0, ETA0), "");
     let text = std::fs::read_to_string(&p).unwrap();
     let pa = 85_600.0;
-    let fire = |eta: f64, steps: &mut StepSchedule| {
+    // the vehicle with its engine fired at efficiency `eta`, in `D`
+    fn fire_at<D: karman::scalar::Scalar>(
+        (p, text): (&std::path::Path, &str),
+        eta: D,
+        steps: &mut StepSchedule,
+    ) -> karman::vehicle::file::LoadedVehicle<D> {
         let f = Firing {
             tank_temperature: None,
             cstar_efficiency: Some(eta),
         };
-        load_fired::<f64>(
-            &p,
-            (&text, None),
+        load_fired::<D>(
+            p,
+            (text, None),
             None,
             &[],
             steps,
@@ -407,23 +412,9 @@ fn cstar_efficiency_in_dual_numbers_fires_the_f64_engine_with_its_derivatives() 
             GradedLimits::default(),
         )
         .unwrap()
-    };
-    let fire_dual = |eta: Dual64, steps: &mut StepSchedule| {
-        let f = Firing {
-            tank_temperature: None,
-            cstar_efficiency: Some(eta),
-        };
-        load_fired::<Dual64>(
-            &p,
-            (&text, None),
-            None,
-            &[],
-            steps,
-            &f,
-            GradedLimits::default(),
-        )
-        .unwrap()
-    };
+    }
+    let fire = |eta: f64, steps: &mut StepSchedule| fire_at((&p, &text), eta, steps);
+    let fire_dual = |eta: Dual64, steps: &mut StepSchedule| fire_at((&p, &text), eta, steps);
     let eta = 0.80;
     let mut rec = StepSchedule::Record(Vec::new());
     let f = fire(eta, &mut rec);

@@ -145,6 +145,85 @@ fn check_gradients_has_a_row_per_chance_constraint() {
     assert!(o.status.success(), "worst {}", v["worst"]);
 }
 
+/// A chance constraint on the landing distance under dispersed recovery settings (drag areas,
+/// drogue delay, main altitude) and wind, over the 100-km-class hybrid flown to landing: the
+/// chance row of `karman check-gradients` (mean + k sigma, its nested-dual gradient) against
+/// central differences, 1e-5 relative. The deployment events are lifted to first order only
+/// (docs/optimisation.md section 8: the missing mixed term is the acceleration times the
+/// event time's two derivatives, small under a parachute near its terminal speed).
+#[test]
+fn a_landing_chance_constraint_under_recovery_dispersions_has_exact_gradients() {
+    let vehicle = repo("problems/vehicles/sounding-100km-dispersed.toml");
+    let text = format!(
+        r#"schema = "karman/problem/v1"
+name = "landing-chance"
+vehicle = {vehicle:?}
+stop_at = "landing"
+
+[variables]
+"airframe.geometry.fin_aspect_ratio" = {{ lower = 0.25, upper = 0.6 }}
+"engine.sizing.burn_time" = {{ lower = 18.0, upper = 25.0 }}
+"engine.sizing.thrust" = {{ lower = 18000.0, upper = 25000.0 }}
+
+[objectives]
+propellant_mass = "minimise"
+
+[constraints]
+landing_distance = {{ upper = 30000.0, probability = 0.9 }}
+
+[dispersion]
+thrust_scale = {{ distribution = "normal", sigma = 0.01 }}
+drogue_drag_area = {{ distribution = "normal", sigma = 0.05 }}
+main_drag_area = {{ distribution = "normal", sigma = 0.5 }}
+drogue_delay = {{ distribution = "normal", sigma = 0.3 }}
+main_altitude = {{ distribution = "normal", sigma = 30.0 }}
+
+[dispersion.wind]
+reference_height = 10.0
+profile = "power-law"
+exponent = 0.143
+speed = {{ distribution = "uniform", lower = 3.0, upper = 7.0 }}
+from_deg = {{ distribution = "normal", mean = 90.0, sigma = 10.0 }}
+
+[designs.table4]
+"airframe.geometry.fin_aspect_ratio" = 0.30
+"engine.sizing.burn_time" = 22.36
+"engine.sizing.thrust" = 23170.0
+"#,
+        vehicle = vehicle.display().to_string()
+    );
+    let p = temp("landing-chance").join("problem.toml");
+    std::fs::write(&p, text).unwrap();
+    // (a relative step of 1e-5: at 1e-4 the difference's truncation error is 2.7e-3 of the
+    // fin aspect ratio's slope, the landing point being curved in it)
+    let o = crate::common::karman(&[
+        "check-gradients",
+        p.to_str().unwrap(),
+        "--design",
+        "table4",
+        "--step",
+        "1e-5",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&o.stderr)));
+    let row = v["responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["chance"] == true)
+        .unwrap_or_else(|| panic!("no chance row: {v}"));
+    assert_eq!(row["response"], "landing_distance (chance, p = 0.9)");
+    let e = row["max_relative_error"].as_f64().unwrap();
+    eprintln!(
+        "landing_distance chance row: {e:.2e} at {}",
+        row["at_variable"]
+    );
+    assert!(e < 1e-5, "{row}");
+    assert!(row["dual"].as_f64().unwrap() != 0.0, "{row}");
+}
+
 /// Bad robust problems: each a named error at load with the problem file, its line and key.
 #[test]
 fn bad_robust_problems_are_located_errors() {
