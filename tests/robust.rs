@@ -451,30 +451,13 @@ const PARAFFIN_DETERMINISTIC_EXAMPLE: &str =
 /// chance constraint.
 #[test]
 fn the_robust_example_first_order_sigma_agrees_with_its_monte_carlo() {
-    let model = StudyModel::new(Study::load(repo(ROBUST_EXAMPLE)).unwrap()).unwrap();
-    let rb = model.robust().unwrap();
-    assert_eq!(rb.chance.len(), 1);
-    assert!((rb.chance[0].k - 1.644_853_626_951_472_2).abs() < 1e-14);
-    let x = model.study.design("table4").unwrap().to_vec();
-    let s = &model.chance_values(&x).unwrap()[0];
-    let n = 400;
-    let mc = &model.chance_monte_carlo(&x, n, 1)[0];
-    eprintln!(
-        "first order {:.1} +- {:.1} m; Monte Carlo ({n}) {:.1} +- {:.1} m, P(>= 60 km) = {:.3}",
-        s.mean, s.sigma, mc.mean, mc.sigma, mc.p_mc
+    let (k, _, (constraints, twin_constraints)) = first_order_agrees_with_monte_carlo(
+        (ROBUST_EXAMPLE, "table4"),
+        DETERMINISTIC_EXAMPLE,
+        "60 km",
     );
-    assert_eq!(mc.failures, 0);
-    let se = s.sigma / (2.0 * n as f64).sqrt();
-    assert!(
-        (mc.sigma - s.sigma).abs() < 4.0 * se,
-        "{} vs {}",
-        mc.sigma,
-        s.sigma
-    );
-    assert!((mc.mean - s.mean).abs() < 4.0 * s.sigma / (n as f64).sqrt());
-    let det = StudyModel::new(Study::load(repo(DETERMINISTIC_EXAMPLE)).unwrap()).unwrap();
-    assert!(det.robust().is_none());
-    assert_eq!(det.study.constraints.len(), model.study.constraints.len());
+    assert!((k - 1.644_853_626_951_472_2).abs() < 1e-14);
+    assert_eq!(twin_constraints, constraints);
 }
 
 /// The paraffin study's 10 kg point under the dispersion set (thrust, dry mass, drag,
@@ -485,15 +468,34 @@ fn the_robust_example_first_order_sigma_agrees_with_its_monte_carlo() {
 /// (its calm-air apogee is on the bound and the mean headwind lowers it).
 #[test]
 fn the_paraffin_10kg_point_first_order_agrees_with_its_monte_carlo() {
-    let model = StudyModel::new(Study::load(repo(PARAFFIN_ROBUST_EXAMPLE)).unwrap()).unwrap();
+    let (_, p_mc, _) = first_order_agrees_with_monte_carlo(
+        (PARAFFIN_ROBUST_EXAMPLE, "refined_10kg"),
+        PARAFFIN_DETERMINISTIC_EXAMPLE,
+        "100 km",
+    );
+    assert!(p_mc < 0.5, "{p_mc}");
+}
+
+/// The one chance constraint of problem `file` at its design `design`: its first-order mean
+/// and sigma against a 400-sample Monte Carlo of the same dispersion (no failed flight, the
+/// sigmas within four standard errors of a sample sigma, the means within four of the
+/// mean's), and the deterministic twin `twin` without a chance constraint. Returns the
+/// constraint's k, the Monte Carlo probability of meeting it, and the numbers of constraints
+/// of the problem and of its twin.
+fn first_order_agrees_with_monte_carlo(
+    (file, design): (&str, &str),
+    twin: &str,
+    bound: &str,
+) -> (f64, f64, (usize, usize)) {
+    let model = StudyModel::new(Study::load(repo(file)).unwrap()).unwrap();
     let rb = model.robust().unwrap();
     assert_eq!(rb.chance.len(), 1);
-    let x = model.study.design("refined_10kg").unwrap().to_vec();
+    let x = model.study.design(design).unwrap().to_vec();
     let s = &model.chance_values(&x).unwrap()[0];
     let n = 400;
     let mc = &model.chance_monte_carlo(&x, n, 1)[0];
     eprintln!(
-        "first order {:.1} +- {:.1} m; Monte Carlo ({n}) {:.1} +- {:.1} m, P(>= 100 km) = {:.3}",
+        "first order {:.1} +- {:.1} m; Monte Carlo ({n}) {:.1} +- {:.1} m, P(>= {bound}) = {:.3}",
         s.mean, s.sigma, mc.mean, mc.sigma, mc.p_mc
     );
     assert_eq!(mc.failures, 0);
@@ -505,9 +507,10 @@ fn the_paraffin_10kg_point_first_order_agrees_with_its_monte_carlo() {
         s.sigma
     );
     assert!((mc.mean - s.mean).abs() < 4.0 * s.sigma / (n as f64).sqrt());
-    assert!(mc.p_mc < 0.5, "{}", mc.p_mc);
-    let det = StudyModel::new(Study::load(repo(PARAFFIN_DETERMINISTIC_EXAMPLE)).unwrap()).unwrap();
+    let det = StudyModel::new(Study::load(repo(twin)).unwrap()).unwrap();
     assert!(det.robust().is_none());
+    let counts = (model.study.constraints.len(), det.study.constraints.len());
+    (rb.chance[0].k, mc.p_mc, counts)
 }
 
 /// `karman study` on the worked example and its deterministic twin: the robust optimum meets

@@ -10,7 +10,6 @@ use crate::aero::AeroOptions;
 use crate::aero::geometry::Table3Design;
 use crate::atmosphere::Gravity;
 use crate::error::{Error, EvalError};
-use crate::optimize::Bound;
 use crate::optimize::{Model, Spec};
 use crate::propulsion::engine::EngineParams;
 use crate::propulsion::sizing::{
@@ -22,7 +21,7 @@ use crate::thermo::PerformanceTable;
 use crate::trajectory::vehicle::StandardEarth;
 use crate::trajectory::{FlightOptions, FlightResult, StepSchedule, Wind, fly_scheduled};
 use crate::vehicle::assembly::{Airframe, AssembledVehicle, FlutterCheck, engine_input};
-use crate::vehicle::file::LoadCache;
+use crate::vehicle::file::{GradedLimits, LoadCache};
 use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
 use std::sync::Mutex;
@@ -216,7 +215,9 @@ pub struct StudyModel {
     pub materials: MaterialDb,
     fin_shear_modulus: f64,
     spec: Spec,
-    graded: Graded,
+    /// The domain limits the study crosses gradedly (docs/study.md section 2; a vehicle
+    /// problem's loads carry their own).
+    graded: GradedLimits,
     /// Engine and flight step schedules recorded at an anchor design, per thread: while set,
     /// that thread's evaluations replay them (one smooth discrete map around the anchor, for
     /// the refinement); other threads (an NSGA-II run sharing the model) stay adaptive.
@@ -248,45 +249,6 @@ type Schedules = (Vec<f64>, Vec<f64>);
 
 /// Each scenario's anchored schedules (`None`: a scenario not flown) and their flight options.
 type ScenarioSchedules = (Vec<Option<Schedules>>, FlightOptions);
-
-/// The domain limits a study crosses gradedly (docs/study.md section 2): set where the study
-/// constrains the limit's response to its physical side, so the optimiser sees the violation;
-/// otherwise a design beyond the limit is a named failure.
-#[derive(Debug, Clone, Copy)]
-struct Graded {
-    /// `chamber_fits <= b <= 0`: a chamber wider than the body is built as it is.
-    chamber: bool,
-    /// `tank_supercharge >= b >= 0`: a tank pressure below the N2O vapour pressure is
-    /// evaluated at the vapour pressure (no N2).
-    tank: bool,
-}
-
-impl Graded {
-    fn of(study: &Study) -> Self {
-        if let Base::Vehicle(_) = study.base {
-            return Graded {
-                chamber: false,
-                tank: false,
-            };
-        }
-        let constrains = |r: R, physical: &dyn Fn(&Bound) -> bool| {
-            study
-                .constraints
-                .iter()
-                .any(|c| c.expr.response() == Some(r as usize) && physical(&c.bound))
-        };
-        Graded {
-            chamber: constrains(
-                R::ChamberFits,
-                &|b| matches!(*b, Bound::Upper(v) if v <= 0.0),
-            ),
-            tank: constrains(
-                R::TankSupercharge,
-                &|b| matches!(*b, Bound::Lower(v) if v >= 0.0),
-            ),
-        }
-    }
-}
 
 impl StudyModel {
     /// Build the thermochemistry table of a paper study (a few seconds) and check the
@@ -335,7 +297,14 @@ impl StudyModel {
                 .shear_modulus;
         }
         let spec = study.spec();
-        let graded = Graded::of(&study);
+        let graded = match study.base {
+            Base::Vehicle(_) => GradedLimits::default(),
+            Base::Paper(_) => super::vehicle_problem::graded_limits(
+                &study.constraints,
+                R::ChamberFits as usize,
+                R::TankSupercharge as usize,
+            ),
+        };
         let robust = match &study.base {
             Base::Vehicle(v) => super::chance::Robust::of(&study, v),
             Base::Paper(_) => None,

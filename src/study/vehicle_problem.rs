@@ -282,7 +282,11 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
     };
     // the variables in the design vector's order, as `variables` holds them
     let parsed = goals.parse(&at, &src, &variables, VEHICLE_RESPONSES)?;
-    base.graded = graded_limits(&parsed.constraints);
+    base.graded = graded_limits(
+        &parsed.constraints,
+        V::ChamberFits as usize,
+        V::TankSupercharge as usize,
+    );
     // the vehicle at the middle of the bounds, then with each variable at each of its bounds
     // (the others at the middle), each in dual numbers: a key path the vehicle cannot take in
     // D, a bound outside its key's range or a derived value the file refuses is named here
@@ -529,22 +533,24 @@ fn set_number(doc: &mut toml::Table, parts: &[&str], value: f64) -> Result<(), S
 }
 
 /// The domain limits a problem's loads cross gradedly (the paper study's rule,
-/// docs/study.md section 2): the chamber where it constrains `chamber_fits <= b` with
-/// `b <= 0`, the tank where it constrains `tank_supercharge >= b` with `b >= 0`.
-fn graded_limits(constraints: &[super::StudyConstraint]) -> GradedLimits {
+/// docs/study.md section 2): the chamber where it constrains response `chamber_fits`
+/// (`chamber_fits <= b` with `b <= 0`), the tank where it constrains response
+/// `tank_supercharge` (`tank_supercharge >= b` with `b >= 0`), each given by its index.
+pub(crate) fn graded_limits(
+    constraints: &[super::StudyConstraint],
+    chamber_fits: usize,
+    tank_supercharge: usize,
+) -> GradedLimits {
     use crate::optimize::Bound;
-    let constrains = |r: V, physical: &dyn Fn(&Bound) -> bool| {
+    let constrains = |r: usize, physical: &dyn Fn(&Bound) -> bool| {
         constraints
             .iter()
-            .any(|c| c.expr.response() == Some(r as usize) && physical(&c.bound))
+            .any(|c| c.expr.response() == Some(r) && physical(&c.bound))
     };
     GradedLimits {
-        chamber: constrains(
-            V::ChamberFits,
-            &|b| matches!(*b, Bound::Upper(v) if v <= 0.0),
-        ),
+        chamber: constrains(chamber_fits, &|b| matches!(*b, Bound::Upper(v) if v <= 0.0)),
         tank: constrains(
-            V::TankSupercharge,
+            tank_supercharge,
             &|b| matches!(*b, Bound::Lower(v) if v >= 0.0),
         ),
     }
