@@ -291,6 +291,32 @@ pub fn newton_lift<D: Scalar>(
         .collect()
 }
 
+/// A second Newton step in `D` after [`newton_lift_scalar`], for numbers carrying second
+/// derivatives (`D::NDERIV >= 2`, the nested duals of chance constraints; for f64 and
+/// first-order duals it returns `x` unchanged, bit for bit):
+/// `x - (r(x) - re r(x)) / (dr/dx)` with `residual` evaluated at the lifted `x`.
+///
+/// Why: one step from the f64 root `x0` gives x = x0 - r(x0, p)/r_x, whose first derivatives
+/// are the implicit function's, x' = -r_p/r_x, but whose second derivatives miss the terms of
+/// r_x's own variation: x'' = -(r_pp + 2 r_xp x' + r_xx x'^2)/r_x, the lift keeps -r_pp/r_x
+/// only. Its error e = x - x* then has no value and no first-order part (it is of second
+/// order in the derivative directions), so r(x, p) = r_x(p) e + O(e^2) and the second step
+/// removes e up to third-order terms: the second derivatives become exact (to the slope's
+/// accuracy through r_x(p)/r_x). The value part is not moved (the f64 root is kept, bit for
+/// bit), and the first-order parts move by the round-off of r_x's slope only.
+#[inline]
+pub fn second_order_step<D: Scalar, E>(
+    x: D,
+    drdx: f64,
+    residual: impl FnOnce(D) -> Result<D, E>,
+) -> Result<D, E> {
+    if D::NDERIV < 2 {
+        return Ok(x);
+    }
+    let r = residual(x)?;
+    Ok(x - (r - D::cst(r.val())) / drdx)
+}
+
 /// Scalar form of [`newton_lift`]: `x = x_re - r / (dr/dx)`.
 #[inline]
 pub fn newton_lift_scalar<D: Scalar>(x_re: f64, residual: D, drdx: f64) -> D {
@@ -376,5 +402,38 @@ mod tests {
         let x = newton_lift_scalar(x_re, Dual64::from(x_re * x_re) - p, 2.0 * x_re);
         assert!((x.re - 2.0).abs() < 1e-15);
         assert!((x.eps - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn second_order_step_gives_the_implicit_second_derivative() {
+        // x^2 - p = 0 with p seeded in both levels of a nested dual: x = sqrt(p),
+        // x' = 1/(2 sqrt p), x'' = -1/(4 p^1.5); one Newton step keeps -r_pp/r_x = 0
+        use crate::scalar::NestedDual;
+        use nalgebra::{Const, SVector};
+        use num_dual::{Derivative, DualSVec64};
+        let p0 = 2.0;
+        let inner = DualSVec64::<1>::new(p0, Derivative::some(SVector::from([1.0])));
+        let p = NestedDual::<1>::new(inner, DualSVec64::<1>::from(1.0));
+        let x_re = p0.sqrt();
+        let r = |x: NestedDual<1>| Ok::<_, ()>(x * x - p);
+        let one = newton_lift_scalar(x_re, r(NestedDual::from(x_re)).unwrap(), 2.0 * x_re);
+        let two = second_order_step(one, 2.0 * x_re, r).unwrap();
+        let parts = |x: &NestedDual<1>| {
+            let d = |v: &DualSVec64<1>| v.eps.unwrap_generic(Const::<1>, Const::<1>)[0];
+            (x.re.re, d(&x.re), x.eps.re, d(&x.eps))
+        };
+        let (first, second) = (0.5 / p0.sqrt(), -0.25 / p0.powf(1.5));
+        let (v1, a1, b1, m1) = parts(&one);
+        let (v2, a2, b2, m2) = parts(&two);
+        assert_eq!(v1.to_bits(), v2.to_bits(), "the value is kept");
+        for d in [a1, b1, a2, b2] {
+            assert!((d - first).abs() < 1e-15, "{d} vs {first}");
+        }
+        assert_eq!(m1, 0.0);
+        assert!((m2 - second).abs() < 1e-15, "{m2} vs {second}");
+        // f64 and first-order duals: unchanged
+        let x = Dual64::new(x_re, 0.3);
+        let same = second_order_step(x, 1.0, |_| Ok::<_, ()>(Dual64::new(5.0, 7.0))).unwrap();
+        assert_eq!((same.re, same.eps), (x.re, x.eps));
     }
 }

@@ -1,10 +1,12 @@
 //! Engine dispersions `tank_temperature` and `cstar_efficiency` (issue 24 section 1,
 //! docs/montecarlo.md Table 1): the engine's fixed design fired at the drawn fill temperature
 //! and c* efficiency against the same engine file stating them, the physics of a warmer tank,
-//! zero dispersions, threads, located errors, and the first-order derivative against central
-//! differences of the f64 flight.
+//! zero dispersions, threads, located errors, the first-order derivatives (fill temperature and
+//! c* efficiency, both carried in dual numbers through the burn) against central differences
+//! of the f64 engine and flight, the first-order apogee sigma under a c* dispersion against a
+//! Monte Carlo, and chance constraints under either.
 
-use crate::common::repo;
+use crate::common::{rel, repo};
 use karman::ad::ChunkDual;
 use karman::dispersion::apply::{Rebuilder, fly_dispersed, fly_factors};
 use karman::dispersion::montecarlo::run;
@@ -299,7 +301,7 @@ fn engine_dispersions_of_a_vehicle_without_engine_are_located_errors() {
 }
 
 #[test]
-fn tank_temperature_derivative_matches_central_differences() {
+fn engine_dispersion_derivatives_match_central_differences() {
     let p = vehicle(
         "fd",
         (T0, ETA0),
@@ -312,14 +314,14 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
     let text = std::fs::read_to_string(&p).unwrap();
     let prop = Propagation::new(&p, &text, StopAt::Apogee).unwrap();
     let inputs = prop.inputs();
-    let eta = inputs
-        .iter()
-        .find(|i| i.name == "cstar_efficiency")
-        .unwrap();
-    assert!(!eta.propagated && eta.not_propagated.as_deref().unwrap().contains("c*"));
+    assert!(
+        inputs
+            .iter()
+            .all(|i| i.propagated && i.not_propagated.is_none())
+    );
     assert_eq!(
         prop.propagated_names(),
-        vec!["tank_temperature", "thrust_scale"]
+        vec!["cstar_efficiency", "tank_temperature", "thrust_scale"]
     );
     let x = prop.means();
     let mut rec = StepSchedule::Record(Vec::new());
@@ -344,7 +346,7 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
             d.re
         );
     }
-    for (j, h) in [(0, 2e-3), (1, 1e-5)] {
+    for (j, h) in [(0, 1e-4), (1, 2e-3), (2, 1e-5)] {
         let (mut up, mut down) = (x.clone(), x.clone());
         up[j] += h;
         down[j] -= h;
@@ -362,13 +364,175 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
             assert!(e < 1e-5, "response {i}, input {j}: dual {ad}, central {fd}");
         }
     }
-    // the first-order result names the c* efficiency not propagated and counts the temperature
+    // the first-order result counts the temperature and the c* efficiency
     let u = prop.run().unwrap();
     let a = &u.responses[0];
-    assert!(
-        a.contributions
+    for name in ["tank_temperature", "cstar_efficiency"] {
+        assert!(
+            a.contributions
+                .iter()
+                .any(|c| c.input == name && c.share > 0.0),
+            "{name}"
+        );
+    }
+}
+
+/// The Kismet engine (fixed design) of the UXO vehicle fired at c* efficiency 0.80 seeded as a
+/// dual number: its burn in `D` has, bit for bit, the value of the same burn in `D` with the
+/// efficiency a constant (the seed changes no value), and on the f64 firing's recorded steps
+/// the value of the f64 firing to 1e-10 (not bit for bit: the f64 quasi-steady chamber
+/// polishes its root with a secant step, `D` with a Newton step carrying the implicit
+/// derivatives, both on a root converged to 1e-13; adaptively, the dual burn's step control
+/// also sees the derivative parts); its total impulse and burn time and their derivatives
+/// with respect to eta against central differences of the f64 firing on the recorded steps.
+#[test]
+fn cstar_efficiency_in_dual_numbers_fires_the_f64_engine_with_its_derivatives() {
+    use karman::vehicle::file::{GradedLimits, load_fired};
+    use num_dual::Dual64;
+    let p = vehicle("eta-dual", (T0, ETA0), "");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let pa = 85_600.0;
+    // the vehicle with its engine fired at efficiency `eta`, in `D`
+    fn fire_at<D: karman::scalar::Scalar>(
+        (p, text): (&std::path::Path, &str),
+        eta: D,
+        steps: &mut StepSchedule,
+    ) -> karman::vehicle::file::LoadedVehicle<D> {
+        let f = Firing {
+            tank_temperature: None,
+            cstar_efficiency: Some(eta),
+        };
+        load_fired::<D>(
+            p,
+            (text, None),
+            None,
+            &[],
+            steps,
+            &f,
+            GradedLimits::default(),
+        )
+        .unwrap()
+    }
+    let fire = |eta: f64, steps: &mut StepSchedule| fire_at((&p, &text), eta, steps);
+    let fire_dual = |eta: Dual64, steps: &mut StepSchedule| fire_at((&p, &text), eta, steps);
+    let eta = 0.80;
+    let mut rec = StepSchedule::Record(Vec::new());
+    let f = fire(eta, &mut rec);
+    let StepSchedule::Record(steps) = rec else {
+        unreachable!()
+    };
+    let replay = || StepSchedule::Replay {
+        steps: steps.clone(),
+        next: 0,
+    };
+    // the recorded burn is the adaptive one
+    let adaptive = fire(eta, &mut StepSchedule::Adaptive);
+    assert_eq!(
+        f.propulsion.burnout_time().to_bits(),
+        adaptive.propulsion.burnout_time().to_bits()
+    );
+    let seeded = fire_dual(Dual64::from(eta).derivative(), &mut StepSchedule::Adaptive);
+    let constant = fire_dual(Dual64::from(eta), &mut StepSchedule::Adaptive);
+    let bt = f.propulsion.burnout_time();
+    let (ds, dc) = (&seeded.propulsion, &constant.propulsion);
+    assert_eq!(
+        ds.burnout_time().re.to_bits(),
+        dc.burnout_time().re.to_bits()
+    );
+    assert_eq!(constant.propulsion.burnout_time().eps, 0.0);
+    let dual = fire_dual(Dual64::from(eta).derivative(), &mut replay());
+    let dp = &dual.propulsion;
+    let mut worst: f64 = rel(dp.burnout_time().re, bt);
+    let scale = f.propulsion.thrust(0.2 * bt, pa);
+    for k in 0..200 {
+        let t = bt * k as f64 / 200.0;
+        let (tt, pp) = (Dual64::from(t), Dual64::from(pa));
+        let (a, b) = (ds.thrust(tt, pp), dc.thrust(tt, pp));
+        assert_eq!(a.re.to_bits(), b.re.to_bits(), "{t} s");
+        let e = (dp.thrust(tt, pp).re - f.propulsion.thrust(t, pa)).abs() / scale;
+        worst = worst.max(e);
+    }
+    eprintln!(
+        "c* efficiency as a dual: burn time and thrust against the f64 firing on its steps \
+         within {worst:.1e} (of the thrust at 0.2 t_b)"
+    );
+    assert!(worst < 1e-10, "{worst}");
+    // derivatives against central differences of the f64 firing on the recorded steps
+    let h = 1e-4;
+    let (up, down) = (fire(eta + h, &mut replay()), fire(eta - h, &mut replay()));
+    let impulse = |v: &LoadedVehicle| v.propulsion.exact_impulse(pa).unwrap();
+    let fd_impulse = (impulse(&up) - impulse(&down)) / (2.0 * h);
+    let fd_burn = (up.propulsion.burnout_time() - down.propulsion.burnout_time()) / (2.0 * h);
+    let ad_impulse = dual.propulsion.exact_impulse(Dual64::from(pa)).unwrap();
+    let ad_burn = dual.propulsion.burnout_time();
+    assert!(rel(ad_impulse.re, impulse(&f)) < 1e-10);
+    for (name, ad, fd) in [
+        ("total impulse [N s]", ad_impulse.eps, fd_impulse),
+        ("burn time [s]", ad_burn.eps, fd_burn),
+    ] {
+        let e = (ad - fd).abs() / fd.abs();
+        eprintln!("d {name} / d eta: dual {ad:+.9e} central {fd:+.9e} rel {e:.1e}");
+        assert!(e < 1e-5, "{name}: dual {ad}, central {fd}");
+    }
+    // more c* from the same propellant: more impulse
+    assert!(ad_impulse.eps > 0.0);
+}
+
+/// The first-order apogee sigma of the UXO + Kismet vehicle under a c* efficiency dispersion
+/// (normal, sigma 0.02) against a Monte Carlo of 2000 samples of it (each sample the engine
+/// fired at its drawn efficiency): sigma within 10 % (a 2000-sample sigma's standard error is
+/// 1.6 %), mean within 1 %.
+#[test]
+fn cstar_efficiency_first_order_apogee_sigma_agrees_with_monte_carlo() {
+    use karman::dispersion::montecarlo::stats;
+    let p = vehicle(
+        "eta-mc",
+        (T0, ETA0),
+        "[dispersion]\ncstar_efficiency = { distribution = \"normal\", sigma = 0.02 }\n",
+    );
+    let text = std::fs::read_to_string(&p).unwrap();
+    let prop = Propagation::new(&p, &text, StopAt::Apogee).unwrap();
+    assert_eq!(prop.propagated_names(), vec!["cstar_efficiency"]);
+    let t0 = std::time::Instant::now();
+    let u = prop.run().unwrap();
+    let ms = t0.elapsed().as_secs_f64() * 1e3;
+    let a = &u.responses[0];
+    assert_eq!(a.name, "apogee_m");
+    let v = load(&p).unwrap();
+    let d = v.dispersion.clone().unwrap();
+    let r = rebuilder(&p);
+    let samples = 2000;
+    let t1 = std::time::Instant::now();
+    let records = run(&v, Some(&r), &d, (samples, 1, StopAt::Apogee), &|| {});
+    let s = stats(
+        records
             .iter()
-            .any(|c| c.input == "tank_temperature" && c.share > 0.0)
+            .filter_map(|r| r.result.as_ref().ok().map(|x| x[0])),
+    )
+    .unwrap();
+    assert_eq!(s.n as u64, samples, "every sample flies");
+    eprintln!(
+        "c* efficiency: apogee first order {:.2} +- {:.2} m ({ms:.0} ms); Monte Carlo of \
+         {samples}: {:.2} +- {:.2} m ({:.1} s); sigma ratio {:.4}",
+        a.mean,
+        a.sigma,
+        s.mean,
+        s.sigma,
+        t1.elapsed().as_secs_f64(),
+        a.sigma / s.sigma
+    );
+    assert!(a.sigma > 0.0);
+    assert!(
+        (a.sigma / s.sigma - 1.0).abs() < 0.10,
+        "sigma {} vs {}",
+        a.sigma,
+        s.sigma
+    );
+    assert!(
+        (a.mean / s.mean - 1.0).abs() < 0.01,
+        "mean {} vs {}",
+        a.mean,
+        s.mean
     );
 }
 
@@ -378,19 +542,53 @@ thrust_scale = { distribution = "normal", sigma = 0.01 }
 /// differences of its f64 values on the anchored step sizes. With p = 0.5 (k = 0: the mean's
 /// gradient, first derivatives) exact within 1e-5 for every variable tried. With p = 0.9 the
 /// sigma's gradient needs the mixed second derivative d2R/(dx dT) through the engine's inner
-/// solves, which one Newton step lifts exactly to first order only: exact for the airframe's
-/// root chord (outside the engine), 2.4e-3 relative off for the sizing's burn time (a known
-/// limitation, docs/montecarlo.md section 7; bounded here at 1e-2 so a regression shows).
+/// solves, exact to second order since the inner solves' second Newton step in nested duals
+/// (`ad::second_order_step`, and the Dyer injector's critical temperature lifted): the
+/// airframe's root chord within 1e-5 as before, the sizing's burn time 1.5e-7 (2.4e-3 with
+/// one Newton step, docs/montecarlo.md section 7).
 #[test]
 fn chance_constraint_under_a_tank_temperature_dispersion_gradients() {
-    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-2)] {
-        let (chord, burn) = chance_gradient_errors(probability);
+    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-5)] {
+        let (chord, burn) = chance_gradient_errors(probability, TEMPERATURE);
         assert!(chord < 1e-5, "p = {probability}: root chord {chord}");
         assert!(burn < tol_engine, "p = {probability}: burn time {burn}");
     }
 }
 
-fn chance_gradient_errors(probability: f64) -> (f64, f64) {
+/// [`chance_constraint_under_a_tank_temperature_dispersion_gradients`] under a dispersed c*
+/// efficiency (the engine sized at the file's nominal 0.82 at every design, then fired at the
+/// drawn efficiency in dual numbers): a chance problem accepts it, and the chance constraint's
+/// gradient agrees with central differences within 1e-5: p = 0.5 and 0.9, the root chord and
+/// the sizing's burn time (p = 0.9: 1.7e-6; 3.6e-2 with one Newton step in the inner solves,
+/// 5.8e-5 with the second step but the injector's critical temperature held fixed).
+#[test]
+fn chance_constraint_under_a_cstar_efficiency_dispersion_gradients() {
+    for (probability, tol_engine) in [(0.5, 1e-5), (0.9, 1e-5)] {
+        let (chord, burn) = chance_gradient_errors(probability, CSTAR);
+        assert!(chord < 1e-5, "p = {probability}: root chord {chord}");
+        assert!(burn < tol_engine, "p = {probability}: burn time {burn}");
+    }
+}
+
+/// A dispersion with the engine input first: its name, nominal value and sigma.
+type EngineDispersion = (&'static str, &'static str, f64, f64);
+const TEMPERATURE: EngineDispersion = (
+    "tank_temperature = { distribution = \"normal\", sigma = 0.5 }\n",
+    "tank_temperature",
+    298.15,
+    0.5,
+);
+const CSTAR: EngineDispersion = (
+    "cstar_efficiency = { distribution = \"normal\", sigma = 0.02 }\n",
+    "cstar_efficiency",
+    0.82,
+    0.02,
+);
+
+fn chance_gradient_errors(
+    probability: f64,
+    (line, name, nominal, sigma): EngineDispersion,
+) -> (f64, f64) {
     use karman::optimize::Model;
     use karman::study::{Study, StudyModel};
     use num_dual::DualSVec64;
@@ -408,15 +606,15 @@ fn chance_gradient_errors(probability: f64) -> (f64, f64) {
             &format!("rail_exit_speed = {{ lower = 30.0, probability = {probability:?} }}"),
         );
     let text = format!(
-        "{text}\n[dispersion]\ntank_temperature = {{ distribution = \"normal\", sigma = 0.5 }}\n\
-         thrust_scale = {{ distribution = \"normal\", sigma = 0.01 }}\n"
+        "{text}\n[dispersion]\n{line}thrust_scale = {{ distribution = \"normal\", sigma = 0.01 }}\n"
     );
-    let p = tmp(&format!("chance-{probability}")).join("problem.toml");
+    let p = tmp(&format!("chance-{name}-{probability}")).join("problem.toml");
     std::fs::write(&p, text).unwrap();
     let model = StudyModel::new(Study::load(&p).unwrap()).unwrap();
     let rb = model.robust().expect("chance constraints");
     assert_eq!(rb.chance.len(), 1);
-    assert_eq!(rb.dispersion.inputs[0].nominal, 298.15);
+    assert_eq!(rb.dispersion.inputs[0].name, name);
+    assert_eq!(rb.dispersion.inputs[0].nominal, nominal);
     let x0 = model.study.design("file").unwrap().to_vec();
     model.anchor_at(&x0).unwrap();
     let no = model.study.objectives.len();
@@ -425,9 +623,9 @@ fn chance_gradient_errors(probability: f64) -> (f64, f64) {
     let base = f(&x0);
     let stats = model.chance_values(&x0).unwrap();
     let s = &stats[0];
-    // the temperature's derivative is counted in the sigma
+    // the engine input's derivative is counted in the sigma
     assert!(
-        s.sigma > 0.0 && s.derivatives[0].abs() * 0.5 > 1e-3 * s.sigma,
+        s.sigma > 0.0 && s.derivatives[0].abs() * sigma > 1e-3 * s.sigma,
         "{s:?}"
     );
     let xd: Vec<DualSVec64<8>> = x0
@@ -457,8 +655,8 @@ fn chance_gradient_errors(probability: f64) -> (f64, f64) {
         let fd = (f(&up)[i] - f(&down)[i]) / (2.0 * h);
         let e = (g[j] - fd).abs() * v.scale / scale;
         eprintln!(
-            "p = {probability}: d chance / d {name}: dual {:+.9e} central {fd:+.9e} rel {e:.1e}",
-            g[j]
+            "{}, p = {probability}: d chance / d {name}: dual {:+.9e} central {fd:+.9e} rel {e:.1e}",
+            rb.dispersion.inputs[0].name, g[j]
         );
         errors.push(e);
     }

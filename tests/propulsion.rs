@@ -1938,3 +1938,71 @@ fn n2o_matches_dense_coolprop_table() {
     // the acceptance bound is 1 %; the EOS implementation agrees to round-off
     assert!(worst.iter().all(|&w| w < 1e-7), "{worst:?}");
 }
+
+/// The quasi-steady chamber at a c* efficiency carried in dual numbers (a dispersed firing
+/// condition, docs/montecarlo.md Table 1) against the balance's closed forms, with the ideal
+/// gas (c* independent of p_c and O/F) and a choked nozzle: r(p, eta) = mdot_ox + mdot_f -
+/// C_d p A_t / (eta c*) = 0.
+/// - Feed independent of p_c: p_c = eta c* (mdot_ox + mdot_f) / (C_d A_t), so
+///   d ln p_c / d ln eta = 1.
+/// - SPI feed mdot_ox = C_d A sqrt(2 rho (p1 - p_c)) and fuel mdot_f proportional to
+///   mdot_ox^n (regression on the oxidiser flux, n = 0.5 in `qs_feed`): implicit
+///   differentiation gives d ln p_c / d ln eta =
+///   1 / (1 + p_c (mdot_ox + n mdot_f) / (2 (p1 - p_c) (mdot_ox + mdot_f))).
+#[test]
+fn quasi_steady_chamber_pressure_follows_the_cstar_efficiency_in_closed_form() {
+    use karman::propulsion::chamber::UNIVERSAL_GAS_CONSTANT;
+    use num_dual::Dual64;
+    let ch = Chamber {
+        cstar_efficiency: 0.5,
+    };
+    let noz = Nozzle::default();
+    let (at, p1, eta) = (8e-4, 5.0e6, 0.9);
+    let cstar = (UNIVERSAL_GAS_CONSTANT / GAS.molar_mass * GAS.t_chamber).sqrt()
+        / nozzle::vandenkerckhove(GAS.gamma);
+    let e = Dual64::from(eta).derivative();
+    let c = Dual64::from;
+    // feed independent of the chamber pressure
+    let (mox, mf) = (0.5, 0.1);
+    let q = ch
+        .quasi_steady_with_efficiency(e, &GAS, &noz, (c(at), c(1e5)), 0.999 * p1, None, |_| {
+            Ok((c(mox), c(mf)))
+        })
+        .unwrap();
+    let closed = eta * cstar * (mox + mf) / (noz.discharge_coefficient * at);
+    assert!(
+        rel(q.pressure.re, closed) < 1e-11,
+        "{} vs {closed}",
+        q.pressure.re
+    );
+    let dlog = q.pressure.eps * eta / q.pressure.re;
+    eprintln!("fixed feed: d ln p_c / d ln eta = {dlog:.12}");
+    assert!((dlog - 1.0).abs() < 1e-9, "{dlog}");
+    // the SPI feed: the value is the f64 solve at that efficiency, the slope the closed form
+    let q = ch
+        .quasi_steady_with_efficiency(
+            e,
+            &GAS,
+            &noz,
+            (c(at), c(1e5)),
+            0.999 * p1,
+            None,
+            qs_feed(c(p1), c(5e-5)),
+        )
+        .unwrap();
+    let q64 = Chamber {
+        cstar_efficiency: eta,
+    }
+    .quasi_steady(&GAS, &noz, at, 1e5, 0.999 * p1, None, qs_feed(p1, 5e-5))
+    .unwrap();
+    assert!(rel(q.pressure.re, q64.pressure) < 1e-12);
+    let (p, mox, mf, n) = (q.pressure.re, q.oxidiser_flow.re, q.fuel_flow.re, 0.5);
+    let closed = 1.0 / (1.0 + p * (mox + n * mf) / (2.0 * (p1 - p) * (mox + mf)));
+    let dlog = q.pressure.eps * eta / p;
+    eprintln!("SPI feed: d ln p_c / d ln eta = {dlog:.12}, closed form {closed:.12}");
+    assert!((dlog - closed).abs() < 1e-7 * closed, "{dlog} vs {closed}");
+    assert!(
+        closed < 0.99,
+        "the feed's pressure dependence matters here: {closed}"
+    );
+}

@@ -247,8 +247,7 @@ impl Rebuilder {
 }
 
 /// The firing conditions of the karman engine in `values` (one per input of `d`, in order):
-/// a drawn `tank_temperature` or `cstar_efficiency` (the c* efficiency as its f64 value: a
-/// model parameter); one that is its nominal value (and carries no derivative) is left out
+/// a drawn `tank_temperature` or `cstar_efficiency`, with its derivatives; one that is its nominal value (and carries no derivative) is left out
 /// unless `always` (a first-order propagation replays the engine's steps: every evaluation
 /// must simulate the engine alike).
 pub fn firing<D: Scalar>(d: &Dispersion, values: &[D], always: bool) -> Firing<D> {
@@ -257,9 +256,7 @@ pub fn firing<D: Scalar>(d: &Dispersion, values: &[D], always: bool) -> Firing<D
         let nominal = !always && x.identical(&D::from(i.nominal));
         match i.target {
             Target::Factor(Factor::TankTemperature) if !nominal => f.tank_temperature = Some(x),
-            Target::Factor(Factor::CstarEfficiency) if !nominal => {
-                f.cstar_efficiency = Some(x.val())
-            }
+            Target::Factor(Factor::CstarEfficiency) if !nominal => f.cstar_efficiency = Some(x),
             _ => {}
         }
     }

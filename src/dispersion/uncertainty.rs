@@ -138,10 +138,6 @@ fn whole_circle(d: &Distribution) -> bool {
 pub fn not_propagated(t: &Target, d: &Distribution) -> Option<&'static str> {
     match t {
         Target::WindFile => Some("a choice among wind profile files has no derivative"),
-        Target::Factor(super::spec::Factor::CstarEfficiency) => Some(
-            "the c* efficiency is an f64 parameter of the engine model: its derivative is not \
-             carried in dual numbers yet (flown at its mean)",
-        ),
         Target::WindFromDeg if whole_circle(d) => Some(
             "a direction uniform over the whole circle: its linearisation at the mean \
                  direction means nothing (flown from the mean direction)",

@@ -178,6 +178,20 @@ impl Chamber {
         state: &ChamberState<D>,
         inputs: &ChamberInputs<D>,
     ) -> Result<ChamberRates<D>, EvalError> {
+        let eta = D::cst(self.cstar_efficiency);
+        self.derivatives_with_efficiency(eta, thermo, nozzle, state, inputs)
+    }
+
+    /// [`Chamber::derivatives`] at c* efficiency `efficiency` in `D` (a firing condition
+    /// carrying derivatives, docs/montecarlo.md Table 1) instead of the parameter's.
+    pub fn derivatives_with_efficiency<D: Scalar, T: ChamberThermo>(
+        &self,
+        efficiency: D,
+        thermo: &T,
+        nozzle: &Nozzle,
+        state: &ChamberState<D>,
+        inputs: &ChamberInputs<D>,
+    ) -> Result<ChamberRates<D>, EvalError> {
         let p = state.pressure;
         let (mo, mf) = (state.oxidiser_mass, state.fuel_mass);
         if !(p.val() > 0.0 && p.val().is_finite()) {
@@ -229,7 +243,7 @@ impl Chamber {
         let props = thermo.props(p, of)?;
         let gamma = props.gamma;
         // Eq. 5: (R T)_eff = (eta c* Gamma)^2 so that choked flow is p A_t / (eta c*)
-        let cstar = props.cstar * self.cstar_efficiency;
+        let cstar = props.cstar * efficiency;
         let big_gamma = vandenkerckhove(gamma);
         let effective_rt = (cstar * big_gamma) * (cstar * big_gamma);
         let nozzle_flow = nozzle.mass_flow(
@@ -354,6 +368,32 @@ impl Chamber {
         guess: Option<f64>,
         feed: impl Fn(D) -> Result<(D, D), EvalError>,
     ) -> Result<QuasiSteady<D>, EvalError> {
+        let eta = D::cst(self.cstar_efficiency);
+        self.quasi_steady_with_efficiency(
+            eta,
+            thermo,
+            nozzle,
+            (throat_area, ambient_pressure),
+            upper,
+            guess,
+            feed,
+        )
+    }
+
+    /// [`Chamber::quasi_steady`] at c* efficiency `efficiency` in `D` (a firing condition
+    /// carrying derivatives, docs/montecarlo.md Table 1) instead of the parameter's: the
+    /// search runs on its value and the Newton step lifts the root with d p_c / d eta too.
+    #[allow(clippy::too_many_arguments)]
+    pub fn quasi_steady_with_efficiency<D: Scalar, T: ChamberThermo>(
+        &self,
+        efficiency: D,
+        thermo: &T,
+        nozzle: &Nozzle,
+        (throat_area, ambient_pressure): (D, D),
+        upper: f64,
+        guess: Option<f64>,
+        feed: impl Fn(D) -> Result<(D, D), EvalError>,
+    ) -> Result<QuasiSteady<D>, EvalError> {
         if throat_area.val().is_nan() || throat_area.val() <= 0.0 {
             return Err(EvalError::unphysical(
                 DISCIPLINE,
@@ -378,7 +418,7 @@ impl Chamber {
                 ambient_pressure,
                 throat_area,
                 gamma,
-                cstar * self.cstar_efficiency,
+                cstar * efficiency,
             );
             Ok(mox + mf - mnoz)
         };
@@ -430,6 +470,8 @@ impl Chamber {
         let h = 1e-6 * p;
         let drdp = (r(p + h)? - r(p - h)?) / (2.0 * h);
         let pd = crate::ad::newton_lift_scalar(p, residual(D::cst(p))?, drdp);
+        // second derivatives (chance constraints' nested duals): one more step at the lift
+        let pd = crate::ad::second_order_step(pd, drdp, residual)?;
         at(pd)
     }
 }

@@ -621,6 +621,8 @@ struct EngineOde<'a, D> {
     thermo: &'a PerformanceTable,
     design: &'a EngineDesign<D>,
     ambient: D,
+    /// The chamber's c* efficiency (the parameters' unless fired at another, with derivatives).
+    cstar_efficiency: D,
     phase: TankPhase,
     tank: Tank,
     burnout_web: D,
@@ -737,11 +739,11 @@ impl<D: Scalar> EngineOde<'_, D> {
             match self.filling {
                 None => {
                     let guess = Some(self.last_pressure.get());
-                    let qs = p.chamber.quasi_steady(
+                    let qs = p.chamber.quasi_steady_with_efficiency(
+                        self.cstar_efficiency,
                         self.thermo,
                         &p.nozzle,
-                        d.throat_area,
-                        self.ambient,
+                        (d.throat_area, self.ambient),
                         p1.val() * (1.0 - 1e-7),
                         guess,
                         feed,
@@ -777,9 +779,13 @@ impl<D: Scalar> EngineOde<'_, D> {
                         oxidiser_mass: y[7],
                         fuel_mass: y[8],
                     };
-                    let r = p
-                        .chamber
-                        .derivatives(self.thermo, &p.nozzle, &state, &inputs)?;
+                    let r = p.chamber.derivatives_with_efficiency(
+                        self.cstar_efficiency,
+                        self.thermo,
+                        &p.nozzle,
+                        &state,
+                        &inputs,
+                    )?;
                     let dr = r.derivative;
                     (
                         pc,
@@ -814,7 +820,7 @@ impl<D: Scalar> EngineOde<'_, D> {
         out[MF] = fuel_flow;
         out[PT] = p1;
         out[OF] = mixture_ratio;
-        out[CSTAR] = cstar * p.chamber.cstar_efficiency;
+        out[CSTAR] = cstar * self.cstar_efficiency;
         out[OXM] = ts.n2o_mass * v;
         out[GAMMA] = gamma;
         out[PE] = nozzle.exit_pressure;
@@ -982,7 +988,38 @@ pub fn simulate<D: Scalar>(
     ambient: D,
     schedule: &mut StepSchedule,
 ) -> Result<EngineHistory<D>, EvalError> {
-    let b = burn(params, thermo, design, ambient, schedule, true)?;
+    let eta = D::cst(params.chamber.cstar_efficiency);
+    simulate_at_efficiency(params, thermo, design, (ambient, eta), schedule)
+}
+
+/// [`simulate`] with the chamber's c* efficiency `cstar_efficiency` in `D` in place of the
+/// parameters' (an engine fired at a dispersed efficiency, docs/montecarlo.md Table 1: the
+/// burn's derivatives with respect to it flow through the chamber's lifted operating points).
+pub fn simulate_at_efficiency<D: Scalar>(
+    params: &EngineParams,
+    thermo: &PerformanceTable,
+    design: &EngineDesign<D>,
+    (ambient, cstar_efficiency): (D, D),
+    schedule: &mut StepSchedule,
+) -> Result<EngineHistory<D>, EvalError> {
+    let eta = cstar_efficiency.val();
+    if !(eta > 0.0 && eta <= 1.0) {
+        return Err(EvalError::out_of_validity(
+            DISCIPLINE,
+            "c* efficiency",
+            eta,
+            0.0,
+            1.0,
+        ));
+    }
+    let b = burn(
+        params,
+        thermo,
+        design,
+        (ambient, cstar_efficiency),
+        schedule,
+        true,
+    )?;
     let (v0, t) = (b.ignition, b.t);
     let end = b
         .end
@@ -1043,7 +1080,8 @@ pub fn liquid_phase_time<D: Scalar>(
     ambient: D,
     schedule: &mut StepSchedule,
 ) -> Result<D, EvalError> {
-    let b = burn(params, thermo, design, ambient, schedule, false)?;
+    let eta = D::cst(params.chamber.cstar_efficiency);
+    let b = burn(params, thermo, design, (ambient, eta), schedule, false)?;
     Ok(b.depletion.unwrap_or(b.t))
 }
 
@@ -1069,7 +1107,7 @@ fn burn<D: Scalar>(
     params: &EngineParams,
     thermo: &PerformanceTable,
     design: &EngineDesign<D>,
-    ambient: D,
+    (ambient, cstar_efficiency): (D, D),
     schedule: &mut StepSchedule,
     record: bool,
 ) -> Result<Burn<D>, EvalError> {
@@ -1089,6 +1127,7 @@ fn burn<D: Scalar>(
         thermo,
         design,
         ambient,
+        cstar_efficiency,
         phase: TankPhase::Liquid,
         tank,
         burnout_web: design.grain.burnout_web(),

@@ -243,6 +243,20 @@ pub fn hem_flux<D: Scalar>(upstream: Upstream<D>, p2: D) -> Result<D, EvalError>
     }
     let p_crit = saturation(t_crit)?.pressure;
     if p2.val() <= p_crit {
+        if D::NDERIV >= 2 {
+            // second derivatives (nested duals): the envelope theorem's first-order exactness
+            // at a fixed T2 leaves out G_T theta T2*' in the second; T2* lifted by one Newton
+            // step on dG/dT2 = 0 (its slope in D by the central difference of the search)
+            // restores it, d2G* = G_thth - G_Tth^2 / G_TT
+            let h = 1e-3;
+            let (gm, g0, gp) = (g(t_crit - h), g(t_crit), g(t_crit + h));
+            let d2 = (gp - 2.0 * g0 + gm) / (h * h);
+            if d2 < 0.0 && t_crit + h < t1r {
+                let tc = D::cst(t_crit);
+                let d1 = (flux_at(tc + h)? - flux_at(tc - h)?) / (2.0 * h);
+                return flux_at(tc - (d1 - D::cst(d1.val())) / d2);
+            }
+        }
         flux_at(D::cst(t_crit))
     } else {
         flux_at(saturation_temperature(p2)?)

@@ -570,7 +570,8 @@ pub fn saturation_temperature<D: Scalar>(p: D) -> Result<D, EvalError> {
         t = tn;
     }
     let r = D::cst(tab.eval::<f64>(t, false).0[0]).ln() - p.ln();
-    Ok(crate::ad::newton_lift_scalar(t, r, dlnp))
+    let td = crate::ad::newton_lift_scalar(t, r, dlnp);
+    crate::ad::second_order_step(td, dlnp, |td| Ok(tab.eval(td, false).0[0].ln() - p.ln()))
 }
 
 /// Single-phase temperature \[K\] at density `rho` and internal energy `u` (Newton on
@@ -753,13 +754,16 @@ pub fn flash_density_energy<D: Scalar>(
         }
         if (0.0..=1.0).contains(&x) {
             let td = {
-                let ss = saturation(D::cst(t))?;
-                let (vl, vv) = (ss.liquid_density.recip(), ss.vapour_density.recip());
-                let xd = (density.recip() - vl) / (vv - vl);
-                let r = ss.liquid_internal_energy
-                    + xd * (ss.vapour_internal_energy - ss.liquid_internal_energy)
-                    - internal_energy;
-                crate::ad::newton_lift_scalar(t, r, df)
+                let residual = |td: D| -> Result<D, EvalError> {
+                    let ss = saturation(td)?;
+                    let (vl, vv) = (ss.liquid_density.recip(), ss.vapour_density.recip());
+                    let xd = (density.recip() - vl) / (vv - vl);
+                    Ok(ss.liquid_internal_energy
+                        + xd * (ss.vapour_internal_energy - ss.liquid_internal_energy)
+                        - internal_energy)
+                };
+                let td = crate::ad::newton_lift_scalar(t, residual(D::cst(t))?, df);
+                crate::ad::second_order_step(td, df, residual)?
             };
             let s = saturation(td)?;
             let (vl, vv) = (s.liquid_density.recip(), s.vapour_density.recip());
@@ -777,6 +781,9 @@ pub fn flash_density_energy<D: Scalar>(
     let st = state(D::cst(t), density)?;
     let cv = st.cv.val();
     let td = crate::ad::newton_lift_scalar(t, st.internal_energy - internal_energy, cv);
+    let td = crate::ad::second_order_step(td, cv, |td| {
+        Ok(state(td, density)?.internal_energy - internal_energy)
+    })?;
     let st = state(td, density)?;
     let liquid = saturation(D::cst(t.min(SATURATION_MAX_TEMPERATURE)))
         .map(|s| rho > s.liquid_density.val())

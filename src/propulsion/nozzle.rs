@@ -222,7 +222,10 @@ pub fn supersonic_mach_from<D: Scalar>(
         }
     }
     let r = ln_area_ratio(D::cst(m), gamma) - area_ratio_.ln();
-    Ok(newton_lift_scalar(m, r, dlog(m)))
+    let md = newton_lift_scalar(m, r, dlog(m));
+    crate::ad::second_order_step(md, dlog(m), |md| {
+        Ok(ln_area_ratio(md, gamma) - area_ratio_.ln())
+    })
 }
 
 impl Nozzle {

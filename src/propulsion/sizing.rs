@@ -256,7 +256,8 @@ fn size_star<D: Scalar>(
         let rc = 0.5 * (lo + hi);
         let dr = 1e-7 * rc;
         let slope = (excess(D::cst(rc + dr)).val() - excess(D::cst(rc - dr)).val()) / (2.0 * dr);
-        D::cst(rc) - excess(D::cst(rc)) / slope
+        let rcd = D::cst(rc) - excess(D::cst(rc)) / slope;
+        crate::ad::second_order_step(rcd, slope, |r| Ok::<D, EvalError>(excess(r)))?
     };
     let casing = rc * (1.0 + margin);
     let grain = star(tip, casing, length);

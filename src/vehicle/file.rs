@@ -20,7 +20,9 @@ use crate::aero::{AeroModel, AeroOptions};
 use crate::config::{Range, Source, Table, parse_toml, read_text, resolve};
 use crate::error::{Error, EvalError};
 use crate::interp::{Curve, Extrapolation, Interpolation};
-use crate::propulsion::engine::{EngineDesign, EngineHistory, EngineParams, simulate};
+use crate::propulsion::engine::{
+    EngineDesign, EngineHistory, EngineParams, simulate, simulate_at_efficiency,
+};
 use crate::propulsion::problem::EngineProblem;
 use crate::propulsion::sizing::size_and_simulate;
 use crate::scalar::Scalar;
@@ -518,14 +520,15 @@ pub struct EngineNominal {
 /// `tank_temperature`, `cstar_efficiency`): the engine is sized (or its fixed design taken) at
 /// its file's nominal values and the airframe built around that engine, then that fixed design
 /// is simulated at these conditions (an engine built once, fired on another day). `None`: the
-/// nominal value. The fill temperature may carry derivatives (the burn is simulated in `D`);
-/// the c* efficiency is an f64 model parameter.
+/// nominal value. Both may carry derivatives: the burn is simulated in `D` from the seeded
+/// fill temperature and with the seeded c* efficiency in the chamber (sizing stays at the
+/// file's nominal f64 efficiency).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Firing<D = f64> {
     /// Initial tank (fill) temperature, K.
     pub tank_temperature: Option<D>,
     /// Combustion efficiency eta_c* in (0, 1].
-    pub cstar_efficiency: Option<f64>,
+    pub cstar_efficiency: Option<D>,
 }
 
 impl<D> Default for Firing<D> {
@@ -1222,23 +1225,23 @@ fn fire<D: Scalar>(
     steps: &mut StepSchedule,
 ) -> Result<(EngineDesign<D>, EngineHistory<D>), Error> {
     let mut design = *design;
-    let mut params = params.clone();
     if let Some(t) = firing.tank_temperature {
         design.tank_temperature = t;
     }
-    if let Some(e) = firing.cstar_efficiency {
-        params.chamber.cstar_efficiency = e;
-    }
-    let history = simulate(&params, table, &design, back, steps).map_err(|e| {
-        src.error(
-            "engine.problem",
-            format!(
-                "the engine fired at a tank temperature of {} K and a c* efficiency of {}: {e}",
-                design.tank_temperature.val(),
-                params.chamber.cstar_efficiency
-            ),
-        )
-    })?;
+    let eta = firing
+        .cstar_efficiency
+        .unwrap_or(D::cst(params.chamber.cstar_efficiency));
+    let history =
+        simulate_at_efficiency(params, table, &design, (back, eta), steps).map_err(|e| {
+            src.error(
+                "engine.problem",
+                format!(
+                    "the engine fired at a tank temperature of {} K and a c* efficiency of {}: {e}",
+                    design.tank_temperature.val(),
+                    eta.val()
+                ),
+            )
+        })?;
     Ok((design, history))
 }
 
@@ -1748,7 +1751,7 @@ fn load_parsed<D: Scalar>(
                 } else {
                     let f64_firing = Firing {
                         tank_temperature: firing.tank_temperature.map(|t| t.val()),
-                        cstar_efficiency: firing.cstar_efficiency,
+                        cstar_efficiency: firing.cstar_efficiency.map(|e| e.val()),
                     };
                     fire_cached(
                         &src,
