@@ -542,7 +542,7 @@ fn the_robust_paraffin_10kg_point_meets_its_probability_in_10000_samples() {
 
 /// Study the robust problem `robust_file` and its twin `deterministic` into fresh folders named by
 /// `tag`; the robust optimum meets its first chance constraint's probability in 10 000 Monte
-/// Carlo flights within the standard error, costs more than the deterministic optimum, whose
+/// Carlo flights within the standard error (and exceeds it by at most three), costs more than the deterministic optimum, whose
 /// own probability is below 0.75, and the report prices it.
 fn example_meets_its_probability(robust_file: &str, deterministic: &str, tag: &str) {
     use crate::common::karman_bin;
@@ -598,6 +598,10 @@ fn example_meets_its_probability(robust_file: &str, deterministic: &str, tag: &s
     );
     let p = model.robust().unwrap().chance[0].probability;
     assert!(mc.p_mc >= p - mc.standard_error, "{mc:?}");
+    // (a robust optimum meets its probability, it does not exceed it far: a design that
+    // meets it in every sample has paid for more than the stated probability)
+    let se = mc.standard_error.max(0.5 / mc.samples as f64);
+    assert!(mc.p_mc <= p + 3.0 * se, "over-conservative: {mc:?}");
     let det_objective = det["designs"][0]["objectives"][0].as_f64().unwrap();
     assert!(objective > det_objective, "{objective} vs {det_objective}");
     let det_x: Vec<f64> = det["designs"][0]["x"]

@@ -114,6 +114,13 @@ const POLISH_ITERATIONS: usize = 50;
 /// but lowers its residuals is followed by one anchored at its result.
 const POLISH_ROUNDS: usize = 3;
 
+/// A stalled SQP result is polished when its feasibility residual is within this factor of
+/// the acceptable tolerance: re-anchoring the model at an iterate moves the responses by the
+/// integrators' error (a few 1e-6 of an apogee at the flight's rtol 1e-8), so a point feasible
+/// on one discretisation can miss on the next by that much; the frozen-discretisation SQP
+/// restores it, and only a feasible polished certificate is taken ([`Refiner::polish`]).
+const NEAR_FEASIBLE: f64 = 100.0;
+
 /// Outcome of refining one seed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RefineStatus {
@@ -326,12 +333,12 @@ pub struct Refiner {
 }
 
 impl Refiner {
-    /// Polish a feasible SQP result whose KKT residuals stalled above the tolerance: an SQP on
-    /// the discretisation frozen at `r.x` (re-anchoring at every iterate changes the map by the
-    /// integrators' error, ~1e-7 of the responses, and the steps near a solution are that
-    /// small), then the certificate of the model as it is at the polished point (anchored
-    /// there, no step). `None` when that certificate is no better than `r`'s
-    /// (docs/optimisation.md Eq. 4.2).
+    /// Polish a feasible or nearly feasible ([`NEAR_FEASIBLE`]) SQP result whose KKT residuals
+    /// stalled above the tolerance: an SQP on the discretisation frozen at `r.x` (re-anchoring
+    /// at every iterate changes the map by the integrators' error, ~1e-7 to 1e-6 of the
+    /// responses, and the steps near a solution are that small), then the certificate of the
+    /// model as it is at the polished point (anchored there, no step). `None` when that
+    /// certificate is infeasible or no better than `r`'s (docs/optimisation.md Eq. 4.2).
     fn polish<P: Problem + ?Sized>(
         &self,
         eps: &EpsilonProblem<'_, P>,
@@ -364,7 +371,12 @@ impl Refiner {
             ..self.sqp.clone()
         })
         .solve(eps, &frozen.x);
-        if !(cert.kkt.max() < r.kkt.max()) || cert.status == SqpStatus::EvaluationFailure {
+        // (a certificate that is infeasible as the model is at the polished point is no
+        // better, whatever its other residuals: feasibility is not traded for stationarity)
+        if !(cert.kkt.max() < r.kkt.max())
+            || !(cert.kkt.feasibility <= self.sqp.acceptable_tolerance)
+            || cert.status == SqpStatus::EvaluationFailure
+        {
             return None;
         }
         if !matches!(cert.status, SqpStatus::Converged | SqpStatus::Acceptable) {
@@ -518,7 +530,7 @@ impl Refiner {
             } else {
                 matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable)
             };
-            if certified || !(r.kkt.feasibility <= self.sqp.acceptable_tolerance) {
+            if certified || !(r.kkt.feasibility <= NEAR_FEASIBLE * self.sqp.acceptable_tolerance) {
                 break;
             }
             match self.polish(&EpsilonProblem::new(problem, self.objective, &eps), &r) {

@@ -616,7 +616,8 @@ pub const CORRECTION_ROUNDS: usize = 2;
 
 /// Check every refined design of `set` by a Monte Carlo of `samples` (seed `seed`); where a
 /// stated probability is missed by more than the standard error, re-refine with each short
-/// constraint's k shifted by Phi^-1(p) - Phi^-1(p_MC) (at most [`CORRECTION_ROUNDS`] rounds);
+/// constraint's k shifted by Phi^-1(p) - Phi^-1(p_MC), and again while a corrected design's
+/// Monte Carlo is below p itself (at most [`CORRECTION_ROUNDS`] rounds);
 /// and refine the deterministic twin from the robust design for the price of robustness.
 /// `None` for a problem without chance constraints.
 pub fn robust_check(
@@ -629,9 +630,18 @@ pub fn robust_check(
     let rb = model.robust()?;
     let nc = rb.chance.len();
     let ks0: Vec<f64> = rb.chance.iter().map(|c| c.k).collect();
-    let short = |mc: &[Check]| {
-        mc.iter()
-            .any(|c| c.p_mc < c.probability - c.standard_error.max(0.5 / c.samples as f64))
+    // (a refined design is checked within the standard error; a corrected one is corrected
+    // until its own Monte Carlo meets the probability itself, so that an independent check
+    // of it is met within its standard error, not by the chance of the sampling alone)
+    let short = |mc: &[Check], corrected: bool| {
+        mc.iter().any(|c| {
+            let slack = if corrected {
+                0.0
+            } else {
+                c.standard_error.max(0.5 / c.samples as f64)
+            };
+            c.p_mc < c.probability - slack
+        })
     };
     let mut designs = Vec::new();
     for (i, d) in set.designs.iter().enumerate() {
@@ -657,14 +667,15 @@ pub fn robust_check(
         let monte_carlo = model.chance_monte_carlo(&d.x, samples, seed);
         let mut corrections = Vec::new();
         let (mut x, mut mc, mut shift) = (d.x.clone(), monte_carlo.clone(), vec![0.0; nc]);
-        for _ in 0..CORRECTION_ROUNDS {
-            if !short(&mc) {
+        for round in 0..CORRECTION_ROUNDS {
+            if !short(&mc, round > 0) {
                 break;
             }
             for (c, check) in mc.iter().enumerate() {
                 let n = check.samples.max(1) as f64;
                 let p = check.p_mc.clamp(0.5 / n, 1.0 - 0.5 / n);
-                if check.p_mc < check.probability - check.standard_error {
+                let slack = if round > 0 { 0.0 } else { check.standard_error };
+                if check.p_mc < check.probability - slack {
                     shift[c] += inverse_normal_cdf(check.probability).unwrap_or(0.0)
                         - inverse_normal_cdf(p).unwrap_or(0.0);
                 }

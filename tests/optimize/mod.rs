@@ -881,6 +881,93 @@ fn sqp_cycling_at_derivative_noise_ends_on_a_certified_iterate() {
     );
 }
 
+/// `min (x - 1)^2 + (y - 2)^2 + c x  s.t.  x + y + s <= 2` with a shift `s` of up to 5e-6 and
+/// a slope `c` of up to 1e-4 that change at every anchor (pseudo-random functions of the anchor
+/// point): a model whose discretisation is fixed at each SQP iterate and moves by its
+/// integrators' error when re-anchored, as the study's flights do.
+struct AnchorShifted {
+    spec: Spec,
+    salt: u64,
+    shift: std::sync::Mutex<(f64, f64)>,
+}
+
+impl Problem for AnchorShifted {
+    fn spec(&self) -> &Spec {
+        &self.spec
+    }
+    fn evaluate(&self, x: &[f64], _p: &[f64]) -> Result<Vec<f64>, EvalError> {
+        let (s, c) = *self.shift.lock().unwrap();
+        Ok(vec![
+            (x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2) + c * x[0],
+            x[0] + x[1] + s,
+        ])
+    }
+    fn jacobian(
+        &self,
+        x: &[f64],
+        p: &[f64],
+    ) -> Result<(Vec<f64>, nalgebra::DMatrix<f64>), EvalError> {
+        let r = self.evaluate(x, p)?;
+        let (_, c) = *self.shift.lock().unwrap();
+        let j = nalgebra::DMatrix::from_row_slice(
+            2,
+            2,
+            &[2.0 * (x[0] - 1.0) + c, 2.0 * (x[1] - 2.0), 1.0, 1.0],
+        );
+        Ok((r, j))
+    }
+    fn anchor(&self, x: &[f64]) -> Result<(), EvalError> {
+        let u = |salt| 2.0 * hash01(x, salt) - 1.0;
+        *self.shift.lock().unwrap() = (5e-6 * u(self.salt), 1e-4 * u(self.salt + 1000));
+        Ok(())
+    }
+}
+
+/// A refinement on a model that moves by more than the tolerance when re-anchored (above)
+/// never returns a point infeasible where it is anchored, nor keeps an infeasible seed when the
+/// SQP came within a few tolerances of feasibility: the polish on the frozen discretisation
+/// restores feasibility, and a polished certificate that trades feasibility for stationarity
+/// is refused.
+#[test]
+fn refinement_under_anchor_shifts_keeps_feasibility() {
+    let tol = SqpOptions::default().acceptable_tolerance;
+    let mut kept = Vec::new();
+    for salt in 0..40 {
+        let problem = AnchorShifted {
+            spec: Spec::new()
+                .variable("x", -5.0, 5.0)
+                .variable("y", -5.0, 5.0)
+                .objective("f", karman::optimize::Sense::Minimise, 1.0)
+                .constraint("sum", karman::optimize::Bound::Upper(2.0), 1.0),
+            salt,
+            shift: std::sync::Mutex::new((0.0, 0.0)),
+        };
+        // an infeasible seed: x + y = 3
+        let r = Refiner::default().refine_one(&problem, &[1.0, 2.0]);
+        if r.status == RefineStatus::KeptSeed {
+            kept.push((salt, r.reason.clone()));
+            continue;
+        }
+        problem.anchor(&r.x).unwrap();
+        let g = problem.evaluate(&r.x, &[]).unwrap()[1];
+        assert!(
+            g - 2.0 <= tol,
+            "salt {salt}: {:?} at {:?}, x + y + s - 2 = {:.1e} ({})",
+            r.status,
+            r.x,
+            g - 2.0,
+            r.reason
+        );
+        assert!(
+            (r.x[0] - 0.5).abs() < 1e-3 && (r.x[1] - 1.5).abs() < 1e-3,
+            "{:?}",
+            r.x
+        );
+    }
+    // (before the polish refused infeasible certificates, 14 of these 40 kept the seed)
+    assert!(kept.is_empty(), "seeds kept: {kept:?}");
+}
+
 /// `max a b c` on the disc `a^2 + b^2 <= 1` with `c` fixed at 0.3 (lower = upper): the SQP
 /// solves over `a` and `b` (optimum `a = b = 1/sqrt 2`, `f = 0.15`), leaves `c` exactly at its
 /// value and reports it as fixed, with no bound row; NSGA-II keeps it there too.
