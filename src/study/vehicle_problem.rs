@@ -287,9 +287,11 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         V::ChamberFits as usize,
         V::TankSupercharge as usize,
     );
-    // the vehicle at the middle of the bounds, then with each variable at each of its bounds
-    // (the others at the middle), each in dual numbers: a key path the vehicle cannot take in
-    // D, a bound outside its key's range or a derived value the file refuses is named here
+    // the vehicle at the middle of the bounds, then in dual numbers there with every variable
+    // seeded (a key path the vehicle cannot take in D), then with each variable at each of its
+    // bounds (the others at the middle): a bound outside its key's range or a derived value
+    // the file refuses is named here. The bound loads are in f64: whether a key path is
+    // carried in D does not depend on its value, so one load in D suffices for it
     let middle: Vec<f64> = variables
         .iter()
         .map(|v| 0.5 * (v.lower + v.upper))
@@ -319,6 +321,17 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
             format!("the vehicle does not load at the middle of the bounds: {e}"),
         ));
     }
+    // (the loader's error names the key path it cannot carry)
+    let seeded: Vec<num_dual::Dual64> = middle
+        .iter()
+        .map(|m| num_dual::Dual64::new(*m, 1.0))
+        .collect();
+    if let Err(e) = base.load(&seeded, &cache) {
+        return Err(src.error(
+            "variables",
+            format!("the vehicle does not load in dual numbers at the middle of the bounds: {e}"),
+        ));
+    }
     base.scenarios = scenarios(&src, &f, &base, &cache, &middle)?;
     // (the loads are independent: in parallel, the first failure in the file's order named)
     let checks: Vec<(usize, &str, f64)> = variables
@@ -331,18 +344,9 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         checks
             .par_iter()
             .map(|&(i, _, value)| {
-                let x: Vec<num_dual::Dual64> = middle
-                    .iter()
-                    .enumerate()
-                    .map(|(j, m)| {
-                        if j == i {
-                            num_dual::Dual64::new(value, 1.0)
-                        } else {
-                            num_dual::Dual64::from(*m)
-                        }
-                    })
-                    .collect();
-                base.load(&x, &cache).err()
+                let mut x = middle.clone();
+                x[i] = value;
+                base.load::<f64>(&x, &cache).err()
             })
             .collect()
     };
