@@ -762,9 +762,11 @@ fn full_paraffin_study() {
             .iter()
             .any(|d| d.status == RefineStatus::Refined)
     );
-    // like with like: karman's own NSGA-II design at 25 kg against the paper's
+    // like with like: karman's own NSGA-II design against the paper's at a Table 6 payload
+    // its front reaches (since the drag build-up of 24 Dec the front spans 9.6-20.2 kg: 10 kg)
+    let like = "karman's own NSGA-II front (the paper's optimiser and settings) at";
     assert!(
-        report.contains("karman's own NSGA-II front (the paper's optimiser and settings) at 25 kg"),
+        report.contains(&format!("{like} 10 kg")) || report.contains(&format!("{like} 25 kg")),
         "{report}"
     );
     // and where the refined 10 kg design parts from the paper's, variable by variable
