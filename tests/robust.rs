@@ -145,6 +145,53 @@ fn check_gradients_has_a_row_per_chance_constraint() {
     assert!(o.status.success(), "worst {}", v["worst"]);
 }
 
+/// At a design on the sized engine's vapour-pressure edge (the robust paraffin example's
+/// start: tank pressure = the N2O vapour pressure at fill, `tank_supercharge` 3e-7 Pa),
+/// `karman check-gradients` differences the tank pressure forward, to the design's side, for
+/// the responses and the chance row alike: a central difference there averages the graded
+/// side's slope in and read 0.5 off (the dual is the feasible side's).
+#[test]
+fn check_gradients_steps_to_the_design_side_of_the_vapour_pressure_edge() {
+    use crate::common::karman_bin;
+    let o = std::process::Command::new(karman_bin())
+        .args([
+            "check-gradients",
+            repo(PARAFFIN_ROBUST_EXAMPLE).to_str().unwrap(),
+            "--format",
+            "json",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&o.stderr)));
+    let one_sided: Vec<&str> = v["one_sided"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    assert!(
+        one_sided.contains(&"engine.sizing.tank_pressure (forward)"),
+        "{one_sided:?}"
+    );
+    for name in [
+        "apogee_asl",
+        "loaded_propellant_mass",
+        "total_impulse",
+        "apogee_asl (chance, p = 0.95)",
+    ] {
+        let r = v["responses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["response"] == name)
+            .unwrap();
+        let e = r["max_relative_error"].as_f64().unwrap();
+        eprintln!("{name}: {e:.2e} at {}", r["at_variable"]);
+        assert!(e < 1e-5, "{r}");
+    }
+}
+
 /// A chance constraint on the landing distance under dispersed recovery settings (drag areas,
 /// drogue delay, main altitude) and wind, over the 100-km-class hybrid flown to landing: the
 /// chance row of `karman check-gradients` (mean + k sigma, its nested-dual gradient) against

@@ -1103,7 +1103,7 @@ impl FrozenSteps<'_> {
             steps: self.flight_steps.clone(),
             next: 0,
         };
-        self.check_side(x)?;
+        self.check_side(x, None)?;
         Ok(self
             .model
             .evaluate_with(params, aero, x, &mut e, &mut f)?
@@ -1191,14 +1191,23 @@ impl<'a> FrozenSteps<'a> {
     /// (the study evaluates them at the vapour pressure: a kink on that edge) if the recorded
     /// design `x` lies at or above it; finite differences then step around the edge to the
     /// design's side (`ad::bounded_differences`, `karman check-gradients`).
+    /// A vehicle problem's sized engine crosses the same edge gradedly: there the side is the
+    /// sign of its `tank_supercharge` response (NaN without a sized engine: no edge).
     pub fn confined_to_its_side(mut self, x: &[f64]) -> Result<Self, EvalError> {
-        self.confined =
-            self.model.vehicle_base().is_none() && !self.model.below_vapour_pressure(x)?;
+        self.confined = match self.model.vehicle_base() {
+            None => !self.model.below_vapour_pressure(x)?,
+            Some(_) => !vehicle_below_vapour_pressure(&crate::ad::Function::eval(&self, x)?),
+        };
         Ok(self)
     }
 
-    fn check_side(&self, x: &[f64]) -> Result<(), EvalError> {
-        if self.confined && self.model.below_vapour_pressure(x)? {
+    fn check_side(&self, x: &[f64], responses: Option<&[f64]>) -> Result<(), EvalError> {
+        let below = match (self.model.vehicle_base(), responses) {
+            (None, None) => self.model.below_vapour_pressure(x)?,
+            (Some(_), Some(r)) => vehicle_below_vapour_pressure(r),
+            _ => false,
+        };
+        if self.confined && below {
             return Err(EvalError::unphysical(
                 DISCIPLINE,
                 "tank pressure below the N2O vapour pressure (across the edge from the checked design)",
@@ -1208,13 +1217,23 @@ impl<'a> FrozenSteps<'a> {
     }
 }
 
+/// A vehicle problem's responses `r` lie below the N2O vapour pressure: its sized tank's
+/// supercharge negative beyond round-off ([`VAPOUR_PRESSURE_TOLERANCE`] of the response's
+/// 1 MPa scale).
+fn vehicle_below_vapour_pressure(r: &[f64]) -> bool {
+    use super::vehicle_problem::V;
+    r.get(V::TankSupercharge as usize)
+        .is_some_and(|s| *s < -VAPOUR_PRESSURE_TOLERANCE * 1e6)
+}
+
 impl crate::ad::Function for FrozenSteps<'_> {
     type Error = EvalError;
     fn n_inputs(&self) -> usize {
         self.model.study.variables.len()
     }
     fn eval<D: Scalar>(&self, x: &[D]) -> Result<Vec<D>, EvalError> {
-        self.check_side(&x.iter().map(|v| v.val()).collect::<Vec<_>>())?;
+        let xv: Vec<f64> = x.iter().map(|v| v.val()).collect();
+        self.check_side(&xv, None)?;
         let mut e = StepSchedule::Replay {
             steps: self.engine_steps.clone(),
             next: 0,
@@ -1223,7 +1242,11 @@ impl crate::ad::Function for FrozenSteps<'_> {
             steps: self.flight_steps.clone(),
             next: 0,
         };
-        self.model.responses_scheduled(x, &mut e, &mut f)
+        let r = self.model.responses_scheduled(x, &mut e, &mut f)?;
+        if self.model.vehicle_base().is_some() {
+            self.check_side(&xv, Some(&r.iter().map(|v| v.val()).collect::<Vec<_>>()))?;
+        }
+        Ok(r)
     }
 }
 
