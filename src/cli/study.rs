@@ -706,13 +706,14 @@ pub fn check_gradients(a: &CheckArgs) -> anyhow::Result<ExitCode> {
             let (g0, gd) = crate::ad::jacobian(c, &x).map_err(crate::Error::from)?;
             // (on the responses' stencils: a one-sided difference there, at a bound or at the
             // vapour-pressure edge, is one-sided here too)
-            let side =
-                |k: usize, s: crate::ad::Stencil| if stencils[k] == s { x[k] } else { f64::NAN };
+            let narrowed = |k: usize, s: crate::ad::Stencil, bound: f64| {
+                if stencils[k] == s { x[k] } else { bound }
+            };
             let lo: Vec<f64> = (0..x.len())
-                .map(|k| side(k, crate::ad::Stencil::Forward).max(lower[k]))
+                .map(|k| narrowed(k, crate::ad::Stencil::Forward, lower[k]))
                 .collect();
             let hi: Vec<f64> = (0..x.len())
-                .map(|k| side(k, crate::ad::Stencil::Backward).min(upper[k]))
+                .map(|k| narrowed(k, crate::ad::Stencil::Backward, upper[k]))
                 .collect();
             let (gfd, _) = crate::ad::bounded_differences(c, &x, a.step, &lo, &hi)
                 .map_err(crate::Error::from)?;

@@ -287,49 +287,51 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         V::ChamberFits as usize,
         V::TankSupercharge as usize,
     );
-    // the vehicle at the middle of the bounds, then in dual numbers there with every variable
-    // seeded (a key path the vehicle cannot take in D), then with each variable at each of its
-    // bounds (the others at the middle): a bound outside its key's range or a derived value
-    // the file refuses is named here. The bound loads are in f64: whether a key path is
-    // carried in D does not depend on its value, so one load in D suffices for it
+    // the vehicle at the middle of the bounds in dual numbers with every variable seeded (a key
+    // path the vehicle cannot take in D, or a value it refuses there), then with each variable
+    // at each of its bounds (the others at the middle): a bound outside its key's range or a
+    // derived value the file refuses is named here. The bound loads are in f64: whether a key
+    // path is carried in D does not depend on its value, so one load in D suffices for it
     let middle: Vec<f64> = variables
         .iter()
         .map(|v| 0.5 * (v.lower + v.upper))
         .collect();
-    if let Err(e) = base.load::<f64>(&middle, &cache) {
-        // blame the first derived key path the vehicle refuses on its own
-        for (key, expr) in &f.derived {
-            let alone = VehicleBase {
-                derived: base
-                    .derived
-                    .iter()
-                    .filter(|d| &d.0 == key)
-                    .cloned()
-                    .collect(),
-                ..base.clone()
-            };
-            if let Err(e) = alone.load::<f64>(&middle, &cache) {
-                return Err(at.error(
-                    expr.span().start,
-                    super::problem_file::key_of("derived", key),
-                    format!("the vehicle does not take it at the middle of the bounds: {e}"),
-                ));
-            }
-        }
-        return Err(src.error(
-            "variables",
-            format!("the vehicle does not load at the middle of the bounds: {e}"),
-        ));
-    }
-    // (the loader's error names the key path it cannot carry)
     let seeded: Vec<num_dual::Dual64> = middle
         .iter()
         .map(|m| num_dual::Dual64::new(*m, 1.0))
         .collect();
-    if let Err(e) = base.load(&seeded, &cache) {
+    if let Err(dual_error) = base.load(&seeded, &cache) {
+        // (a value refused in f64 too: blame the first derived key path refused on its own)
+        if let Err(e) = base.load::<f64>(&middle, &cache) {
+            for (key, expr) in &f.derived {
+                let alone = VehicleBase {
+                    derived: base
+                        .derived
+                        .iter()
+                        .filter(|d| &d.0 == key)
+                        .cloned()
+                        .collect(),
+                    ..base.clone()
+                };
+                if let Err(e) = alone.load::<f64>(&middle, &cache) {
+                    return Err(at.error(
+                        expr.span().start,
+                        super::problem_file::key_of("derived", key),
+                        format!("the vehicle does not take it at the middle of the bounds: {e}"),
+                    ));
+                }
+            }
+            return Err(src.error(
+                "variables",
+                format!("the vehicle does not load at the middle of the bounds: {e}"),
+            ));
+        }
+        // (the loader's error names the key path it cannot carry)
         return Err(src.error(
             "variables",
-            format!("the vehicle does not load in dual numbers at the middle of the bounds: {e}"),
+            format!(
+                "the vehicle does not load in dual numbers at the middle of the bounds: {dual_error}"
+            ),
         ));
     }
     base.scenarios = scenarios(&src, &f, &base, &cache, &middle)?;
