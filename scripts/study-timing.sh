@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Wall time of a whole study (default the paraffin study: NSGA-II population 100 x 100
 # generations, then 6 refined Pareto designs, report and figures) on this machine, release
-# build, with the machine's load average before and after.
+# build, with its CPU time and the machine's load average before and after.
 #   scripts/study-timing.sh [extra karman study flags]
 #   PROBLEM=problems/paper/paraffin.toml scripts/study-timing.sh   (another problem file)
 #   PROFILE=ci scripts/study-timing.sh                              (the test profile)
@@ -14,8 +14,10 @@ dir=${CARGO_TARGET_DIR:-target}/$([ "$profile" = dev ] && echo debug || echo "$p
 out=${OUT:-runs/timing-$(basename "$problem" .toml)}
 rm -rf "$out"
 before=$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo "?")
-start=$(date +%s.%N)
-"$dir/karman" study "$problem" --out "$out" --quiet "$@"
-end=$(date +%s.%N)
+# (wall, user and system seconds of the study: the CPU time is steadier than the wall time on a
+# shared host, whose speed can drift by a third between otherwise identical runs)
+TIMEFORMAT='%R %U %S'
+times=$( { time "$dir/karman" study "$problem" --out "$out" --quiet "$@" 2>&3; } 3>&2 2>&1 )
+read -r wall user sys <<<"$times"
 after=$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo "?")
-echo "$problem: wall time $(echo "$end - $start" | bc) s ($(nproc) cores; load average $before before, $after after); report: $out/report.md"
+echo "$problem: wall time $wall s, CPU $(echo "$user + $sys" | bc) s ($(nproc) cores; load average $before before, $after after); report: $out/report.md"

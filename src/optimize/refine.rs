@@ -121,6 +121,16 @@ const POLISH_ROUNDS: usize = 3;
 /// restores it, and only a feasible polished certificate is taken ([`Refiner::polish`]).
 const NEAR_FEASIBLE: f64 = 100.0;
 
+/// A stalled SQP result is polished only when its largest KKT residual is within this factor
+/// of the acceptable tolerance: the polish serves a point that stalled near a solution, where
+/// the steps are as small as the change of the map at each new anchor. A run that stopped far
+/// from one (an iteration limit at stationarity 1) is not brought to a certificate by the
+/// polish's 50 iterations on the fine anchors, whose evaluations cost about 6 times the adaptive
+/// ones: in the paraffin study the polishes from residuals up to 6.3e-4 all certified, the two
+/// from 2.6e-2 and 1.0 both failed and took a quarter of the refinement's CPU time
+/// (docs/optimisation.md Eq. 4.2).
+const NEAR_SOLUTION: f64 = 1e3;
+
 /// Outcome of refining one seed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RefineStatus {
@@ -334,7 +344,7 @@ pub struct Refiner {
 
 impl Refiner {
     /// Polish a feasible or nearly feasible ([`NEAR_FEASIBLE`]) SQP result whose KKT residuals
-    /// stalled above the tolerance: an SQP on the discretisation frozen at `r.x` (re-anchoring
+    /// stalled above the tolerance, within [`NEAR_SOLUTION`] of it: an SQP on the discretisation frozen at `r.x` (re-anchoring
     /// at every iterate changes the map by the integrators' error, ~1e-7 to 1e-6 of the
     /// responses, and the steps near a solution are that small), then the certificate of the
     /// model as it is at the polished point (anchored there, no step). `None` when that
@@ -530,7 +540,11 @@ impl Refiner {
             } else {
                 matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable)
             };
-            if certified || !(r.kkt.feasibility <= NEAR_FEASIBLE * self.sqp.acceptable_tolerance) {
+            let acceptable = self.sqp.acceptable_tolerance;
+            if certified
+                || !(r.kkt.feasibility <= NEAR_FEASIBLE * acceptable)
+                || !(r.kkt.max() <= NEAR_SOLUTION * acceptable)
+            {
                 break;
             }
             match self.polish(&EpsilonProblem::new(problem, self.objective, &eps), &r) {

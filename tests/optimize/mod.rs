@@ -968,6 +968,74 @@ fn refinement_under_anchor_shifts_keeps_feasibility() {
     assert!(kept.is_empty(), "seeds kept: {kept:?}");
 }
 
+/// A refinement stopped far from a solution (Rosenbrock's valley after 3 iterations, every
+/// constraint met, stationarity far above the tolerance) is returned as improved without a
+/// polish: the polish on the fine anchors serves points stalled near a solution (its largest
+/// KKT residual within 1000 times the acceptable tolerance), and from far away its 50
+/// iterations ended uncertified at 6 times the cost of the adaptive ones in the paraffin study.
+#[test]
+fn a_refinement_stopped_far_from_a_solution_is_not_polished() {
+    struct Valley {
+        spec: Spec,
+    }
+    impl Problem for Valley {
+        fn spec(&self) -> &Spec {
+            &self.spec
+        }
+        fn evaluate(&self, x: &[f64], _p: &[f64]) -> Result<Vec<f64>, EvalError> {
+            let (a, b) = (x[0], x[1]);
+            Ok(vec![(1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2), a + b])
+        }
+        fn jacobian(
+            &self,
+            x: &[f64],
+            p: &[f64],
+        ) -> Result<(Vec<f64>, nalgebra::DMatrix<f64>), EvalError> {
+            let (a, b) = (x[0], x[1]);
+            let j = nalgebra::DMatrix::from_row_slice(
+                2,
+                2,
+                &[
+                    -2.0 * (1.0 - a) - 400.0 * a * (b - a * a),
+                    200.0 * (b - a * a),
+                    1.0,
+                    1.0,
+                ],
+            );
+            Ok((self.evaluate(x, p)?, j))
+        }
+    }
+    let problem = Valley {
+        spec: Spec::new()
+            .variable("a", -2.0, 2.0)
+            .variable("b", -2.0, 3.0)
+            .objective("f", karman::optimize::Sense::Minimise, 1.0)
+            .constraint("sum", karman::optimize::Bound::Upper(10.0), 1.0),
+    };
+    let stopped = |iterations| Refiner {
+        sqp: SqpOptions {
+            tolerance: 1e-6,
+            max_iterations: iterations,
+            ..SqpOptions::default()
+        },
+        objective: 0,
+    };
+    let far = stopped(3).refine_one(&problem, &[-1.2, 1.0]);
+    let sqp = far.sqp.as_ref().expect("an SQP result");
+    assert_eq!(far.status, RefineStatus::Improved, "{}", far.reason);
+    assert!(far.kkt.max() > 1e-3, "{:?}", far.kkt);
+    assert!(
+        sqp.log.iter().all(|i| !i.kind.starts_with("polish")),
+        "polished: {:?}",
+        sqp.log.iter().map(|i| &i.kind).collect::<Vec<_>>()
+    );
+    assert_eq!(sqp.iterations, 3);
+    // (the same valley refined to the end is certified at the minimum (1, 1))
+    let full = stopped(200).refine_one(&problem, &[-1.2, 1.0]);
+    assert_eq!(full.status, RefineStatus::Refined, "{}", full.reason);
+    assert!((full.x[0] - 1.0).abs() < 1e-4 && (full.x[1] - 1.0).abs() < 1e-4);
+}
+
 /// `max a b c` on the disc `a^2 + b^2 <= 1` with `c` fixed at 0.3 (lower = upper): the SQP
 /// solves over `a` and `b` (optimum `a = b = 1/sqrt 2`, `f = 0.15`), leaves `c` exactly at its
 /// value and reports it as fixed, with no bound row; NSGA-II keeps it there too.
