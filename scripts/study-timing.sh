@@ -17,7 +17,8 @@ before=$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo "?")
 # (wall, user and system seconds of the study: the CPU time is steadier than the wall time on a
 # shared host, whose speed can drift by a third between otherwise identical runs)
 TIMEFORMAT='%R %U %S'
-times=$( { time "$dir/karman" study "$problem" --out "$out" --quiet "$@" 2>&3; } 3>&2 2>&1 )
+exec 3>&1 4>&2
+times=$( { time "$dir/karman" study "$problem" --out "$out" --quiet "$@" >&3 2>&4; } 2>&1 )
 read -r wall user sys <<<"$times"
 after=$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo "?")
 echo "$problem: wall time $wall s, CPU $(echo "$user + $sys" | bc) s ($(nproc) cores; load average $before before, $after after); report: $out/report.md"
