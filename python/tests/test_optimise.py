@@ -29,6 +29,15 @@ RUN_FILES = [
 ]
 
 
+@pytest.fixture
+def ctrl_c_raises():
+    """Python's own SIGINT handler for the test: a runner started in the background of a shell
+    without job control inherits SIGINT ignored, and Python then installs no handler."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _cli_optimise(karman_cli, out, seed, population, generations, *extra):
     karman_cli(
         "optimise", PARAFFIN, "--out", out, "--seed", seed, "--population", population,
@@ -73,7 +82,7 @@ def test_optimise_writes_the_cli_run_folder(karman_cli, tmp_path):
 
 
 def test_optimise_interrupted_leaves_a_whole_folder_that_resumes_to_the_cli_run(
-    karman_cli, tmp_path
+    karman_cli, tmp_path, ctrl_c_raises
 ):
     _cli_optimise(karman_cli, tmp_path / "cli", **GA)
 
@@ -94,7 +103,7 @@ def test_optimise_interrupted_leaves_a_whole_folder_that_resumes_to_the_cli_run(
     _same_files(tmp_path / "cli", py, RUN_FILES)
 
 
-def test_optimise_stops_at_a_signal_that_arrives_while_rust_runs(tmp_path):
+def test_optimise_stops_at_a_signal_that_arrives_while_rust_runs(tmp_path, ctrl_c_raises):
     # SIGINT while the GIL is released: seen at the end of the generation (check_signals)
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
