@@ -60,6 +60,30 @@ fn benches(c: &mut Criterion) {
             b.iter(|| inj.liquid_mass_flow(up, black_box(2.5e6)).unwrap())
         });
     }
+    // the quasi-steady chamber's search: ten downstream pressures from one inlet (HEM's
+    // critical point found once) against ten fresh calls
+    let hem = Injector {
+        model: InjectorModel::Hem,
+        discharge_coefficient: 0.7,
+        orifice_count: 20,
+        orifice_diameter: 1.5e-3,
+    };
+    let p2s: Vec<f64> = (0..10).map(|k| 2.0e6 + 1.0e5 * k as f64).collect();
+    c.bench_function("injector_Hem_10_pressures_fresh", |b| {
+        b.iter(|| {
+            p2s.iter()
+                .map(|&p2| hem.liquid_mass_flux(up, black_box(p2)).unwrap())
+                .sum::<f64>()
+        })
+    });
+    c.bench_function("injector_Hem_10_pressures_one_inlet", |b| {
+        b.iter(|| {
+            let inlet = hem.liquid_inlet(black_box(up)).unwrap();
+            p2s.iter()
+                .map(|&p2| inlet.mass_flux(black_box(p2)).unwrap())
+                .sum::<f64>()
+        })
+    });
     let g = GrainGeometry {
         port: Port::Star {
             points: 5,

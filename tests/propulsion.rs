@@ -666,6 +666,46 @@ fn injector_limits() {
     );
 }
 
+#[test]
+fn an_injector_inlet_gives_each_downstream_pressure_the_flux_of_a_fresh_call() {
+    // one inlet for the chamber's search over p2 (HEM's critical point found once): the same
+    // flux and derivatives, bit for bit, as a fresh call at each p2, in the choked, the
+    // flashing unchoked and the non-flashing regimes, saturated and sub-cooled
+    let seed = |x: f64| num_dual::Dual64::new(x, 1.0);
+    for (t1, p1) in [(290.0, None), (280.0, Some(6.0e6)), (300.0, Some(6.5e6))] {
+        let pv = saturation(t1).unwrap().pressure;
+        let up = Upstream {
+            temperature: seed(t1),
+            pressure: seed(p1.unwrap_or(pv)),
+        };
+        for model in [InjectorModel::Spi, InjectorModel::Hem, InjectorModel::Dyer] {
+            let inj = injector(model);
+            let inlet = inj.liquid_inlet(up).unwrap();
+            for k in 0..40 {
+                let p2 = seed(0.2e6 + k as f64 * 0.04 * p1.unwrap_or(pv));
+                let fresh = inj.liquid_mass_flux(up, p2).unwrap();
+                let once = inlet.mass_flux(p2).unwrap();
+                assert_eq!(
+                    (once.re, once.eps),
+                    (fresh.re, fresh.eps),
+                    "{model:?} {t1} {p2:?}"
+                );
+            }
+        }
+    }
+    // below the vapour pressure the inlet itself is the named error
+    let low = Upstream {
+        temperature: 290.0,
+        pressure: 0.9 * saturation(290.0).unwrap().pressure,
+    };
+    let e = injector(InjectorModel::Hem).liquid_inlet(low).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("upstream pressure / vapour pressure"),
+        "{e}"
+    );
+}
+
 function!(InjFn, 3, |x| {
     let up = Upstream {
         temperature: x[0],

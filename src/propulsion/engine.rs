@@ -714,6 +714,9 @@ impl<D: Scalar> EngineOde<'_, D> {
                     .vapour_upstream(ts.temperature, ts.n2o_mass)?,
             )
         };
+        // (the liquid inlet once for the chamber's search over its pressure: HEM's critical
+        // point depends on the inlet alone)
+        let inlet = std::cell::OnceCell::new();
         let oxidiser = |pc: D| -> Result<D, EvalError> {
             Ok(if let Some(v) = &vapour {
                 v.mass_flow(p1, pc) * area_cd
@@ -722,13 +725,17 @@ impl<D: Scalar> EngineOde<'_, D> {
             } else if p.injector_model == InjectorModel::Spi {
                 ((p1 - pc) * rho_l * 2.0).sqrt() * area_cd
             } else {
-                injector.liquid_mass_flux(
-                    Upstream {
-                        temperature: ts.temperature,
-                        pressure: p1,
-                    },
-                    pc,
-                )? * area_cd
+                inlet
+                    .get_or_init(|| {
+                        injector.liquid_inlet(Upstream {
+                            temperature: ts.temperature,
+                            pressure: p1,
+                        })
+                    })
+                    .as_ref()
+                    .map_err(Clone::clone)?
+                    .mass_flux(pc)?
+                    * area_cd
             })
         };
         let feed = |pc: D| -> Result<(D, D), EvalError> {

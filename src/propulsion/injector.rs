@@ -6,6 +6,7 @@
 use super::nitrous::{self, saturation, saturation_temperature};
 use crate::error::EvalError;
 use crate::scalar::Scalar;
+use std::cell::OnceCell;
 use std::sync::OnceLock;
 
 const DISCIPLINE: &str = "injector";
@@ -91,46 +92,29 @@ impl Injector {
         upstream: Upstream<D>,
         p2: D,
     ) -> Result<D, EvalError> {
-        let p2r = p2.val();
-        if !(p2r.is_finite() && p2r > 0.0) {
-            return Err(EvalError::out_of_validity(
-                DISCIPLINE,
-                "downstream pressure [Pa]",
-                p2r,
-                0.0,
-                f64::INFINITY,
-            ));
-        }
-        let sat = saturation(upstream.temperature)?;
-        let (p1, pv) = (upstream.pressure, sat.pressure);
-        if p1.val().is_nan() || p1.val() < pv.val() * (1.0 - 1e-9) {
+        check_downstream(p2.val())?;
+        self.liquid_inlet(upstream)?.mass_flux(p2)
+    }
+
+    /// The upstream liquid state of [`Injector::liquid_mass_flux`], computed once for many
+    /// downstream pressures (the quasi-steady chamber's search): an error if the pressure is
+    /// below the vapour pressure.
+    pub fn liquid_inlet<D: Scalar>(
+        &self,
+        upstream: Upstream<D>,
+    ) -> Result<LiquidInlet<D>, EvalError> {
+        let inlet = LiquidInlet::new(self.model, upstream)?;
+        let (p1, pv) = (upstream.pressure.val(), inlet.saturation.pressure.val());
+        if p1.is_nan() || p1 < pv * (1.0 - 1e-9) {
             return Err(EvalError::out_of_validity(
                 DISCIPLINE,
                 "upstream pressure / vapour pressure",
-                p1.val() / pv.val(),
+                p1 / pv,
                 1.0,
                 f64::INFINITY,
             ));
         }
-        if p2r >= p1.val() {
-            return Ok(D::zero());
-        }
-        let spi = ((p1 - p2) * sat.liquid_density * 2.0).sqrt();
-        match self.model {
-            InjectorModel::Spi => Ok(spi),
-            InjectorModel::Hem => hem_flux(upstream, p2),
-            InjectorModel::Dyer => {
-                if p2r >= pv.val() {
-                    return Ok(spi);
-                }
-                let hem = hem_flux(upstream, p2)?;
-                // 1/(1+kappa) with kappa = sqrt((p1-p2)/(pv-p2)) (Eq. 5)
-                let a = (pv - p2).sqrt();
-                let b = (p1 - p2).sqrt();
-                let w = a / (a + b);
-                Ok(spi * (-w + 1.0) + hem * w)
-            }
-        }
+        Ok(inlet)
     }
 
     /// Vapour mass flow [kg/s] after liquid depletion: compressible orifice flow of the tank
@@ -203,46 +187,133 @@ impl<D: Scalar> VapourUpstream<D> {
     }
 }
 
-/// HEM flux from sub-cooled or saturated liquid at (T1, p1) to p2 (Eqs. 2-4): isentropic
-/// flashing expansion, limited by the critical (maximum) flux when p2 is below the critical
-/// pressure. The critical point is found in f64 over the downstream saturation temperature;
-/// by the envelope theorem the flux there is differentiated at fixed downstream temperature.
-pub fn hem_flux<D: Scalar>(upstream: Upstream<D>, p2: D) -> Result<D, EvalError> {
-    let t1 = upstream.temperature;
-    let s1 = saturation(t1)?;
-    let p1 = upstream.pressure;
-    if p2.val() >= p1.val() {
-        return Ok(D::zero());
+fn check_downstream(p2: f64) -> Result<(), EvalError> {
+    if p2.is_finite() && p2 > 0.0 {
+        Ok(())
+    } else {
+        Err(EvalError::out_of_validity(
+            DISCIPLINE,
+            "downstream pressure [Pa]",
+            p2,
+            0.0,
+            f64::INFINITY,
+        ))
     }
-    if p2.val() >= s1.pressure.val() {
-        // no flashing: incompressible liquid, the SPI limit
-        return Ok(((p1 - p2) * s1.liquid_density * 2.0).sqrt());
+}
+
+/// The liquid at the injector's inlet, for the flux to many downstream pressures: its
+/// saturation state and, from the first flashing flux on, HEM's critical point, which depends
+/// on the inlet alone (Eq. 3).
+#[derive(Debug, Clone)]
+pub struct LiquidInlet<D> {
+    model: InjectorModel,
+    upstream: Upstream<D>,
+    saturation: nitrous::Saturation<D>,
+    critical: OnceCell<Result<Critical<D>, EvalError>>,
+}
+
+/// HEM's critical point of one inlet: the stagnation enthalpy, the choking pressure (infinite
+/// when the flow chokes at the vapour pressure) and the critical flux G*.
+#[derive(Debug, Clone, Copy)]
+struct Critical<D> {
+    enthalpy: D,
+    pressure: f64,
+    flux: D,
+}
+
+impl<D: Scalar> LiquidInlet<D> {
+    fn new(model: InjectorModel, upstream: Upstream<D>) -> Result<Self, EvalError> {
+        Ok(LiquidInlet {
+            model,
+            upstream,
+            saturation: saturation(upstream.temperature)?,
+            critical: OnceCell::new(),
+        })
     }
-    let h1 = s1.liquid_enthalpy + (p1 - s1.pressure) / s1.liquid_density;
-    let flux_at = |t2: D| isentropic_flux(&s1, h1, t2);
-    // critical downstream temperature: the maximiser of the flux over T2 in (T_min, T1).
-    // Newton on dG/dT2 = 0 (central differences of G, h = 1e-3 K) from a start-up table of the
-    // maximiser over (T1, sub-cooling), to 1e-6 K; Brent's method over the whole range if
-    // Newton leaves the bracket or the table has no entry. The flux is flat at its maximum, so
-    // the value is exact to round-off, and its derivatives at fixed T2 are exact by the envelope
-    // theorem (up to a term proportional to the location error).
-    let t1r = t1.val();
-    let s1r = saturation(t1r)?;
-    let subcooling = (p1.val() - s1r.pressure) / s1r.pressure;
-    let h1r = s1r.liquid_enthalpy + (p1.val() - s1r.pressure) / s1r.liquid_density;
-    let g = |t: f64| isentropic_flux(&s1r, h1r, t).unwrap_or(0.0);
-    let lo_full = nitrous::TRIPLE_TEMPERATURE + 0.5;
-    let t_crit = match critical_temperature_guess(t1r, subcooling) {
-        Some(t0) => newton_maximise(&g, t0, lo_full, t1r)
-            .unwrap_or_else(|| brent_minimise(|t| -g(t), lo_full, t1r, 1e-5)),
-        None => brent_minimise(|t| -g(t), lo_full, t1r, 1e-5),
-    };
-    if t_crit > t1r - 5e-3 {
-        // maximum on the boundary (sub-cooled inlet): the flow chokes at the vapour pressure
-        return flux_at(t1);
+
+    /// Ideal mass flux G [kg/(m^2 s)] to `p2` \[Pa\] of the injector's model (before C_d);
+    /// zero when p2 >= p1.
+    pub fn mass_flux(&self, p2: D) -> Result<D, EvalError> {
+        let p2r = p2.val();
+        check_downstream(p2r)?;
+        let (p1, pv) = (self.upstream.pressure, self.saturation.pressure);
+        if p2r >= p1.val() {
+            return Ok(D::zero());
+        }
+        let spi = ((p1 - p2) * self.saturation.liquid_density * 2.0).sqrt();
+        match self.model {
+            InjectorModel::Spi => Ok(spi),
+            InjectorModel::Hem => self.hem(p2),
+            InjectorModel::Dyer => {
+                if p2r >= pv.val() {
+                    return Ok(spi);
+                }
+                let hem = self.hem(p2)?;
+                // 1/(1+kappa) with kappa = sqrt((p1-p2)/(pv-p2)) (Eq. 5)
+                let a = (pv - p2).sqrt();
+                let b = (p1 - p2).sqrt();
+                let w = a / (a + b);
+                Ok(spi * (-w + 1.0) + hem * w)
+            }
+        }
     }
-    let p_crit = saturation(t_crit)?.pressure;
-    if p2.val() <= p_crit {
+
+    /// HEM flux to `p2` (Eqs. 2-4): the SPI limit without flashing, the critical flux below
+    /// the choking pressure, the isentropic flux to saturation at p2 between.
+    fn hem(&self, p2: D) -> Result<D, EvalError> {
+        let s1 = &self.saturation;
+        let p1 = self.upstream.pressure;
+        if p2.val() >= p1.val() {
+            return Ok(D::zero());
+        }
+        if p2.val() >= s1.pressure.val() {
+            // no flashing: incompressible liquid, the SPI limit
+            return Ok(((p1 - p2) * s1.liquid_density * 2.0).sqrt());
+        }
+        let c = self
+            .critical
+            .get_or_init(|| self.critical_point())
+            .as_ref()
+            .map_err(Clone::clone)?;
+        if p2.val() <= c.pressure {
+            Ok(c.flux)
+        } else {
+            isentropic_flux(s1, c.enthalpy, saturation_temperature(p2)?)
+        }
+    }
+
+    /// The critical point (Eq. 3): the maximiser T2* of the flux over the downstream
+    /// saturation temperature in (T_min, T1), found in f64 by Newton on dG/dT2 = 0 (central
+    /// differences of G, h = 1e-3 K) from a start-up table of the maximiser over (T1,
+    /// sub-cooling), to 1e-6 K, or Brent's method over the whole range if Newton leaves the
+    /// bracket or the table has no entry. The flux is flat at its maximum, so the value is
+    /// exact to round-off, and its derivatives at fixed T2 are exact by the envelope theorem
+    /// (up to a term proportional to the location error).
+    fn critical_point(&self) -> Result<Critical<D>, EvalError> {
+        let s1 = &self.saturation;
+        let (t1, p1) = (self.upstream.temperature, self.upstream.pressure);
+        let h1 = s1.liquid_enthalpy + (p1 - s1.pressure) / s1.liquid_density;
+        let flux_at = |t2: D| isentropic_flux(s1, h1, t2);
+        let t1r = t1.val();
+        let s1r = saturation(t1r)?;
+        let subcooling = (p1.val() - s1r.pressure) / s1r.pressure;
+        let h1r = s1r.liquid_enthalpy + (p1.val() - s1r.pressure) / s1r.liquid_density;
+        let g = |t: f64| isentropic_flux(&s1r, h1r, t).unwrap_or(0.0);
+        let lo_full = nitrous::TRIPLE_TEMPERATURE + 0.5;
+        let t_crit = match critical_temperature_guess(t1r, subcooling) {
+            Some(t0) => newton_maximise(&g, t0, lo_full, t1r)
+                .unwrap_or_else(|| brent_minimise(|t| -g(t), lo_full, t1r, 1e-5)),
+            None => brent_minimise(|t| -g(t), lo_full, t1r, 1e-5),
+        };
+        if t_crit > t1r - 5e-3 {
+            // maximum on the boundary (sub-cooled inlet): the flow chokes at the vapour pressure
+            return Ok(Critical {
+                enthalpy: h1,
+                pressure: f64::INFINITY,
+                flux: flux_at(t1)?,
+            });
+        }
+        let pressure = saturation(t_crit)?.pressure;
         if D::NDERIV >= 2 {
             // second derivatives (nested duals): the envelope theorem's first-order exactness
             // at a fixed T2 leaves out G_T theta T2*' in the second; T2* lifted by one Newton
@@ -254,13 +325,26 @@ pub fn hem_flux<D: Scalar>(upstream: Upstream<D>, p2: D) -> Result<D, EvalError>
             if d2 < 0.0 && t_crit + h < t1r {
                 let tc = D::cst(t_crit);
                 let d1 = (flux_at(tc + h)? - flux_at(tc - h)?) / (2.0 * h);
-                return flux_at(tc - (d1 - D::cst(d1.val())) / d2);
+                return Ok(Critical {
+                    enthalpy: h1,
+                    pressure,
+                    flux: flux_at(tc - (d1 - D::cst(d1.val())) / d2)?,
+                });
             }
         }
-        flux_at(D::cst(t_crit))
-    } else {
-        flux_at(saturation_temperature(p2)?)
+        Ok(Critical {
+            enthalpy: h1,
+            pressure,
+            flux: flux_at(D::cst(t_crit))?,
+        })
     }
+}
+
+/// HEM flux from sub-cooled or saturated liquid at (T1, p1) to p2 (Eqs. 2-4): isentropic
+/// flashing expansion, limited by the critical (maximum) flux when p2 is below the critical
+/// pressure ([`LiquidInlet`] for many p2 from one inlet).
+pub fn hem_flux<D: Scalar>(upstream: Upstream<D>, p2: D) -> Result<D, EvalError> {
+    LiquidInlet::new(InjectorModel::Hem, upstream)?.hem(p2)
 }
 
 /// Isentropic (HEM) flux from the inlet (saturation state `s1`, stagnation enthalpy `h1`) to

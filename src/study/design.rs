@@ -225,8 +225,9 @@ pub struct StudyModel {
     /// Threads whose anchors are recorded with the refinement's flight step limit
     /// ([`crate::optimize::Problem::fine_anchors`]).
     fine: Mutex<HashSet<ThreadId>>,
-    /// The engine simulations of a vehicle problem's loads.
-    cache: LoadCache,
+    /// The engine simulations of a vehicle problem's loads (those of its checks at load
+    /// first).
+    cache: std::sync::Arc<LoadCache>,
     /// A vehicle problem's chance constraints and dispersion (docs/optimisation.md, "Chance
     /// constraints").
     robust: Option<super::chance::Robust>,
@@ -315,7 +316,6 @@ impl StudyModel {
             robust,
             robust_anchor: Mutex::new(HashMap::new()),
             scenario_anchor: Mutex::new(HashMap::new()),
-            study,
             thermo,
             materials,
             fin_shear_modulus,
@@ -323,7 +323,11 @@ impl StudyModel {
             graded,
             anchor: Mutex::new(HashMap::new()),
             fine: Mutex::new(HashSet::new()),
-            cache: LoadCache::default(),
+            cache: match &study.base {
+                Base::Vehicle(v) => v.cache.clone(),
+                Base::Paper(_) => Default::default(),
+            },
+            study,
         })
     }
 

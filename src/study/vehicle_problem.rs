@@ -115,6 +115,9 @@ pub struct VehicleBase {
     /// `chamber_fits <= b <= 0`, the tank where it constrains `tank_supercharge >= b >= 0`
     /// (the paper study's rule, docs/study.md section 2).
     pub graded: GradedLimits,
+    /// What the checks at load read and simulated (files, thermochemistry tables, engines),
+    /// kept for the study's evaluations.
+    pub cache: std::sync::Arc<LoadCache>,
 }
 
 macro_rules! vehicle_responses {
@@ -184,7 +187,7 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         Error::Io { .. } => src.error("vehicle", e.to_string()),
         other => other,
     })?;
-    let cache = LoadCache::default();
+    let cache = std::sync::Arc::new(LoadCache::default());
     let base_load = load_text_with::<f64>(&vehicle, &vehicle_text, Some(&cache), &[])
         .map_err(|e| src.error("vehicle", format!("the base vehicle does not load: {e}")))?;
     if f.variables.is_empty() {
@@ -268,6 +271,7 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         dispersion: None,
         scenarios: Vec::new(),
         graded: GradedLimits::default(),
+        cache: cache.clone(),
     };
     let mut base = base;
     base.dispersion = problem_dispersion(&fname, text, &f, &base, &base_load)?;

@@ -598,6 +598,12 @@ pub struct LoadCache {
     fired: std::sync::Mutex<Vec<(FiredKey, EngineHistory<f64>)>>,
 }
 
+impl std::fmt::Debug for LoadCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LoadCache").finish_non_exhaustive()
+    }
+}
+
 type ParsedFile = std::sync::Arc<(String, toml::Table)>;
 
 type CachedEngine = ((std::path::PathBuf, u64), EngineEntry);
