@@ -367,29 +367,28 @@ const SUBCOOLING: [f64; 12] = [
 ];
 
 /// Starting point \[K\] for the critical downstream temperature of HEM flow from liquid at `t1`
-/// \[K\] with sub-cooling `subcooling`: bilinear in a table on 1 K x [`SUBCOOLING`] built at
+/// \[K\] with sub-cooling `subcooling`: bilinear in a table on 1 K x [`SUBCOOLING`] each row built at
 /// first use with Brent's method. `None` outside the table (190-309 K, sub-cooling <= 1.5).
 fn critical_temperature_guess(t1: f64, subcooling: f64) -> Option<f64> {
     const T0: f64 = 190.0;
     const NT: usize = 120;
-    static TABLE: OnceLock<Vec<[f64; SUBCOOLING.len()]>> = OnceLock::new();
-    let table = TABLE.get_or_init(|| {
-        (0..NT)
-            .map(|k| {
-                let t = (T0 + k as f64).min(nitrous::SATURATION_MAX_TEMPERATURE);
-                let s1 = saturation(t).expect("saturation on the fixed grid");
-                SUBCOOLING.map(|sc| {
-                    let h1 = s1.liquid_enthalpy + sc * s1.pressure / s1.liquid_density;
-                    brent_minimise(
-                        |t2| -isentropic_flux(&s1, h1, t2).unwrap_or(0.0),
-                        nitrous::TRIPLE_TEMPERATURE + 0.5,
-                        t,
-                        1e-5,
-                    )
-                })
+    // (each 1 K row built at its first use: an engine's tank cools through tens of them)
+    static ROWS: [OnceLock<[f64; SUBCOOLING.len()]>; NT] = [const { OnceLock::new() }; NT];
+    let row = |k: usize| {
+        ROWS[k].get_or_init(|| {
+            let t = (T0 + k as f64).min(nitrous::SATURATION_MAX_TEMPERATURE);
+            let s1 = saturation(t).expect("saturation on the fixed grid");
+            SUBCOOLING.map(|sc| {
+                let h1 = s1.liquid_enthalpy + sc * s1.pressure / s1.liquid_density;
+                brent_minimise(
+                    |t2| -isentropic_flux(&s1, h1, t2).unwrap_or(0.0),
+                    nitrous::TRIPLE_TEMPERATURE + 0.5,
+                    t,
+                    1e-5,
+                )
             })
-            .collect()
-    });
+        })
+    };
     let x = t1 - T0;
     if !(0.0..(NT - 1) as f64).contains(&x)
         || !(0.0..SUBCOOLING[SUBCOOLING.len() - 1]).contains(&subcooling)
@@ -406,7 +405,7 @@ fn critical_temperature_guess(t1: f64, subcooling: f64) -> Option<f64> {
     let e = (subcooling - SUBCOOLING[j]) / (SUBCOOLING[j + 1] - SUBCOOLING[j]);
     // the tabulated maximiser is relative to the grid temperature; shift with t1
     let rel = |kk: usize, jj: usize| {
-        table[kk][jj] - (T0 + kk as f64).min(nitrous::SATURATION_MAX_TEMPERATURE)
+        row(kk)[jj] - (T0 + kk as f64).min(nitrous::SATURATION_MAX_TEMPERATURE)
     };
     let d = (rel(k, j) * (1.0 - e) + rel(k, j + 1) * e) * (1.0 - f)
         + (rel(k + 1, j) * (1.0 - e) + rel(k + 1, j + 1) * e) * f;

@@ -188,7 +188,12 @@ pub(super) fn parse(path: &Path, text: &str) -> Result<Study, Error> {
         other => other,
     })?;
     let cache = std::sync::Arc::new(LoadCache::default());
-    let base_load = load_text_with::<f64>(&vehicle, &vehicle_text, Some(&cache), &[])
+    // (the standard atmosphere, a few ms of one-time integration, built beside the base
+    // load's engine and files: the flights need it next)
+    let (_, base_load) = rayon::join(crate::atmosphere::StandardAtmosphere::get, || {
+        load_text_with::<f64>(&vehicle, &vehicle_text, Some(&cache), &[])
+    });
+    let base_load = base_load
         .map_err(|e| src.error("vehicle", format!("the base vehicle does not load: {e}")))?;
     if f.variables.is_empty() {
         return Err(src.error("variables", "give at least one design variable"));
