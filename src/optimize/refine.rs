@@ -344,11 +344,12 @@ pub struct Refiner {
 
 impl Refiner {
     /// Polish a feasible or nearly feasible ([`NEAR_FEASIBLE`]) SQP result whose KKT residuals
-    /// stalled above the tolerance, within [`NEAR_SOLUTION`] of it: an SQP on the discretisation frozen at `r.x` (re-anchoring
-    /// at every iterate changes the map by the integrators' error, ~1e-7 to 1e-6 of the
-    /// responses, and the steps near a solution are that small), then the certificate of the
-    /// model as it is at the polished point (anchored there, no step). `None` when that
-    /// certificate is infeasible or no better than `r`'s (docs/optimisation.md Eq. 4.2).
+    /// stalled above the tolerance, within [`NEAR_SOLUTION`] of it: an SQP on the
+    /// discretisation frozen at `r.x` (re-anchoring at every iterate changes the map by the
+    /// integrators' error, ~1e-7 to 1e-6 of the responses, and the steps near a solution are
+    /// that small), then the certificate of the model as it is at the polished point
+    /// (anchored there, no step). `None` when that certificate is infeasible or no better than
+    /// `r`'s (docs/optimisation.md Eq. 4.2).
     fn polish<P: Problem + ?Sized>(
         &self,
         eps: &EpsilonProblem<'_, P>,

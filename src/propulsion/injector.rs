@@ -366,9 +366,10 @@ const SUBCOOLING: [f64; 12] = [
     0.0, 0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5,
 ];
 
-/// Starting point \[K\] for the critical downstream temperature of HEM flow from liquid at `t1`
-/// \[K\] with sub-cooling `subcooling`: bilinear in a table on 1 K x [`SUBCOOLING`] each row built at
-/// first use with Brent's method. `None` outside the table (190-309 K, sub-cooling <= 1.5).
+/// Starting point \[K\] for the critical downstream temperature of HEM flow from liquid at
+/// `t1` \[K\] with sub-cooling `subcooling`: bilinear in a table on 1 K x [`SUBCOOLING`], each
+/// row built at its first use with Brent's method. `None` outside the table (190-309 K,
+/// sub-cooling <= 1.5).
 fn critical_temperature_guess(t1: f64, subcooling: f64) -> Option<f64> {
     const T0: f64 = 190.0;
     const NT: usize = 120;

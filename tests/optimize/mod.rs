@@ -975,43 +975,22 @@ fn refinement_under_anchor_shifts_keeps_feasibility() {
 /// iterations ended uncertified at 6 times the cost of the adaptive ones in the paraffin study.
 #[test]
 fn a_refinement_stopped_far_from_a_solution_is_not_polished() {
-    struct Valley {
-        spec: Spec,
-    }
-    impl Problem for Valley {
-        fn spec(&self) -> &Spec {
-            &self.spec
+    struct Valley;
+    impl Model for Valley {
+        fn spec(&self) -> Spec {
+            Spec::new()
+                .variable("a", -2.0, 2.0)
+                .variable("b", -2.0, 3.0)
+                .objective("f", karman::optimize::Sense::Minimise, 1.0)
+                .constraint("sum", karman::optimize::Bound::Upper(10.0), 1.0)
         }
-        fn evaluate(&self, x: &[f64], _p: &[f64]) -> Result<Vec<f64>, EvalError> {
+        fn responses<D: Scalar>(&self, x: &[D], _p: &[D]) -> Result<Vec<D>, EvalError> {
             let (a, b) = (x[0], x[1]);
-            Ok(vec![(1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2), a + b])
-        }
-        fn jacobian(
-            &self,
-            x: &[f64],
-            p: &[f64],
-        ) -> Result<(Vec<f64>, nalgebra::DMatrix<f64>), EvalError> {
-            let (a, b) = (x[0], x[1]);
-            let j = nalgebra::DMatrix::from_row_slice(
-                2,
-                2,
-                &[
-                    -2.0 * (1.0 - a) - 400.0 * a * (b - a * a),
-                    200.0 * (b - a * a),
-                    1.0,
-                    1.0,
-                ],
-            );
-            Ok((self.evaluate(x, p)?, j))
+            let (u, v) = (-a + 1.0, b - a * a);
+            Ok(vec![u * u + v * v * 100.0, a + b])
         }
     }
-    let problem = Valley {
-        spec: Spec::new()
-            .variable("a", -2.0, 2.0)
-            .variable("b", -2.0, 3.0)
-            .objective("f", karman::optimize::Sense::Minimise, 1.0)
-            .constraint("sum", karman::optimize::Bound::Upper(10.0), 1.0),
-    };
+    let problem = ModelProblem::new(Valley).unwrap();
     let stopped = |iterations| Refiner {
         sqp: SqpOptions {
             tolerance: 1e-6,
