@@ -798,7 +798,7 @@ fn full_paraffin_study() {
 }
 
 /// A path extremum on a kink of the atmosphere (flight.md Eq. 9): at this HTPB-star design
-/// (the 10 kg seed of a GA run) the supersonic minimum static margin sits where the vehicle
+/// (design 3939 of 6000 uniform random designs, seed 7, whose minimum lies within 1 m of it) the supersonic minimum static margin sits where the vehicle
 /// crosses the 32 km layer base of US76, whose lapse-rate jump puts a kink in the Mach number
 /// and so in the margin. Its derivatives are those of the margin at the lifted crossing; the
 /// golden-section search alone had put the minimum beside the kink (dual 36 against a
@@ -807,25 +807,25 @@ fn full_paraffin_study() {
 fn static_margin_minimum_on_an_atmosphere_kink_has_exact_derivatives() {
     let mut study = Study::load(repo("problems/sounding-100km-htpb-star.toml")).unwrap();
     let x = [
-        10.0,
-        18461.868952552395,
-        21.41620617600125,
-        2644900.074620042,
-        5391513.8049596995,
-        6.871144151534561,
-        0.27160997645541934,
-        4.6028069489386425,
-        0.6980619565749936,
-        0.9480481983133549,
-        78.29029850266953,
-        70.60834730495094,
-        0.9927047645118086,
-        0.44647867642147937,
-        0.21033691428872267,
-        0.00713477026914038,
-        0.176225826301509,
-        0.3791356521999582,
-        0.1381350087331794,
+        11.125604195848538,
+        22411.697041474326,
+        47.686550862715286,
+        3785726.442312507,
+        5931381.205683714,
+        6.788371576272279,
+        0.49702598461879255,
+        4.490279314322587,
+        0.7244936587850461,
+        0.745623616707693,
+        66.76899754290335,
+        43.39854839974644,
+        1.3014959169799145,
+        0.5302386534494877,
+        0.3665860958432726,
+        0.010010272210481917,
+        0.020431773433628488,
+        0.08327996047052852,
+        0.29840251782349475,
     ];
     // the scenario: a trajectory sampled every 20 ms passes the 32 km base (geometric
     // 32,162 m) at the minimum's time
@@ -1183,27 +1183,27 @@ fn a_chamber_wider_than_the_body_is_a_graded_violation() {
 #[test]
 fn apogee_before_burnout_is_a_graded_violation() {
     let m = model();
-    // (design 2 of `random_designs_mostly_evaluate` with apogee before burnout)
+    // (design 38 of `random_designs_mostly_evaluate`: apogee 7.6 s before burnout)
     let x = [
-        8.344493252637125,
-        40131.78431714377,
-        26.34579699515669,
-        2113263.6145215677,
-        6940912.949416637,
-        6.972251551900696,
-        0.4117319300120108,
-        5.714765895325601,
-        0.7900411702632033,
-        0.7925982511922092,
-        74.56207575546847,
-        59.94559797290068,
-        0.46234215345443325,
-        0.4174208557086137,
-        0.24508198970969147,
-        0.01892791473306804,
-        0.3929647775329743,
-        0.3990254856425171,
-        0.055048072645950075,
+        17.57001616663698,
+        14442.857759319766,
+        22.891570207079145,
+        3918425.623138492,
+        6786179.308366325,
+        6.489342966659986,
+        0.3665482534389121,
+        3.200401804947301,
+        0.692278665331923,
+        0.7541738115229867,
+        71.09321804755857,
+        54.0963201023756,
+        1.8736621903901713,
+        0.9783825651680094,
+        0.08897536847612779,
+        0.02205388509685174,
+        0.19936451767335295,
+        0.38944318018976126,
+        0.21907775940087929,
     ];
     let e = m.evaluate::<f64>(&x).unwrap();
     let apogee = e.flight.apogee.unwrap();
@@ -1221,6 +1221,77 @@ fn apogee_before_burnout_is_a_graded_violation() {
     let (b, a) = (e.flight.burnout.unwrap(), e.flight.apogee.unwrap());
     assert!((e.get(R::CoastTime) - (a.time - b.time)).abs() < 1e-9 * a.time);
     assert!(e.get(R::CoastTime) > 60.0);
+}
+
+/// A vapour phase whose chamber pressure starts below the shut-off pressure does not run: the
+/// burn ends at liquid depletion (docs/models/engine.md, burn end). The shut-off event sees
+/// downward crossings only, and before this rule such a vapour phase never crossed and burned
+/// on to fuel burnout: at this 25 kg NSGA-II front design (vapour phase from 0.598 MPa against
+/// the 0.6 MPa shut-off) 13 s and 24 km of apogee more than at a design 0.4 % of the way to the
+/// refined optimum, whose vapour phase starts above the shut-off and crosses it at once. The
+/// GA's fronts had crowded onto that edge. Now the two burns differ by the tens of
+/// milliseconds the second one's vapour phase runs.
+#[test]
+fn a_vapour_phase_starting_below_the_shutoff_pressure_does_not_run() {
+    use karman::propulsion::engine::BurnEnd;
+    let m = model();
+    let below = [
+        25.0,
+        25154.15100238862,
+        22.590516180274303,
+        2849539.565157984,
+        5220285.602670101,
+        7.206715094610294,
+        0.29711877239380696,
+        4.832911406603797,
+        0.7339820678677434,
+        0.9204494887724556,
+        77.54637284901224,
+        74.14654468272514,
+        1.0668047745281974,
+        0.46610171338708833,
+        0.2564414320083552,
+        0.014220267581955888,
+        0.4137714629015205,
+        0.48684630023366304,
+        0.012096251161088091,
+    ];
+    let above = [
+        25.0,
+        25166.65334121267,
+        22.576669909742673,
+        2861044.169506401,
+        5218607.839475117,
+        7.219647943664022,
+        0.29709270387501024,
+        4.844582292530931,
+        0.7366422471887338,
+        0.9207449938845069,
+        77.57090912051805,
+        74.1013562266033,
+        1.0648594286982138,
+        0.47144069625299634,
+        0.25638463426810537,
+        0.014170986625591445,
+        0.4146337482722472,
+        0.48697783722994914,
+        0.01197528864959505,
+    ];
+    let (a, b) = (
+        m.evaluate::<f64>(&below).unwrap(),
+        m.evaluate::<f64>(&above).unwrap(),
+    );
+    let (ha, hb) = (a.vehicle.engine(), b.vehicle.engine());
+    assert_eq!(ha.end, BurnEnd::ChamberPressureShutoff);
+    assert_eq!(Some(ha.burn_time), ha.liquid_depletion_time);
+    assert_eq!(hb.end, BurnEnd::ChamberPressureShutoff);
+    let tail = hb.burn_time - hb.liquid_depletion_time.unwrap();
+    assert!(tail > 0.0 && tail < 0.2, "vapour phase of {tail} s");
+    let (ia, ib) = (a.get(R::TotalImpulse), b.get(R::TotalImpulse));
+    assert!((ia - ib).abs() < 1e-3 * ia, "{ia} {ib}");
+    let (za, zb) = (a.get(R::Apogee), b.get(R::Apogee));
+    assert!((za - zb).abs() < 500.0, "apogees {za} {zb}");
+    assert_response_derivatives(m, &below, "a vapour phase below the shut-off");
 }
 
 /// Recording the trajectory (where a path constraint binds) changes no response.

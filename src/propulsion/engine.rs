@@ -1283,6 +1283,20 @@ fn burn<D: Scalar>(
             // Liquid depletion: the feed switches to vapour and the flows, pressures and thrust
             // jump; the curves carry the jump (left limit above, right limit here, Eq. 10).
             ode.phase = TankPhase::Vapour;
+            // A vapour phase that starts with a shut-off condition met (its chamber pressure
+            // jumps to below the shut-off pressure, or it has no operating point) does not run:
+            // the burn ends at depletion. The events only see crossings, and a threshold already
+            // passed at a phase's start never crosses.
+            let mut g = vec![D::zero(); ode.event_count()];
+            ode.events(t, &y, &mut g);
+            if g[2].val() < 0.0 || g[3].val() < 0.0 {
+                end = Some(if g[2].val() < 0.0 {
+                    BurnEnd::ChamberPressureShutoff
+                } else {
+                    BurnEnd::TankPressureShutoff
+                });
+                break;
+            }
             ode.rate(&y, &mut dy)?;
             let (v, s) = knot_forward(&ode, &y, &dy)?;
             for k in 0..NOUT {
