@@ -340,6 +340,10 @@ pub struct Refiner {
     pub sqp: SqpOptions,
     /// Index of the objective to minimise (the others are bounded).
     pub objective: usize,
+    /// An optimum already certified for this target by another start: its objective and the
+    /// distance within which a result is at it. A result stalled there is not polished (the
+    /// polish could only certify that optimum again; docs/optimisation.md, Polish).
+    pub certified: Option<(f64, f64)>,
 }
 
 impl Refiner {
@@ -542,7 +546,11 @@ impl Refiner {
                 matches!(r.status, SqpStatus::Converged | SqpStatus::Acceptable)
             };
             let acceptable = self.sqp.acceptable_tolerance;
+            let known = self
+                .certified
+                .is_some_and(|(f, within)| (r.objective - f).abs() <= within);
             if certified
+                || known
                 || !(r.kkt.feasibility <= NEAR_FEASIBLE * acceptable)
                 || !(r.kkt.max() <= NEAR_SOLUTION * acceptable)
             {

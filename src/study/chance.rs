@@ -648,6 +648,7 @@ pub fn robust_check(
         let refiner = crate::optimize::Refiner {
             sqp: sqp.clone(),
             objective: d.refined,
+            certified: None,
         };
         model.set_chance_shift(&vec![0.0; nc]);
         let stats = model.chance_values(&d.x).unwrap_or_default();

@@ -1067,7 +1067,11 @@ pub fn refined_objective(problem: &StudyProblem) -> usize {
 /// the constraint activity of each result.
 pub fn refine(problem: &StudyProblem, seeds: &[Vec<f64>], sqp: SqpOptions) -> RefinedSet {
     let k = refined_objective(problem);
-    let refiner = Refiner { sqp, objective: k };
+    let refiner = Refiner {
+        sqp,
+        objective: k,
+        certified: None,
+    };
     let designs = seeds
         .iter()
         .map(|s| {
@@ -1329,17 +1333,36 @@ fn refine_targets(
             ..refiner.sqp
         },
         objective: k,
+        certified: None,
     };
+    let scale = problem.spec().objectives[k].scale;
     let mut run = |jobs: Vec<Job>, outcomes: &mut Vec<Vec<Outcome>>| {
         planned += jobs.len();
         let planned = planned;
+        // each target's best certified optimum of the earlier rounds: a later start stalled
+        // at it is not polished (its outcome cannot be better than that certificate)
+        let certified: Vec<Option<(f64, f64)>> = outcomes
+            .iter()
+            .map(|o| {
+                o.iter()
+                    .filter(|x| x.3.status == RefineStatus::Refined)
+                    .filter_map(|x| x.3.objectives.get(k).copied())
+                    .min_by(f64::total_cmp)
+                    .map(|f| (f, SAME_OPTIMUM * f.abs().max(scale)))
+            })
+            .collect();
         let results: Vec<(Job, RefinedRecord)> = jobs
             .into_par_iter()
             .map(|job| {
+                let with_known;
                 let refiner = if job.kind == StartKind::GaSeed {
                     refiner
                 } else {
-                    &budgeted
+                    with_known = Refiner {
+                        certified: certified[job.target],
+                        ..budgeted.clone()
+                    };
+                    &with_known
                 };
                 let start = match &job.halfway {
                     Some(mid) => {
@@ -1528,7 +1551,11 @@ pub fn refine_payloads_with(
     let ga = payload_seeds(problem, front, targets)?;
     let ip = payload_index(problem)?;
     let k = refined_objective(problem);
-    let refiner = Refiner { sqp, objective: k };
+    let refiner = Refiner {
+        sqp,
+        objective: k,
+        certified: None,
+    };
     let mut order: Vec<usize> = (0..targets.len()).collect();
     order.sort_by(|&a, &b| targets[a].total_cmp(&targets[b]));
     let sorted: Vec<f64> = order.iter().map(|&i| targets[i]).collect();
@@ -1666,7 +1693,11 @@ pub fn refine_front_designs(
     observer: RefineObserver,
 ) -> RefinedSet {
     let k = refined_objective(problem);
-    let refiner = Refiner { sqp, objective: k };
+    let refiner = Refiner {
+        sqp,
+        objective: k,
+        certified: None,
+    };
     let spec = problem.spec();
     let no = spec.objectives.len();
     let objective0 = |i: usize| front[i].responses.first().copied().unwrap_or(f64::NAN);
@@ -1815,6 +1846,7 @@ fn kept_record(
                 ..refiner.sqp.clone()
             },
             objective: refiner.objective,
+            certified: None,
         },
         seed,
         seed,

@@ -998,6 +998,7 @@ fn a_refinement_stopped_far_from_a_solution_is_not_polished() {
             ..SqpOptions::default()
         },
         objective: 0,
+        certified: None,
     };
     let far = stopped(3).refine_one(&problem, &[-1.2, 1.0]);
     let sqp = far.sqp.as_ref().expect("an SQP result");
@@ -1013,6 +1014,33 @@ fn a_refinement_stopped_far_from_a_solution_is_not_polished() {
     let full = stopped(200).refine_one(&problem, &[-1.2, 1.0]);
     assert_eq!(full.status, RefineStatus::Refined, "{}", full.reason);
     assert!((full.x[0] - 1.0).abs() < 1e-4 && (full.x[1] - 1.0).abs() < 1e-4);
+    // a stop near the minimum is polished and certified, unless another start of the target
+    // has certified that minimum already (`Refiner::certified`): in the paraffin study such a
+    // start's three polish rounds ran alone on one core for 6 s after its round's other starts
+    let polished = |r: &karman::optimize::Refined| {
+        r.sqp
+            .as_ref()
+            .is_some_and(|s| s.log.iter().any(|i| i.kind.starts_with("polish")))
+    };
+    let (n, near) = (4..200)
+        .map(|n| (n, stopped(n).refine_one(&problem, &[-1.2, 1.0])))
+        .find(|(_, r)| polished(r))
+        .expect("a stop near the minimum");
+    assert_eq!(near.status, RefineStatus::Refined, "{n}: {}", near.reason);
+    let with = |f: f64| {
+        Refiner {
+            certified: Some((f, 1e-4)),
+            ..stopped(n)
+        }
+        .refine_one(&problem, &[-1.2, 1.0])
+    };
+    let known = with(0.0);
+    assert_eq!(known.status, RefineStatus::Improved, "{}", known.reason);
+    assert!(!polished(&known));
+    // (a certificate of another optimum does not spare the polish)
+    let other = with(1.0);
+    assert_eq!(other.status, RefineStatus::Refined, "{}", other.reason);
+    assert!(polished(&other));
 }
 
 /// `max a b c` on the disc `a^2 + b^2 <= 1` with `c` fixed at 0.3 (lower = upper): the SQP
