@@ -1177,6 +1177,12 @@ pub struct Spread {
 /// Relative objective difference below which two certified outcomes are one optimum.
 pub const SAME_OPTIMUM: f64 = 1e-4;
 
+/// Distance in the refined objective within which an outcome is at the optimum of objective
+/// `f` ([`SAME_OPTIMUM`] of max(|f|, the objective's `scale`)).
+fn same_optimum_within(f: f64, scale: f64) -> f64 {
+    SAME_OPTIMUM * f.abs().max(scale)
+}
+
 /// The spread of the certified outcomes among `outcomes` (objective `k`).
 fn spread(problem: &StudyProblem, k: usize, outcomes: &[&RefinedRecord]) -> Spread {
     let spec = problem.spec();
@@ -1196,7 +1202,7 @@ fn spread(problem: &StudyProblem, k: usize, outcomes: &[&RefinedRecord]) -> Spre
     } else {
         1 + f
             .windows(2)
-            .filter(|w| w[1] - w[0] > SAME_OPTIMUM * w[1].abs().max(scale))
+            .filter(|w| w[1] - w[0] > same_optimum_within(w[1], scale))
             .count()
     };
     let mut distance: Option<f64> = (!certified.is_empty()).then_some(0.0);
@@ -1348,7 +1354,7 @@ fn refine_targets(
                     .filter(|x| x.3.status == RefineStatus::Refined)
                     .filter_map(|x| x.3.objectives.get(k).copied())
                     .min_by(f64::total_cmp)
-                    .map(|f| (f, SAME_OPTIMUM * f.abs().max(scale)))
+                    .map(|f| (f, same_optimum_within(f, scale)))
             })
             .collect();
         let results: Vec<(Job, RefinedRecord)> = jobs
@@ -1772,7 +1778,7 @@ fn same_optimum(problem: &StudyProblem, a: &RefinedRecord, b: &RefinedRecord, k:
     let scale = problem.spec().objectives[k].scale;
     match (a.objectives.get(k), b.objectives.get(k)) {
         (Some(fa), Some(fb)) => {
-            a.status == b.status && (fa - fb).abs() <= SAME_OPTIMUM * fa.abs().max(scale)
+            a.status == b.status && (fa - fb).abs() <= same_optimum_within(*fa, scale)
         }
         _ => false,
     }
