@@ -17,6 +17,7 @@ for s in $seeds; do
     jq -r --arg s "$s" '
         [.designs[] | select(.failure == null) | {p: .responses[0], m: .responses[1]}] as $f
         | def near(t): ([$f[] | select((.p - t) | fabs <= 1.0)] | min_by((.p - t) | fabs) | if . == null then "-" else "\(.m * 10 | round / 10) (\(.p * 10 | round / 10) kg)" end);
-        "\($s)\t\([$f[].p] | min * 10 | round / 10)-\([$f[].p] | max * 10 | round / 10) kg\t\(near(10))\t\(near(25))"' \
+        if ($f | length) == 0 then "\($s)\tno feasible design\t-\t-"
+        else "\($s)\t\([$f[].p] | min * 10 | round / 10)-\([$f[].p] | max * 10 | round / 10) kg\t\(near(10))\t\(near(25))" end' \
         "$out/front.json" | awk -F'\t' '{printf "%-5s %-14s %-18s %-18s\n", $1, $2, $3, $4}'
 done
