@@ -2,14 +2,15 @@
 //! seed, the best other front design, its neighbours' refined designs), in parallel with
 //! results that do not depend on the thread count; each target records every start's outcome
 //! and the spread of the optima; a target left uncertified says why in words, naming the
-//! constraint it could not meet.
+//! constraint it could not meet. Issue 23 section 3 also: the refinement's progress, one event
+//! per finished start naming its target as `refined.json` does.
 
 use crate::study::{model, paraffin_text, parse, problem, tmp};
 use karman::optimize::{ModelProblem, Problem, RefineStatus, SqpOptions};
 use karman::study::StudyModel;
 use karman::study::run::{
-    DesignRecord, OptimiseOptions, RefinedSet, Seeds, StartKind, optimise, read_json,
-    refine_payloads, refine_run,
+    DesignRecord, OptimiseOptions, RefineEvent, RefinedSet, Seeds, StartKind, optimise, read_json,
+    refine_payloads_with, refine_run,
 };
 use std::ops::ControlFlow;
 
@@ -25,18 +26,96 @@ fn record(p: &karman::study::run::StudyProblem, x: Vec<f64>) -> DesignRecord {
     }
 }
 
-/// Refine the payload targets in a rayon pool of `threads` threads.
+/// A start's progress event as the observer saw it: target, label, kind, status, objective,
+/// done, planned.
+type Seen = (
+    usize,
+    String,
+    StartKind,
+    RefineStatus,
+    Option<f64>,
+    usize,
+    usize,
+);
+
+/// Refine the payload targets in a rayon pool of `threads` threads, with the progress events
+/// the observer saw (in the order they came).
 fn refine_in_pool(
     threads: usize,
     front: &[DesignRecord],
     targets: &[f64],
     sqp: &SqpOptions,
-) -> RefinedSet {
-    rayon::ThreadPoolBuilder::new()
+) -> (RefinedSet, Vec<Seen>) {
+    let seen = std::sync::Mutex::new(Vec::new());
+    let observer = |e: RefineEvent| {
+        if let RefineEvent::Start(p) = e {
+            let p = p.clone();
+            let row = (
+                p.target,
+                p.label,
+                p.kind,
+                p.status,
+                p.objective,
+                p.done,
+                p.planned,
+            );
+            seen.lock().unwrap().push(row);
+        }
+    };
+    let set = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap()
-        .install(|| refine_payloads(problem(), front, targets, sqp.clone()).unwrap())
+        .install(|| {
+            refine_payloads_with(problem(), front, targets, sqp.clone(), &observer).unwrap()
+        });
+    (set, seen.into_inner().unwrap())
+}
+
+/// The progress a refinement reports: one event per start, as each finishes, with its
+/// target, kind and outcome as `refined.json` records them, and counts that run 1, 2, ...
+/// up to the number of starts, never past the starts planned so far.
+fn assert_progress_matches(set: &RefinedSet, seen: &[Seen], targets: &[f64]) {
+    let starts: usize = set.designs.iter().map(|d| d.starts.len()).sum();
+    assert_eq!(seen.len(), starts, "one event per start: {seen:?}");
+    let mut done: Vec<usize> = seen.iter().map(|s| s.5).collect();
+    done.sort_unstable();
+    assert_eq!(done, (1..=starts).collect::<Vec<_>>(), "done counts");
+    for s in seen {
+        assert!(
+            s.5 <= s.6 && s.6 <= starts,
+            "done {} planned {} of {starts}",
+            s.5,
+            s.6
+        );
+        assert_eq!(
+            s.1,
+            format!("{} kg", targets[s.0]),
+            "label of target {}",
+            s.0
+        );
+    }
+    assert!(
+        seen.iter().any(|s| s.6 == starts),
+        "the last rounds plan every start"
+    );
+    // each event is one of its target's recorded starts (kind, status and objective), and
+    // every recorded start has one event
+    for (i, d) in set.designs.iter().enumerate() {
+        let mut events: Vec<String> = seen
+            .iter()
+            .filter(|s| s.0 == i)
+            .map(|s| format!("{:?} {:?} {:?}", s.2, s.3, s.4))
+            .collect();
+        let mut recorded: Vec<String> = d
+            .starts
+            .iter()
+            .map(|s| format!("{:?} {:?} {:?}", s.kind, s.status, s.objective))
+            .collect();
+        events.sort();
+        recorded.sort();
+        assert_eq!(events, recorded, "target {i}");
+    }
 }
 
 #[test]
@@ -55,8 +134,10 @@ fn every_target_is_refined_from_three_starts_alike_on_one_and_two_threads() {
         max_iterations: 60,
         ..SqpOptions::default()
     };
-    let one = refine_in_pool(1, &front, &targets, &sqp);
-    let two = refine_in_pool(2, &front, &targets, &sqp);
+    let (one, seen_one) = refine_in_pool(1, &front, &targets, &sqp);
+    let (two, seen_two) = refine_in_pool(2, &front, &targets, &sqp);
+    assert_progress_matches(&one, &seen_one, &targets);
+    assert_progress_matches(&two, &seen_two, &targets);
     // bit for bit (JSON: NaN as null), whatever the threads did in which order
     assert_eq!(
         serde_json::to_string(&one).unwrap(),

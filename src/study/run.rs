@@ -1293,6 +1293,9 @@ struct Targets<'a> {
     seeds: Vec<Vec<f64>>,
     /// Labels for progress.
     labels: Vec<String>,
+    /// Each target's index in `refined.json` `designs` (the callers sort the targets into
+    /// neighbour order; progress names the target as the results do).
+    index: Vec<usize>,
     /// The other front design of each target (its index and the design moved to the target).
     others: Vec<Option<(usize, Vec<f64>)>>,
     /// A design moved to target `n`.
@@ -1388,7 +1391,7 @@ fn refine_targets(
                     ),
                 };
                 observer(RefineEvent::Start(&RefineProgress {
-                    target: job.target,
+                    target: t.index[job.target],
                     label: t.labels[job.target].clone(),
                     kind: job.kind,
                     status: rec.status,
@@ -1579,6 +1582,7 @@ pub fn refine_payloads_with(
     let t = Targets {
         seeds: order.iter().map(|&i| ga[i].clone()).collect(),
         labels: sorted.iter().map(|p| format!("{p} kg")).collect(),
+        index: order.clone(),
         others,
         moved: &moved,
         halfway: Some(&halfway),
@@ -1749,6 +1753,7 @@ pub fn refine_front_designs(
             .iter()
             .map(|&c| format!("front design {}", chosen[c]))
             .collect(),
+        index: order.clone(),
         others,
         moved: &moved,
         halfway: None,
