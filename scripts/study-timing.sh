@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Wall time of a whole study (default the paraffin study: NSGA-II population 100 x 100
 # generations, then 6 refined Pareto designs, report and figures) on this machine, release
-# build, with its CPU time and the machine's load average before and after.
+# build, with its CPU time, the times of its NSGA-II and refinement phases and the machine's
+# load average before and after.
 #   scripts/study-timing.sh [extra karman study flags]
 #   PROBLEM=problems/paper/paraffin.toml scripts/study-timing.sh   (another problem file)
 #   PROFILE=ci scripts/study-timing.sh                              (the test profile)
@@ -17,8 +18,16 @@ before=$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo "?")
 # (wall, user and system seconds of the study: the CPU time is steadier than the wall time on a
 # shared host, whose speed can drift by a third between otherwise identical runs)
 TIMEFORMAT='%R %U %S'
-exec 3>&1 4>&2
-times=$( { time "$dir/karman" study "$problem" --out "$out" --quiet "$@" >&3 2>&4; } 2>&1 )
+# (the study's own summary lines, kept aside, give the phases' times; progress bars are not
+# drawn off a terminal)
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+if ! times=$( { time "$dir/karman" study "$problem" --out "$out" "$@" >"$log" 2>&1; } 2>&1 ); then
+    cat "$log" >&2
+    exit 1
+fi
 read -r wall user sys <<<"$times"
 after=$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo "?")
-echo "$problem: wall time $wall s, CPU $(echo "$user + $sys" | bc) s ($(nproc) cores; load average $before before, $after after); report: $out/report.md"
+ga=$(sed -n 's/^NSGA-II: .* in \([0-9.]*\) s;.*/\1/p' "$log" | tail -1)
+refine=$(sed -n 's/^refined .* in \([0-9.]*\) s$/\1/p' "$log" | tail -1)
+echo "$problem: wall time $wall s, CPU $(echo "$user + $sys" | bc) s ($(nproc) cores; load average $before before, $after after; NSGA-II ${ga:-?} s, refinement with its constraint activity ${refine:-?} s); report: $out/report.md"
