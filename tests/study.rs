@@ -798,11 +798,12 @@ fn full_paraffin_study() {
 }
 
 /// A path extremum on a kink of the atmosphere (flight.md Eq. 9): at this HTPB-star design
-/// (design 3939 of 6000 uniform random designs, seed 7, whose minimum lies within 1 m of it) the supersonic minimum static margin sits where the vehicle
-/// crosses the 32 km layer base of US76, whose lapse-rate jump puts a kink in the Mach number
-/// and so in the margin. Its derivatives are those of the margin at the lifted crossing; the
-/// golden-section search alone had put the minimum beside the kink (dual 36 against a
-/// difference of -1908 with respect to the fin aspect ratio).
+/// (design 3939 of 6000 uniform random designs, seed 7, whose minimum lies within 1 m of it)
+/// the supersonic minimum static margin sits where the vehicle crosses the 32 km layer base of
+/// US76, whose lapse-rate jump puts a kink in the Mach number and so in the margin. Its
+/// derivatives are those of the margin at the lifted crossing; the golden-section search alone
+/// had put the minimum beside the kink (dual 36 against a difference of -1908 with respect to
+/// the fin aspect ratio).
 #[test]
 fn static_margin_minimum_on_an_atmosphere_kink_has_exact_derivatives() {
     let mut study = Study::load(repo("problems/sounding-100km-htpb-star.toml")).unwrap();

@@ -1110,6 +1110,19 @@ struct Burn<D> {
 
 /// Integrate the burn; with `record` false, stop at the first event (liquid depletion or an
 /// earlier end) and skip the knots.
+/// How the burn ends where an integration phase ended (the events of `EngineOde::events`):
+/// none at liquid depletion (event 0), then fuel burnout, the chamber- and tank-pressure
+/// shut-offs, and the time limit.
+fn burn_end(end: PhaseEnd) -> Option<BurnEnd> {
+    match end {
+        PhaseEnd::Event(0) => None,
+        PhaseEnd::Event(1) => Some(BurnEnd::FuelBurnout),
+        PhaseEnd::Event(2) => Some(BurnEnd::ChamberPressureShutoff),
+        PhaseEnd::Event(_) => Some(BurnEnd::TankPressureShutoff),
+        PhaseEnd::EndTime => Some(BurnEnd::TimeLimit),
+    }
+}
+
 fn burn<D: Scalar>(
     params: &EngineParams,
     thermo: &PerformanceTable,
@@ -1253,13 +1266,7 @@ fn burn<D: Scalar>(
         y = res.y;
         first_step = res.last_step;
         let depleted = res.end == PhaseEnd::Event(0) && ode.phase == TankPhase::Liquid;
-        let stop = match res.end {
-            PhaseEnd::Event(0) => None,
-            PhaseEnd::Event(1) => Some(BurnEnd::FuelBurnout),
-            PhaseEnd::Event(2) => Some(BurnEnd::ChamberPressureShutoff),
-            PhaseEnd::Event(_) => Some(BurnEnd::TankPressureShutoff),
-            PhaseEnd::EndTime => Some(BurnEnd::TimeLimit),
-        };
+        let stop = burn_end(res.end);
         if depleted {
             depletion = Some(t);
         }
@@ -1289,12 +1296,8 @@ fn burn<D: Scalar>(
             // passed at a phase's start never crosses.
             let mut g = vec![D::zero(); ode.event_count()];
             ode.events(t, &y, &mut g);
-            if g[2].val() < 0.0 || g[3].val() < 0.0 {
-                end = Some(if g[2].val() < 0.0 {
-                    BurnEnd::ChamberPressureShutoff
-                } else {
-                    BurnEnd::TankPressureShutoff
-                });
+            if let Some(k) = (2..4).find(|&k| g[k].val() < 0.0) {
+                end = burn_end(PhaseEnd::Event(k));
                 break;
             }
             ode.rate(&y, &mut dy)?;
